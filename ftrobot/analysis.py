@@ -33,7 +33,7 @@ from ftrobot.volumes import (
 )
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
-ALGORITHM_VERSION = "1"
+ALGORITHM_VERSION = "2"
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 Every kernel works on the arrays of :class:`ftrobot.chain.Chain` and on
 buffers allocated once per sample, so the IK inner loop allocates nothing.
-They are checked against Pinocchio in ``tests/test_kernels.py``.
+They are checked against Pinocchio in ``tests/test_batch.py``.
 
 Conventions: the Jacobian is ``[v; w]`` (6 x n) at the tip point in the base
 frame's axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``); orientation errors are
@@ -121,10 +121,42 @@ def _placement(r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz, m, t):
     return a00, a01, a02, a10, a11, a12, a20, a21, a22, px, py, pz
 
 
+# fdlibm's split of pi/2 and its minimax kernels of sin and cos on [-pi/4, pi/4].
+_PIO2_HI = 1.57079632673412561417e00
+_PIO2_LO = 6.07710050650619224932e-11
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def sincos(x):
+    """``(cos x, sin x)`` for joint angles (|x| below about 1e6), within 2 ulp of libm.
+
+    One range reduction by pi/2 and two short polynomials: about four times
+    cheaper than separate ``math.cos`` and ``math.sin``, and it keeps FK free
+    of library calls. Checked against numpy in ``tests/test_batch.py``.
+    """
+    j = math.floor(x * 0.63661977236758134308 + 0.5)
+    r = (x - j * _PIO2_HI) - j * _PIO2_LO
+    z = r * r
+    sr = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    cr = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    k = int(j) & 3
+    if k == 0:
+        return cr, sr
+    if k == 1:
+        return -sr, cr
+    if k == 2:
+        return -cr, -sr
+    return sr, -cr
+
+
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _joint(r00, r01, r02, r10, r11, r12, r20, r21, r22, kind, k, angle):
     """``R @ Rot(axis, angle)``; kind 0/1/2 is the x/y/z axis, 3 a general unit axis ``k``."""
-    c, s = math.cos(angle), math.sin(angle)
+    c, s = sincos(angle)
     if kind == 2:
         return (
             c * r00 + s * r01,
@@ -260,7 +292,7 @@ def log3_error(rt, r, out, offset):
         f = 0.5 + theta * theta / 12.0
         out[offset], out[offset + 1], out[offset + 2] = f * ax, f * ay, f * az
     elif theta < math.pi - 1e-4:
-        f = 0.5 * theta / math.sin(theta)
+        f = 0.5 * theta / sin2
         out[offset], out[offset + 1], out[offset + 2] = f * ax, f * ay, f * az
     else:
         # near pi: axis from the symmetric part
@@ -533,7 +565,9 @@ def ik_solve(
     k_row0 + k_rows - 1``) at the start and after every accepted step, and,
     for a square post-failure Jacobian (``k_rows = n - 1``), the signs of the
     ``n`` post-failure determinants, which flip exactly where some
-    ``^f sigma_m`` passes through zero. ``kb`` is a :class:`TrackBuffers`.
+    ``^f sigma_m`` passes through zero. Once one has flipped, K vanished on
+    the straight joint-space segment just taken, so the least K along the
+    path is 0 and K is no longer evaluated. ``kb`` is a :class:`TrackBuffers`.
 
     Returns ``(status, iterations, position error [m], orientation error [rad],
     min K along the path, 1 if a determinant changed sign else 0)``; the last
@@ -647,15 +681,18 @@ def ik_solve(
                     jac[i, k] = jac2[i, k]
             err2, pos_err, rot_err = err2n, pos_n, rot_n
             mu = max(mu / 3.0, 1e-9)
-            if track:
-                kq, _w = k_measure(jac, k_row0, k_rows, kb.a, kb.w, kb.u, kb.bt, kb.sig)
-                if kq < kmin:
-                    kmin = kq
-                if square and crossed == 0:
+            if track and crossed != 1:
+                if square:
                     _minor_signs_rows(jac, k_row0, k_rows, kb.work, kb.signs)
                     for f in range(n):
                         if kb.signs[f] != kb.signs0[f]:
                             crossed = 1
+                if crossed == 1:
+                    kmin = 0.0  # K vanished on the segment just taken
+                else:
+                    kq, _w = k_measure(jac, k_row0, k_rows, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+                    if kq < kmin:
+                        kmin = kq
         else:
             mu *= 8.0
             stall += 1

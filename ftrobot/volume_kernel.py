@@ -10,6 +10,12 @@ damped-least-squares IK of :func:`ftrobot.kernels.ik_solve`:
 * K (Eq. (3)) at the configuration that pose IK reached from the design
   point, at the first configuration any attempt reached, the least K along
   the design-point IK path, and whether that path crossed a K = 0 surface.
+
+The design-point attempts use ``params``; the restarts use ``params_restart``
+(by default longer steps and a quicker stagnation test, see
+:data:`ftrobot.volumes.RESTART_IK`). The restarts decide only V_r and V_6d,
+never which configuration the design-point IK reaches, so V_FT (in its
+default reading) does not depend on them.
 """
 
 from __future__ import annotations
@@ -45,8 +51,8 @@ def _volume_range(
     q_design,
     r_cut,
     chain,
-    params_pos,
-    params_pose,
+    params,
+    params_restart,
     k_row0,
     k_rows,
     track,
@@ -86,7 +92,7 @@ def _volume_range(
                 tp,
                 tr,
                 chain,
-                params_pos,
+                params if attempt == 0 else params_restart,
                 buffers,
                 0,
                 k_row0,
@@ -118,7 +124,7 @@ def _volume_range(
                     tp,
                     tr,
                     chain,
-                    params_pose,
+                    params if attempt == 0 else params_restart,
                     buffers,
                     track if attempt == 0 else 0,
                     k_row0,
@@ -148,8 +154,8 @@ def volume_samples(
     q_design,
     r_cut,
     chain,
-    params_pos,
-    params_pose,
+    params,
+    params_restart,
     k_row0,
     k_rows,
     track,
@@ -172,8 +178,8 @@ def volume_samples(
             q_design,
             r_cut,
             chain,
-            params_pos,
-            params_pose,
+            params,
+            params_restart,
             k_row0,
             k_rows,
             track,

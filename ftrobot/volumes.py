@@ -14,6 +14,7 @@ paper's counting (:data:`READINGS`); see ``docs/reproduction.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ import numpy as np
 from ftrobot import volume_kernel as vk
 from ftrobot.batch import BatchEngine, task_rows_of
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.ik import IKOptions
 from ftrobot.model import Task
 from ftrobot.sampling import workspace_samples
 
@@ -35,6 +37,14 @@ from ftrobot.sampling import workspace_samples
 #: IK converged and K stayed above the threshold at every accepted step of its
 #: path (for K > 0: no post-failure determinant changed sign on the way).
 READINGS = ("endpoint", "restarts", "path")
+
+#: IK options of the restarts. A restart starts far from its solution, so
+#: steps of up to 1 rad (not 0.5) and giving up after 6 steps without
+#: progress (not 12) cost 0.6 times the steps for the same V_6d: on 40,000
+#: samples of either robot, within 4 of the ~10^4 samples the design-point
+#: options find (``benchmarks/restart_budget.py``). The design-point attempt,
+#: which decides V_FT, keeps the engine's own options.
+RESTART_IK = IKOptions(max_step=1.0, stall_iters=6)
 
 
 @dataclass(frozen=True)
@@ -52,6 +62,7 @@ class VolumeOptions:
         radius_factor: Sampling-ball radius over R_max (1.1 in the paper).
         chunk: Samples per chunk (does not change the numbers).
         track_path: Watch K along the design-point IK path (for ``path``).
+        restart_ik: IK options of the restart attempts (:data:`RESTART_IK`).
     """
 
     samples: int = 100_000
@@ -64,6 +75,7 @@ class VolumeOptions:
     radius_factor: float = 1.1
     chunk: int = 16384
     track_path: bool = True
+    restart_ik: IKOptions = RESTART_IK
 
     def __post_init__(self) -> None:
         if self.samples < 1:
@@ -93,6 +105,7 @@ class VolumeOptions:
             "task": self.task,
             "radius_factor": self.radius_factor,
             "track_path": self.track_path,
+            "restart_ik": dataclasses.asdict(self.restart_ik),
         }
 
 
@@ -178,6 +191,7 @@ def classify_samples(
     out = SampleResults.empty(count)
     row0, rows = task_rows_of(options.task)
     params = engine.options.params(engine.length_scale)
+    params_restart = options.restart_ik.params(engine.length_scale)
     # Targets beyond R_max (plus a relative margin for round-off) cannot be reached.
     r_cut = r_max * (1.0 + 1e-9)
     vk.volume_samples(
@@ -188,7 +202,7 @@ def classify_samples(
         r_cut,
         c.arrays,
         params,
-        params,
+        params_restart,
         row0,
         rows,
         1 if options.track_path else 0,

@@ -85,3 +85,27 @@ def test_bad_shapes() -> None:
     with pytest.raises(InvalidOptionError):
         engine.ik(np.zeros((2, 3)), None, mode="pose")
     assert math.isfinite(float(engine.fault_tolerance(np.zeros((1, 7)))[0][0]))
+
+
+def test_sincos_matches_libm() -> None:
+    import numba as nb
+
+    from ftrobot.kernels import sincos
+
+    @nb.njit(cache=False)
+    def both(x, c, s):  # type: ignore[no-untyped-def]
+        for i in range(x.shape[0]):
+            c[i], s[i] = sincos(x[i])
+
+    rng = np.random.default_rng(3)
+    x = np.concatenate(
+        [
+            rng.uniform(-4 * np.pi, 4 * np.pi, 200_000),
+            rng.uniform(-1e5, 1e5, 1000),
+            np.arange(-16, 17) * np.pi / 4,  # quadrant edges
+        ]
+    )
+    c, s = np.empty_like(x), np.empty_like(x)
+    both(x, c, s)
+    np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=5e-16)
+    np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=5e-16)

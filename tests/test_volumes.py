@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ftrobot import DHTable, dh_to_urdf, load_arm
+from ftrobot import volume_kernel as vk
 from ftrobot.batch import BatchEngine
 from ftrobot.reach import max_reach
 from ftrobot.volumes import (
@@ -113,3 +114,56 @@ def test_readings_are_ordered(robot1) -> None:  # type: ignore[no-untyped-def]
         assert r["path"][name].count <= r["endpoint"][name].count
     assert report.measures["V_FT(K>0.2)"].count <= report.measures["V_FT(K>0)"].count
     assert report.measures["V_FT(K>0)"].count <= report.measures["V_6d"].count
+
+
+def test_tracked_path_matches_a_replay(robot1) -> None:  # type: ignore[no-untyped-def]
+    """Least K along the design-point path and the K = 0 crossing, against a replay.
+
+    The replay stops the same IK after k steps (k = 0, 1, ...) and evaluates K by
+    SVD and the post-failure determinants with numpy at every configuration.
+    """
+    from dataclasses import replace
+
+    from ftrobot import fault_tolerance
+    from ftrobot.sampling import workspace_samples
+
+    engine = BatchEngine(robot1)
+    options = VolumeOptions(samples=60, seed=4, chunk=60, track_path=True)
+    res = run_volumes(engine, 9.4, options)
+    c = engine.chain
+    block = workspace_samples(4, 0, 60, 1.1 * 9.4, c.lower, c.upper, 0)
+    reached = np.flatnonzero(res.flags & vk.POSE_DESIGN)
+    assert reached.size >= 10
+    base = engine.options
+    for s in reached[:12]:
+        ks, signs = [], []
+        target = (block.positions[s], block.rotations[s])
+        for k in range(int(engine.ik(*target).iterations[0]) + 1):
+            engine.options = replace(base, max_iter=max(k, 1))
+            q = robot1.design_q if k == 0 else engine.ik(*target).q[0]
+            jac = robot1.jacobian(q)
+            ks.append(fault_tolerance(jac).k)
+            signs.append(np.sign([np.linalg.det(np.delete(jac, f, axis=1)) for f in range(7)]))
+        engine.options = base
+        flipped = [bool(np.any(sg != signs[0])) for sg in signs]
+        first = flipped.index(True) if any(flipped) else len(ks)
+        assert res.crossed[s] == int(any(flipped))
+        expected = 0.0 if any(flipped) else min(ks)
+        assert res.kmin_path[s] == pytest.approx(min(min(ks[:first]), expected), abs=1e-9)
+
+
+def test_restart_options_leave_the_design_point_results(robot1) -> None:  # type: ignore[no-untyped-def]
+    """Restarts decide V_r and V_6d only: V_FT's per-sample inputs do not move."""
+    from ftrobot.ik import IKOptions
+
+    engine = BatchEngine(robot1)
+    a = run_volumes(engine, 9.4, VolumeOptions(samples=800, seed=5))
+    b = run_volumes(
+        engine, 9.4, VolumeOptions(samples=800, seed=5, restart_ik=IKOptions(max_iter=5))
+    )
+    for field in ("k_design", "kmin_path", "crossed"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    design = vk.POS_DESIGN | vk.POSE_DESIGN | vk.INSIDE
+    np.testing.assert_array_equal(a.flags & design, b.flags & design)
+    assert a.iterations.sum() > b.iterations.sum()  # the restarts did use the options
+    assert np.count_nonzero(a.flags & vk.POSE_ANY) > np.count_nonzero(b.flags & vk.POSE_ANY)
