@@ -8,6 +8,7 @@ Pinocchio to round-off (``tests/test_batch.py``).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +83,12 @@ class BatchEngine:
     def n(self) -> int:
         """Number of joints."""
         return self.chain.n
+
+    def truncated(self, k: int) -> BatchEngine:
+        """The same engine on :meth:`Chain.truncated` ``(k)`` (FK, Jacobians and reach only)."""
+        sub = copy.copy(self)
+        sub.chain = self.chain.truncated(k)
+        return sub
 
     def _qs(self, qs: ArrayLike) -> FloatArray:
         arr = np.ascontiguousarray(np.atleast_2d(np.asarray(qs, dtype=float)))

@@ -9,7 +9,7 @@ frame of the last joint.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -54,6 +54,26 @@ class Chain:
     def n(self) -> int:
         """Number of joints."""
         return int(self.axes.shape[0])
+
+    def truncated(self, k: int) -> Chain:
+        """The first ``k`` joints, with the origin of joint ``k + 1`` as the tip.
+
+        That origin lies on joint ``k + 1``'s axis, so it does not move with
+        joints ``k + 1 .. n``: the wrist test of
+        :func:`ftrobot.volume_kernel.wrist_unreachable` bounds its reach.
+        """
+        if not 1 <= k < self.n:
+            raise URDFError(f"a truncated chain keeps 1 .. {self.n - 1} joints, not {k}")
+        return replace(
+            self,
+            rotations=np.ascontiguousarray(self.rotations[: k + 1]),
+            translations=np.ascontiguousarray(self.translations[: k + 1]),
+            axes=np.ascontiguousarray(self.axes[:k]),
+            lower=self.lower[:k].copy(),
+            upper=self.upper[:k].copy(),
+            kinds=self.kinds[:k].copy(),
+            wraps=self.wraps[:k].copy(),
+        )
 
     @property
     def arrays(self) -> ChainArrays:

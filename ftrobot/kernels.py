@@ -144,13 +144,11 @@ def sincos(x):
     sr = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
     cr = 1.0 - 0.5 * z + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
     k = int(j) & 3
-    if k == 0:
-        return cr, sr
-    if k == 1:
-        return -sr, cr
-    if k == 2:
-        return -cr, -sr
-    return sr, -cr
+    # quadrant k: (cos, sin) = (cr, sr), (-sr, cr), (-cr, -sr), (sr, -cr)
+    odd = k & 1
+    c = sr if odd else cr
+    s = cr if odd else sr
+    return (1.0 - 2.0 * (((k + 1) >> 1) & 1)) * c, (1.0 - 2.0 * (k >> 1)) * s
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")

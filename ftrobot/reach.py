@@ -130,3 +130,30 @@ def max_reach(
         q_max=best_q,
         ascent_starts=len(qs),
     )
+
+
+@dataclass(frozen=True)
+class WristReach:
+    """Reach of the origins of the last two joints, for the wrist test of the volumes.
+
+    Attributes:
+        last: Largest distance of joint n's origin from the base origin [m].
+        second_last: The same for joint n - 1's origin [m] (``inf`` if n < 3).
+    """
+
+    last: float
+    second_last: float
+
+
+def wrist_reach(
+    engine: BatchEngine, samples: int = 100_000, seed: int = 0, ascent_starts: int = 8
+) -> WristReach:
+    """:func:`max_reach` of the chains that end at the origins of joints n and n - 1."""
+    n = engine.n
+    if n < 2:
+        return WristReach(math.inf, math.inf)
+    last = max_reach(engine.truncated(n - 1), samples, seed, ascent_starts).r_max
+    if n < 3:
+        return WristReach(last, math.inf)
+    second = max_reach(engine.truncated(n - 2), samples, seed, ascent_starts).r_max
+    return WristReach(last, second)

@@ -11,6 +11,10 @@ damped-least-squares IK of :func:`ftrobot.kernels.ik_solve`:
   point, at the first configuration any attempt reached, the least K along
   the design-point IK path, and whether that path crossed a K = 0 surface.
 
+Before any pose IK, :func:`wrist_unreachable` checks two necessary conditions
+of pose reachability (the wrist test); a sample that fails them is not
+reachable in 6-D and no pose IK is run for it.
+
 The design-point attempts use ``params``; the restarts use ``params_restart``
 (by default longer steps and a quicker stagnation test, see
 :data:`ftrobot.volumes.RESTART_IK`). The restarts decide only V_r and V_6d,
@@ -39,6 +43,59 @@ POS_DESIGN = 2
 POS_ANY = 4
 POSE_DESIGN = 8
 POSE_ANY = 16
+WRIST_CUT = 32  # pose proven unreachable by the wrist test; no pose IK was run
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def wrist_unreachable(tp, tr, chain, cut_last, cut_second):
+    """True when no configuration reaches the tip pose ``(tp, tr)``: the wrist test.
+
+    The origin ``O_n`` of the last joint lies on that joint's axis, so it does
+    not move with the last joint: a pose puts it at ``O_n = p - Q t_tip`` with
+    ``Q = R rot_tip^T``. Beyond ``cut_last`` (the reach of ``O_n``) the pose is
+    unreachable. The origin of joint n - 1 then lies on a circle about the last
+    axis ``Q k`` through ``O_n`` (the last joint's angle is free); if even its
+    point nearest the base is beyond ``cut_second`` (the reach of that origin),
+    the pose is unreachable too. Both are necessary conditions, so a pose
+    reachable by IK always passes (``tests/test_volumes.py`` checks that the
+    flags are the same with the test on and off).
+    """
+    rot, trans, axes = chain.rot, chain.trans, chain.axes
+    n = axes.shape[0]
+    rt, tt = rot[n], trans[n]
+    k = axes[n - 1]
+    # O_n = p - Q t_tip and the last axis a = Q k, with Q = R rot_tip^T
+    o = np.zeros(3)
+    a = np.zeros(3)
+    for i in range(3):
+        oi = tp[i]
+        ai = 0.0
+        for j in range(3):
+            qij = tr[i, 0] * rt[j, 0] + tr[i, 1] * rt[j, 1] + tr[i, 2] * rt[j, 2]
+            oi -= qij * tt[j]
+            ai += qij * k[j]
+        o[i] = oi
+        a[i] = ai
+    if o[0] * o[0] + o[1] * o[1] + o[2] * o[2] > cut_last * cut_last:
+        return True
+    if not math.isfinite(cut_second) or n < 3:
+        return False
+    # joint n - 1's origin: O_n - Q Rot(k, -q_n) v, v = rot_n^T t_n (last joint placement)
+    rp, tn = rot[n - 1], trans[n - 1]
+    v0 = rp[0, 0] * tn[0] + rp[1, 0] * tn[1] + rp[2, 0] * tn[2]
+    v1 = rp[0, 1] * tn[0] + rp[1, 1] * tn[1] + rp[2, 1] * tn[2]
+    v2 = rp[0, 2] * tn[0] + rp[1, 2] * tn[1] + rp[2, 2] * tn[2]
+    vk = v0 * k[0] + v1 * k[1] + v2 * k[2]
+    rho2 = max(v0 * v0 + v1 * v1 + v2 * v2 - vk * vk, 0.0)
+    # a circle of radius rho about the axis a through C = O_n - vk a
+    c2 = 0.0
+    ca = 0.0
+    for i in range(3):
+        ci = o[i] - vk * a[i]
+        c2 += ci * ci
+        ca += ci * a[i]
+    d2_min = c2 + rho2 - 2.0 * math.sqrt(rho2 * max(c2 - ca * ca, 0.0))
+    return d2_min > cut_second * cut_second
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -50,6 +107,7 @@ def _volume_range(
     restarts,
     q_design,
     r_cut,
+    wrist_cut,
     chain,
     params,
     params_restart,
@@ -107,7 +165,9 @@ def _volume_range(
                 for k in range(n):
                     q_pos[k] = q[k]
                 break
-        if flags & POS_ANY:
+        if flags & POS_ANY and wrist_unreachable(tp, tr, chain, wrist_cut[0], wrist_cut[1]):
+            flags |= WRIST_CUT
+        elif flags & POS_ANY:
             # 6-D reachability: design point (path watched), then the
             # position solution, then random restarts.
             for attempt in range(n_restarts + 1):
@@ -153,6 +213,7 @@ def volume_samples(
     restarts,
     q_design,
     r_cut,
+    wrist_cut,
     chain,
     params,
     params_restart,
@@ -177,6 +238,7 @@ def volume_samples(
             restarts,
             q_design,
             r_cut,
+            wrist_cut,
             chain,
             params,
             params_restart,

@@ -27,6 +27,7 @@ from ftrobot.batch import BatchEngine, task_rows_of
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.ik import IKOptions
 from ftrobot.model import Task
+from ftrobot.reach import WristReach, wrist_reach
 from ftrobot.sampling import workspace_samples
 
 #: How the fault-tolerant count can be read (see the module docstring):
@@ -46,6 +47,12 @@ READINGS = ("endpoint", "restarts", "path")
 #: which decides V_FT, keeps the engine's own options.
 RESTART_IK = IKOptions(max_step=1.0, stall_iters=6)
 
+#: Relative margin on the reach of the wrist points in the wrist test
+#: (:func:`ftrobot.volume_kernel.wrist_unreachable`): the test stays a proof of
+#: unreachability even if the ascent of :func:`ftrobot.reach.wrist_reach`
+#: fell short of the true reach by up to 1%.
+WRIST_MARGIN = 0.01
+
 
 @dataclass(frozen=True)
 class VolumeOptions:
@@ -63,6 +70,9 @@ class VolumeOptions:
         chunk: Samples per chunk (does not change the numbers).
         track_path: Watch K along the design-point IK path (for ``path``).
         restart_ik: IK options of the restart attempts (:data:`RESTART_IK`).
+        wrist_test: Skip the pose IK of samples whose wrist points are out of
+            reach (a proof that the pose is unreachable; the numbers are the
+            same with and without it, only faster).
     """
 
     samples: int = 100_000
@@ -76,6 +86,7 @@ class VolumeOptions:
     chunk: int = 16384
     track_path: bool = True
     restart_ik: IKOptions = RESTART_IK
+    wrist_test: bool = True
 
     def __post_init__(self) -> None:
         if self.samples < 1:
@@ -106,6 +117,7 @@ class VolumeOptions:
             "radius_factor": self.radius_factor,
             "track_path": self.track_path,
             "restart_ik": dataclasses.asdict(self.restart_ik),
+            "wrist_test": self.wrist_test,
         }
 
 
@@ -176,14 +188,25 @@ class SampleResults:
 _FIELDS = ("flags", "k_design", "k_any", "kmin_path", "crossed", "iterations")
 
 
+def wrist_cuts(wrist: WristReach | None) -> np.ndarray:
+    """The two distances of the wrist test, with :data:`WRIST_MARGIN` (``inf``: no test)."""
+    if wrist is None:
+        return np.array([np.inf, np.inf])
+    return np.array([wrist.last, wrist.second_last]) * (1.0 + WRIST_MARGIN)
+
+
 def classify_samples(
     engine: BatchEngine,
     r_max: float,
     options: VolumeOptions,
     start: int,
     stop: int,
+    wrist: WristReach | None = None,
 ) -> SampleResults:
-    """Run the kernel on samples ``start <= i < stop`` (same result for any split)."""
+    """Run the kernel on samples ``start <= i < stop`` (same result for any split).
+
+    ``wrist`` (from :func:`ftrobot.reach.wrist_reach`) enables the wrist test.
+    """
     c = engine.chain
     radius = options.radius_factor * r_max
     block = workspace_samples(options.seed, start, stop, radius, c.lower, c.upper, options.restarts)
@@ -200,6 +223,7 @@ def classify_samples(
         block.restarts,
         np.asarray(engine.arm.design_q, float),
         r_cut,
+        wrist_cuts(wrist),
         c.arrays,
         params,
         params_restart,
@@ -416,6 +440,7 @@ def estimate_volumes(
         "only_restarts_3d": int(np.count_nonzero(pos_any & ~pos_design)),
         "only_restarts_6d": int(np.count_nonzero(pose_any & ~pose_design)),
         "path_crossed_k0": int(np.count_nonzero(res.crossed == 1)),
+        "wrist_test_unreachable": int(np.count_nonzero(flags & vk.WRIST_CUT)),
         "ik_iterations": int(res.iterations.sum()),
     }
     return VolumeReport(measures=measures, readings=readings, counts=counts)
@@ -427,6 +452,7 @@ def run_volumes(
     options: VolumeOptions,
     done: dict[int, SampleResults] | None = None,
     on_chunk: Callable[[int, SampleResults], None] | None = None,
+    wrist: WristReach | None = None,
 ) -> SampleResults:
     """Classify all samples chunk by chunk, skipping chunks already in ``done``.
 
@@ -436,15 +462,21 @@ def run_volumes(
         options: Run options.
         done: Chunk start -> results already computed (resume).
         on_chunk: Called with ``(start, results)`` after each new chunk (saving, progress).
+        wrist: Reach of the wrist points for the wrist test (computed here when
+            ``options.wrist_test`` is set and it is not given).
     """
     parts: list[SampleResults] = []
     have = done or {}
+    if options.wrist_test and wrist is None:
+        wrist = wrist_reach(engine, seed=options.seed)
+    elif not options.wrist_test:
+        wrist = None
     for start in range(0, options.samples, options.chunk):
         stop = min(start + options.chunk, options.samples)
         if start in have and len(have[start]) == stop - start:
             parts.append(have[start])
             continue
-        chunk = classify_samples(engine, r_max, options, start, stop)
+        chunk = classify_samples(engine, r_max, options, start, stop, wrist)
         if on_chunk is not None:
             on_chunk(start, chunk)
         parts.append(chunk)

@@ -167,3 +167,59 @@ def test_restart_options_leave_the_design_point_results(robot1) -> None:  # type
     np.testing.assert_array_equal(a.flags & design, b.flags & design)
     assert a.iterations.sum() > b.iterations.sum()  # the restarts did use the options
     assert np.count_nonzero(a.flags & vk.POSE_ANY) > np.count_nonzero(b.flags & vk.POSE_ANY)
+
+
+@pytest.mark.parametrize("name", ["robot1", "robot2", "pa10"])
+def test_wrist_test_is_a_necessary_condition(name: str) -> None:
+    """Poses of random configurations pass the wrist test, with the exact wrist reach.
+
+    Pinocchio's joint origins check the geometry: joint n's origin is where the
+    tip pose puts it, and joint n - 1's lies on the circle the test uses.
+    """
+    import pinocchio as pin
+
+    from ftrobot import load_robot
+    from ftrobot.reach import wrist_reach
+
+    arm = load_robot(name)
+    engine = BatchEngine(arm)
+    w = wrist_reach(engine, samples=20_000)
+    qs = arm.random_configurations(300, np.random.default_rng(6))
+    rots, pos, _ = engine.fk_jacobian(qs)
+    c = engine.chain
+    n = c.n
+    for i in range(300):
+        pin.forwardKinematics(arm.model, arm.data, arm.clip_to_limits(qs[i]))
+        o_last = arm.data.oMi[n].translation
+        o_second = arm.data.oMi[n - 1].translation
+        q_frame = rots[i] @ c.rotations[n].T
+        np.testing.assert_allclose(o_last, pos[i] - q_frame @ c.translations[n], atol=1e-9)
+        assert np.linalg.norm(o_last) <= w.last * (1 + 1e-9)
+        assert np.linalg.norm(o_second) <= w.second_last * (1 + 1e-9)
+        # the circle of joint n - 1's origin comes no farther than the origin itself
+        assert not vk.wrist_unreachable(
+            pos[i], rots[i], c.arrays, np.inf, np.linalg.norm(o_second) * (1 + 1e-9) + 1e-12
+        )
+        # the exact reaches as cuts: a reached pose is never cut
+        assert not vk.wrist_unreachable(
+            pos[i], rots[i], c.arrays, w.last * (1 + 1e-9), w.second_last * (1 + 1e-9)
+        )
+    # and the test does cut: a pose whose wrist is beyond reach
+    far = pos[0] / np.linalg.norm(pos[0]) * (w.last + 2 * np.linalg.norm(c.translations[n]) + 1)
+    assert vk.wrist_unreachable(far, rots[0], c.arrays, w.last, w.second_last)
+
+
+@pytest.mark.parametrize("name", ["robot1", "robot2"])
+def test_wrist_test_changes_no_number(name: str) -> None:
+    from ftrobot import load_robot
+
+    engine = BatchEngine(load_robot(name))
+    r_max = {"robot1": 9.4075, "robot2": 7.9224}[name]
+    on = run_volumes(engine, r_max, VolumeOptions(samples=2500, seed=8))
+    off = run_volumes(engine, r_max, VolumeOptions(samples=2500, seed=8, wrist_test=False))
+    cut = (on.flags & vk.WRIST_CUT) != 0
+    assert np.count_nonzero(cut) > 250  # it does skip work
+    np.testing.assert_array_equal(on.flags & ~vk.WRIST_CUT, off.flags)
+    for field in ("k_design", "k_any", "kmin_path", "crossed"):
+        np.testing.assert_array_equal(getattr(on, field), getattr(off, field))
+    assert on.iterations.sum() < off.iterations.sum()
