@@ -19,7 +19,7 @@ import numpy as np
 from ftrobot.batch import BatchEngine
 from ftrobot.ik import IKOptions
 from ftrobot.model import ArmModel
-from ftrobot.reach import ReachResult, max_reach
+from ftrobot.reach import ReachResult, WristReach, max_reach, wrist_reach
 from ftrobot.run_store import RunStore, params_digest
 from ftrobot.sampling import workspace_samples
 from ftrobot.volume_kernel import POS_ANY, POSE_ANY
@@ -49,7 +49,8 @@ class Analysis:
         report: The volume estimates.
         results: Per-sample results.
         seconds: Wall time of the volume part [s].
-        reach_seconds: Wall time of the reach part [s].
+        reach_seconds: Wall time of the reach part [s] (R_max and the wrist reach).
+        wrist: Reach of the last two joint origins for the wrist test (None: no test).
     """
 
     robot: str
@@ -61,6 +62,7 @@ class Analysis:
     results: SampleResults
     seconds: float
     reach_seconds: float
+    wrist: WristReach | None = None
 
     @property
     def r_max(self) -> float:
@@ -87,6 +89,7 @@ class Analysis:
         lines.append(
             f"K at the design point: {self.k_design:.4f}; decided only by restarts: "
             f"{c['only_restarts_3d']} (3-D), {c['only_restarts_6d']} (6-D) samples; "
+            f"proven 6-D unreachable by the wrist test: {c['wrist_test_unreachable']}; "
             f"{self.seconds:.1f} s"
         )
         return "\n".join(lines)
@@ -143,6 +146,9 @@ class Analysis:
             },
             "k_design": self.k_design,
             "k_floor": self.options.k_floor,
+            "wrist_reach_m": None
+            if self.wrist is None
+            else {"last": self.wrist.last, "second_last": self.wrist.second_last},
             "thresholds": dict(zip(self.thresholds.labels, self.thresholds.values, strict=True)),
             "measures": {n: e.to_dict() for n, e in self.report.measures.items()},
             "readings": {
@@ -216,6 +222,7 @@ def analyze(
         )
     else:
         reach = max_reach(engine, reach_samples, opts.seed)
+    wrist = wrist_reach(engine, max(reach_samples // 10, 1), opts.seed) if opts.wrist_test else None
     reach_seconds = time.perf_counter() - t0
     done: dict[int, SampleResults] = {}
     if run_store is not None:
@@ -246,7 +253,7 @@ def analyze(
             progress(len(chunk))
 
     t1 = time.perf_counter()
-    results = run_volumes(engine, reach.r_max, opts, done=done, on_chunk=on_chunk)
+    results = run_volumes(engine, reach.r_max, opts, done=done, on_chunk=on_chunk, wrist=wrist)
     seconds = time.perf_counter() - t1
     k_design = arm.k(arm.design_q, opts.task)
     thresholds = Thresholds.resolve(opts, k_design)
@@ -261,4 +268,5 @@ def analyze(
         results=results,
         seconds=seconds,
         reach_seconds=reach_seconds,
+        wrist=wrist,
     )

@@ -53,6 +53,12 @@ def add_parser(sub: Any) -> None:
         action="store_true",
         help="watch K along each design-point IK path (the 'path' reading; slower)",
     )
+    p.add_argument(
+        "--no-wrist-test",
+        action="store_true",
+        help="run pose IK even where the wrist test proves a pose unreachable (same numbers, "
+        "slower; for checking)",
+    )
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
@@ -100,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         task=args.task,
         chunk=args.chunk,
         track_path=args.track_path,
+        wrist_test=not args.no_wrist_test,
     )
     ik = IKOptions()
     store = args.store or default_store(arm, run_params(arm, options, ik, args.reach_samples))
