@@ -1,7 +1,8 @@
 """Benchmarks of the global analysis, run side by side in one process.
 
 (a) the full analysis of Robot 1 (R_max from 1,000,000 joint vectors, then all four
-    volumes from --samples workspace samples, 10 restarts), wall time;
+    volumes from --samples workspace samples, 10 restarts), wall time, as
+    ``ftrobot analyze robot1`` runs it and with the path reading (--track-path) too;
 (b) IK on the same reachable pose targets (FK of random joint vectors, started from the
     design point): the batched engine, a straightforward per-sample Pinocchio DLS loop
     in Python (ftrobot.ik.solve_ik) and Robotics Toolbox for Python's C++ ``ik_LM``
@@ -177,14 +178,17 @@ def main() -> None:
         numba.set_num_threads(os.cpu_count() or 1)
         arm = load_robot("robot1")
         analyze(arm, VolumeOptions(samples=2000), reach_samples=2000)  # compile
-        t = time.perf_counter()
-        res = analyze(arm, VolumeOptions(samples=args.samples))
-        wall = time.perf_counter() - t
-        print(
-            f"\n(a) full analysis of robot1, {args.samples:,} samples, restarts 10, "
-            f"{os.cpu_count()} threads: {wall:.1f} s wall (reach {res.reach_seconds:.1f} s, "
-            f"volumes {res.seconds:.1f} s)"
-        )
+        # As `ftrobot analyze robot1 --samples N` runs it, then with the path reading too.
+        for track, label in ((False, "as the CLI runs it"), (True, "with --track-path")):
+            t = time.perf_counter()
+            res = analyze(arm, VolumeOptions(samples=args.samples, track_path=track))
+            wall = time.perf_counter() - t
+            print(
+                f"\n(a) full analysis of robot1 {label}, {args.samples:,} samples, restarts "
+                f"{res.options.restarts}, {os.cpu_count()} threads: {wall:.1f} s wall "
+                f"(R_max and wrist reach {res.reach_seconds:.1f} s, volumes {res.seconds:.1f} s, "
+                f"{res.report.counts['ik_iterations']:,} IK steps)"
+            )
         print(res.table())
     print(f"\n(b) IK on {args.targets} reachable pose targets of robot1 from the design point")
     print(f"{'method':<62} {'us/solve':>9} {'success':>8} {'verified':>9}")
