@@ -77,6 +77,7 @@ class TrackBuffers(NamedTuple):
     work: np.ndarray
     signs: np.ndarray
     signs0: np.ndarray
+    k0: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -91,7 +92,20 @@ def new_track_buffers(n):
         np.empty((6, 6)),
         np.empty(n, np.int64),
         np.empty(n, np.int64),
+        np.empty(1),
     )
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def track_start(q, chain, k_row0, k_rows, buffers, kb):
+    """K and the post-failure determinant signs at ``q`` into ``kb`` (for ``track`` = 2).
+
+    Many solves from the same start (the design point) then share them.
+    """
+    fk_jac(q, chain.rot, chain.trans, chain.axes, chain.kinds, buffers.r, buffers.p, buffers.jac)
+    kb.k0[0], _w = k_measure(buffers.jac, k_row0, k_rows, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+    if k_rows == chain.axes.shape[0] - 1:
+        _minor_signs_rows(buffers.jac, k_row0, k_rows, kb.work, kb.signs0)
 
 
 # IK status codes
@@ -563,7 +577,9 @@ def ik_solve(
     k_row0 + k_rows - 1``) at the start and after every accepted step, and,
     for a square post-failure Jacobian (``k_rows = n - 1``), the signs of the
     ``n`` post-failure determinants, which flip exactly where some
-    ``^f sigma_m`` passes through zero. Once one has flipped, K vanished on
+    ``^f sigma_m`` passes through zero. With ``track`` = 2 the start's K and
+    signs are taken from ``kb`` (:func:`track_start`, for a start ``q`` already
+    within the limits). Once a determinant has flipped, K vanished on
     the straight joint-space segment just taken, so the least K along the
     path is 0 and K is no longer evaluated. ``kb`` is a :class:`TrackBuffers`.
 
@@ -591,7 +607,11 @@ def ik_solve(
     kmin = np.nan
     crossed = -1
     square = track and k_rows == n - 1
-    if track:
+    if track == 2:  # the start's K and signs are in kb already (track_start)
+        kmin = kb.k0[0]
+        if square:
+            crossed = 0
+    elif track:
         kmin, _w = k_measure(jac, k_row0, k_rows, kb.a, kb.w, kb.u, kb.bt, kb.sig)
         if square:
             _minor_signs_rows(jac, k_row0, k_rows, kb.work, kb.signs0)

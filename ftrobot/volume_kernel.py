@@ -36,6 +36,8 @@ from ftrobot.kernels import (
     k_measure,
     new_ik_buffers,
     new_track_buffers,
+    project_limits,
+    track_start,
 )
 
 INSIDE = 1
@@ -127,6 +129,11 @@ def _volume_range(
     q = np.empty(n)
     q_pos = np.empty(n)
     kb = new_track_buffers(n)
+    if track:
+        for k in range(n):
+            q[k] = q_design[k]
+        project_limits(q, chain.lower, chain.upper, chain.wraps)
+        track_start(q, chain, k_row0, k_rows, buffers, kb)
     for s in range(lo, hi):
         out_k_design[s] = np.nan
         out_k_any[s] = np.nan
@@ -186,7 +193,7 @@ def _volume_range(
                     chain,
                     params if attempt == 0 else params_restart,
                     buffers,
-                    track if attempt == 0 else 0,
+                    2 if (track and attempt == 0) else 0,
                     k_row0,
                     k_rows,
                     kb,

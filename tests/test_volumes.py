@@ -169,7 +169,7 @@ def test_restart_options_leave_the_design_point_results(robot1) -> None:  # type
     assert np.count_nonzero(a.flags & vk.POSE_ANY) > np.count_nonzero(b.flags & vk.POSE_ANY)
 
 
-@pytest.mark.parametrize("name", ["robot1", "robot2", "pa10"])
+@pytest.mark.parametrize("name", ["robot1", "robot2", "pa10", "panda", "xarm7"])
 def test_wrist_test_is_a_necessary_condition(name: str) -> None:
     """Poses of random configurations pass the wrist test, with the exact wrist reach.
 
@@ -209,16 +209,17 @@ def test_wrist_test_is_a_necessary_condition(name: str) -> None:
     assert vk.wrist_unreachable(far, rots[0], c.arrays, w.last, w.second_last)
 
 
-@pytest.mark.parametrize("name", ["robot1", "robot2"])
+@pytest.mark.parametrize("name", ["robot1", "robot2", "panda"])
 def test_wrist_test_changes_no_number(name: str) -> None:
+    """Same flags with and without the test, also with joint limits (panda)."""
     from ftrobot import load_robot
 
     engine = BatchEngine(load_robot(name))
-    r_max = {"robot1": 9.4075, "robot2": 7.9224}[name]
+    r_max = {"robot1": 9.4075, "robot2": 7.9224, "panda": 1.2799}[name]
     on = run_volumes(engine, r_max, VolumeOptions(samples=2500, seed=8))
     off = run_volumes(engine, r_max, VolumeOptions(samples=2500, seed=8, wrist_test=False))
     cut = (on.flags & vk.WRIST_CUT) != 0
-    assert np.count_nonzero(cut) > 250  # it does skip work
+    assert np.count_nonzero(cut) > 50  # it does skip work
     np.testing.assert_array_equal(on.flags & ~vk.WRIST_CUT, off.flags)
     for field in ("k_design", "k_any", "kmin_path", "crossed"):
         np.testing.assert_array_equal(getattr(on, field), getattr(off, field))
