@@ -222,7 +222,10 @@ def analyze(
         )
     else:
         reach = max_reach(engine, reach_samples, opts.seed)
-    wrist = wrist_reach(engine, max(reach_samples // 10, 1), opts.seed) if opts.wrist_test else None
+    # The wrist reach from a tenth of the reach samples (at least 20,000): its
+    # ascents, not its samples, decide it, as for R_max.
+    wrist_samples = max(reach_samples // 10, min(reach_samples, 20_000))
+    wrist = wrist_reach(engine, wrist_samples, opts.seed) if opts.wrist_test else None
     reach_seconds = time.perf_counter() - t0
     done: dict[int, SampleResults] = {}
     if run_store is not None:
