@@ -146,11 +146,12 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def sincos(x):
-    """``(cos x, sin x)`` for joint angles (|x| below about 1e6), within 2 ulp of libm.
+    """``(cos x, sin x)`` for joint angles (|x| below about 1e6), to 5e-16 of libm.
 
-    One range reduction by pi/2 and two short polynomials: about four times
-    cheaper than separate ``math.cos`` and ``math.sin``, and it keeps FK free
-    of library calls. Checked against numpy in ``tests/test_batch.py``.
+    One range reduction by pi/2, two short polynomials and a branch-free choice
+    of quadrant: about twice as fast as separate ``math.cos`` and ``math.sin``
+    (seven pairs: 0.12 against 0.24 us here). Checked against numpy in
+    ``tests/test_batch.py``.
     """
     j = math.floor(x * 0.63661977236758134308 + 0.5)
     r = (x - j * _PIO2_HI) - j * _PIO2_LO
