@@ -66,19 +66,21 @@ def wrist_unreachable(tp, tr, chain, cut_last, cut_second):
     n = axes.shape[0]
     rt, tt = rot[n], trans[n]
     k = axes[n - 1]
-    # O_n = p - Q t_tip and the last axis a = Q k, with Q = R rot_tip^T
-    o = np.zeros(3)
-    a = np.zeros(3)
-    for i in range(3):
-        oi = tp[i]
-        ai = 0.0
-        for j in range(3):
-            qij = tr[i, 0] * rt[j, 0] + tr[i, 1] * rt[j, 1] + tr[i, 2] * rt[j, 2]
-            oi -= qij * tt[j]
-            ai += qij * k[j]
-        o[i] = oi
-        a[i] = ai
-    if o[0] * o[0] + o[1] * o[1] + o[2] * o[2] > cut_last * cut_last:
+    # O_n = p - Q t_tip and the last axis a = Q k, with Q = R rot_tip^T (scalars:
+    # this runs once per sample)
+    o0, o1, o2 = tp[0], tp[1], tp[2]
+    a0 = a1 = a2 = 0.0
+    for j in range(3):
+        q0j = tr[0, 0] * rt[j, 0] + tr[0, 1] * rt[j, 1] + tr[0, 2] * rt[j, 2]
+        q1j = tr[1, 0] * rt[j, 0] + tr[1, 1] * rt[j, 1] + tr[1, 2] * rt[j, 2]
+        q2j = tr[2, 0] * rt[j, 0] + tr[2, 1] * rt[j, 1] + tr[2, 2] * rt[j, 2]
+        o0 -= q0j * tt[j]
+        o1 -= q1j * tt[j]
+        o2 -= q2j * tt[j]
+        a0 += q0j * k[j]
+        a1 += q1j * k[j]
+        a2 += q2j * k[j]
+    if o0 * o0 + o1 * o1 + o2 * o2 > cut_last * cut_last:
         return True
     if not math.isfinite(cut_second) or n < 3:
         return False
@@ -90,13 +92,10 @@ def wrist_unreachable(tp, tr, chain, cut_last, cut_second):
     vk = v0 * k[0] + v1 * k[1] + v2 * k[2]
     rho2 = max(v0 * v0 + v1 * v1 + v2 * v2 - vk * vk, 0.0)
     # a circle of radius rho about the axis a through C = O_n - vk a
-    c2 = 0.0
-    ca = 0.0
-    for i in range(3):
-        ci = o[i] - vk * a[i]
-        c2 += ci * ci
-        ca += ci * a[i]
-    d2_min = c2 + rho2 - 2.0 * math.sqrt(rho2 * max(c2 - ca * ca, 0.0))
+    cx, cy, cz = o0 - vk * a0, o1 - vk * a1, o2 - vk * a2
+    c_sq = cx * cx + cy * cy + cz * cz
+    ca = cx * a0 + cy * a1 + cz * a2
+    d2_min = c_sq + rho2 - 2.0 * math.sqrt(rho2 * max(c_sq - ca * ca, 0.0))
     return d2_min > cut_second * cut_second
 
 

@@ -271,10 +271,15 @@ class VolumeEstimate:
         return self.fraction * self.v_max
 
     @property
+    def fraction_stderr(self) -> float:
+        """Binomial standard error of :attr:`fraction`."""
+        p = self.fraction
+        return math.sqrt(p * (1 - p) / self.samples)
+
+    @property
     def stderr(self) -> float:
         """Binomial standard error of :attr:`value`."""
-        p = self.fraction
-        return math.sqrt(p * (1 - p) / self.samples) * self.v_max
+        return self.fraction_stderr * self.v_max
 
     @property
     def percent(self) -> float:
@@ -284,8 +289,7 @@ class VolumeEstimate:
     @property
     def percent_stderr(self) -> float:
         """Standard error of :attr:`percent`."""
-        p = self.fraction
-        return math.sqrt(p * (1 - p) / self.samples) * self.percent_scale
+        return self.fraction_stderr * self.percent_scale
 
     def interval(self, confidence: float = 0.95) -> tuple[float, float]:
         """Exact (Clopper-Pearson) interval of the fraction ``N_x / N``."""
