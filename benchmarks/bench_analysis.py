@@ -5,7 +5,7 @@
     ``ftrobot analyze robot1`` runs it and with the path reading (--track-path) too;
 (b) IK on the same reachable pose targets (FK of random joint vectors, started from the
     design point): the batched engine, a straightforward per-sample Pinocchio DLS loop
-    in Python (ftrobot.ik.solve_ik) and Robotics Toolbox for Python's C++ ``ik_LM``
+    in Python (ftrobot.arm.ik.solve_ik) and Robotics Toolbox for Python's C++ ``ik_LM``
     (``robot.ets()`` built once), in microseconds per solve and success rate, every
     success verified with Pinocchio FK;
 (c) FK + Jacobian evaluations per second: the batched kernel against Pinocchio.
@@ -26,10 +26,10 @@ import numpy as np
 import pinocchio as pin
 
 from ftrobot import load_robot
-from ftrobot.analysis import analyze
-from ftrobot.batch import BatchEngine
-from ftrobot.ik import solve_ik
-from ftrobot.volumes import VolumeOptions
+from ftrobot.arm.ik import solve_ik
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.analysis import analyze
+from ftrobot.workspace.volumes import VolumeOptions
 
 POS_TOL = 1e-4  # [m] common check of every method's successes
 ROT_TOL = 1e-4  # [rad]
@@ -99,7 +99,7 @@ def bench_ik(targets: int, seed: int) -> list[tuple[str, float, float, float]]:
     dt = time.perf_counter() - t
     rows.append(
         (
-            f"Pinocchio DLS loop in Python (ftrobot.ik), <={RESTARTS} restarts",
+            f"Pinocchio DLS loop in Python (ftrobot.arm.ik), <={RESTARTS} restarts",
             dt / count * 1e6,
             float(np.mean([s.success for s in sols])),
             float(np.mean([verified(arm, s.q, poses[i]) for i, s in enumerate(sols)])),

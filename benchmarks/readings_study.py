@@ -4,7 +4,7 @@
 
 For each number of restarts R it prints V_r, V_6d, V_FT(K>0.2), V_FT(K>0) in percent
 of the R_max sphere under every reading (endpoint / restarts / path, see
-ftrobot.volumes.READINGS), with binomial standard errors. The samples and the design
+ftrobot.workspace.volumes.READINGS), with binomial standard errors. The samples and the design
 point are the same for every R, so differences are the IK's, not the sampling's.
 """
 
@@ -14,10 +14,10 @@ import argparse
 import time
 
 from ftrobot import load_robot
-from ftrobot.batch import BatchEngine
-from ftrobot.model import ArmModel
-from ftrobot.reach import max_reach
-from ftrobot.volumes import Thresholds, VolumeOptions, estimate_volumes, run_volumes
+from ftrobot.arm.model import ArmModel
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.reach import max_reach
+from ftrobot.workspace.volumes import Thresholds, VolumeOptions, estimate_volumes, run_volumes
 
 
 def main() -> None:
@@ -62,7 +62,7 @@ def main() -> None:
 
 def ik_variants(arm: ArmModel, r_max: float, samples: int) -> None:
     """The endpoint reading (no restarts) under other, equally valid, IK settings."""
-    from ftrobot.ik import IKOptions
+    from ftrobot.arm.ik import IKOptions
 
     print("\nEndpoint reading (no restarts) under other IK settings, same samples:")
     variants = {

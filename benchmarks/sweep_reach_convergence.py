@@ -1,7 +1,7 @@
 """R_max convergence against reach samples and ascent starts, for choosing sweep defaults.
 
 For a few designs (Robot 1, Robot 2 and random column orders of Eq. (6)) it
-runs :func:`ftrobot.reach.max_reach` with each design's sweep seed at several
+runs :func:`ftrobot.workspace.reach.max_reach` with each design's sweep seed at several
 sample counts and ascent starts, and compares with a reference: the best of
 1,000,000 samples with 32 ascents under two seeds. It prints, per setting,
 how many designs reached the reference (within 1e-6 m), the worst shortfall
@@ -29,10 +29,10 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ftrobot import PAPER_JACOBIAN, all_orders, dh_to_urdf, load_arm, synthesize  # noqa: E402
-from ftrobot.batch import BatchEngine  # noqa: E402
-from ftrobot.jacobian import ROBOT1_ORDER, ROBOT2_ORDER  # noqa: E402
-from ftrobot.reach import max_reach  # noqa: E402
-from ftrobot.sweep import design_seed  # noqa: E402
+from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER  # noqa: E402
+from ftrobot.kinematics.engine import BatchEngine  # noqa: E402
+from ftrobot.sweep.run import design_seed  # noqa: E402
+from ftrobot.workspace.reach import max_reach  # noqa: E402
 
 SAMPLES = (250, 500, 1000, 2000, 5000, 20000, 100000)
 STARTS = (1, 2, 4, 8)

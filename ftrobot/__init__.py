@@ -1,17 +1,20 @@
 """ftrobot: design redundant arms that survive a locked joint, and measure them.
 
 Built on Pinocchio. The pipeline reads like the package: Jacobian
-(:mod:`~ftrobot.jacobian`) -> local measures (:mod:`~ftrobot.fault_tolerance`)
--> synthesis (:mod:`~ftrobot.synthesis`) -> DH table (:mod:`~ftrobot.dh`)
--> URDF (:mod:`~ftrobot.urdf_export`) -> Pinocchio model (:mod:`~ftrobot.model`).
+(:mod:`~ftrobot.jacobian.matrix`) -> local measures (:mod:`~ftrobot.jacobian.fault_tolerance`)
+-> synthesis (:mod:`~ftrobot.design.synthesis`) -> DH table (:mod:`~ftrobot.design.dh`)
+-> URDF (:mod:`~ftrobot.design.urdf_export`) -> Pinocchio model (:mod:`~ftrobot.arm.model`).
 """
 
 from __future__ import annotations
 
-from ftrobot.analysis import Analysis, analyze
-from ftrobot.batch import BatchEngine, BatchIKResult
-from ftrobot.compare import Comparison, compare
-from ftrobot.dh import DHRow, DHTable, dh_forward_kinematics, dh_jacobian
+from ftrobot.arm.ik import IKOptions, IKResult, solve_ik
+from ftrobot.arm.model import ArmModel, load_arm
+from ftrobot.arm.pa10 import load_pa10, pa10_dh
+from ftrobot.arm.robots import bundled_names, load_robot
+from ftrobot.design.dh import DHRow, DHTable, dh_forward_kinematics, dh_jacobian
+from ftrobot.design.synthesis import Synthesis, joint_axes, synthesize
+from ftrobot.design.urdf_export import dh_to_urdf, write_urdf
 from ftrobot.exceptions import (
     FileFormatError,
     FrameNotFoundError,
@@ -27,7 +30,7 @@ from ftrobot.exceptions import (
     URDFError,
     ViewerError,
 )
-from ftrobot.fault_tolerance import (
+from ftrobot.jacobian.fault_tolerance import (
     FaultTolerance,
     fault_tolerance,
     fault_tolerance_measure,
@@ -35,9 +38,8 @@ from ftrobot.fault_tolerance import (
     optimal_k,
     post_failure_sigmas,
 )
-from ftrobot.ik import IKOptions, IKResult, solve_ik
-from ftrobot.io_jacobian import load_jacobian
-from ftrobot.jacobian import (
+from ftrobot.jacobian.files import load_jacobian
+from ftrobot.jacobian.matrix import (
     PAPER_JACOBIAN,
     ROBOT1_ORDER,
     ROBOT2_ORDER,
@@ -48,22 +50,20 @@ from ftrobot.jacobian import (
     parse_order,
     permute_columns,
 )
-from ftrobot.model import ArmModel, load_arm
-from ftrobot.pa10 import load_pa10, pa10_dh
-from ftrobot.reach import ReachResult, max_reach
-from ftrobot.realizability import (
+from ftrobot.jacobian.realizability import (
     Realizability,
     check_realizable,
     project_realizable,
     realizability,
 )
-from ftrobot.robots import bundled_names, load_robot
-from ftrobot.sweep import SweepParams, run_sweep
-from ftrobot.synthesis import Synthesis, joint_axes, synthesize
-from ftrobot.tool_offset import ToolOffsetStudy, tool_offset_study
-from ftrobot.urdf_export import dh_to_urdf, write_urdf
+from ftrobot.kinematics.engine import BatchEngine, BatchIKResult
+from ftrobot.studies.compare import Comparison, compare
+from ftrobot.studies.tool_offset import ToolOffsetStudy, tool_offset_study
+from ftrobot.sweep.run import SweepParams, run_sweep
 from ftrobot.viewer import ArmViewer
-from ftrobot.volumes import VolumeEstimate, VolumeOptions
+from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.reach import ReachResult, max_reach
+from ftrobot.workspace.volumes import VolumeEstimate, VolumeOptions
 
 __version__ = "0.1.0"
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ftrobot.robots import regenerate_bundled_urdfs
+from ftrobot.arm.robots import regenerate_bundled_urdfs
 
 
 def main() -> None:
     """Write ``urdf/robot1.urdf`` and ``urdf/robot2.urdf`` (and any other generated arm)."""
-    for written in regenerate_bundled_urdfs(Path(__file__).resolve().parent.parent / "urdf"):
+    for written in regenerate_bundled_urdfs(Path(__file__).resolve().parents[1] / "urdf"):
         print(written)
 
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import strategies as st
 
 from ftrobot import load_robot
-from ftrobot.model import ArmModel
+from ftrobot.arm.model import ArmModel
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -35,7 +35,11 @@ def test_mkdocs_build_strict(tmp_path: Path) -> None:
     for page in ("concepts", "tutorial", "cli", "api", "reproduction", "benchmarks"):
         assert (site / page / "index.html").is_file(), page
     api = (site / "api" / "index.html").read_text(encoding="utf-8")
-    for module in ("ftrobot.fault_tolerance", "ftrobot.synthesis", "ftrobot.volumes"):
+    for module in (
+        "ftrobot.jacobian.fault_tolerance",
+        "ftrobot.design.synthesis",
+        "ftrobot.workspace.volumes",
+    ):
         assert f'id="{module}"' in api, module
     concepts = (site / "concepts" / "index.html").read_text(encoding="utf-8")
     assert concepts.count('class="arithmatex"') >= 13  # Eq. (1)-(13)

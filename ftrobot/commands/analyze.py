@@ -80,11 +80,11 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.analysis import analyze, default_store, run_params
+    from ftrobot.arm.ik import IKOptions
+    from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import InvalidOptionError
-    from ftrobot.ik import IKOptions
-    from ftrobot.robots import load_robot
-    from ftrobot.volumes import VolumeOptions
+    from ftrobot.workspace.analysis import analyze, default_store, run_params
+    from ftrobot.workspace.volumes import VolumeOptions
 
     from .common import progress_bar, set_workers, write_json
 
@@ -131,8 +131,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from pathlib import Path
 
-        from ftrobot.convergence import convergence, convergence_csv, plot_convergence
-        from ftrobot.store_io import atomic_write_text
+        from ftrobot.files import atomic_write_text
+        from ftrobot.workspace.convergence import convergence, convergence_csv, plot_convergence
 
         points = convergence(result.results, result.r_max, options, result.thresholds)
         folder = Path(args.plot)

@@ -81,7 +81,7 @@ def tool_offsets(text: str, option: str = "--offsets") -> tuple[float, ...]:
 
 def write_json(path: str | Path, data: Any) -> None:
     """Write JSON atomically, or to stdout when ``path`` is ``-``."""
-    from ftrobot.store_io import atomic_write_json
+    from ftrobot.files import atomic_write_json
 
     if str(path) == "-":
         json.dump(data, sys.stdout, indent=2)

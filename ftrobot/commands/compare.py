@@ -62,9 +62,14 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from ftrobot.compare import check_arm, compare, format_tool_offset_trend, plot_comparison
-    from ftrobot.robots import load_robot
-    from ftrobot.volumes import VolumeOptions
+    from ftrobot.arm.robots import load_robot
+    from ftrobot.studies.compare import (
+        check_arm,
+        compare,
+        format_tool_offset_trend,
+        plot_comparison,
+    )
+    from ftrobot.workspace.volumes import VolumeOptions
 
     from .common import progress_bar, write_json
 
@@ -109,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     data = result.to_json()
     study = None
     if any(arm.name == "pa10" for arm in arms):
-        from ftrobot.tool_offset import tool_offset_study
+        from ftrobot.studies.tool_offset import tool_offset_study
 
         study = tool_offset_study(
             offsets, samples=args.tool_offset_samples, seed=args.seed, starts=3, maxiter=400
@@ -128,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         if study is not None:
             from pathlib import Path
 
-            from ftrobot.tool_offset import plot_tool_offset
+            from ftrobot.studies.tool_offset import plot_tool_offset
 
             paths.append(plot_tool_offset(study, Path(args.plot) / "compare_tool_offset.png"))
         print("wrote " + ", ".join(str(p) for p in paths), file=out)

@@ -34,7 +34,7 @@ def add_parser(sub: Any) -> None:
 
 def design_json(syn: Any) -> dict[str, Any]:
     """The stable JSON form of a design (documented in docs/cli.md)."""
-    from ftrobot.fault_tolerance import fault_tolerance
+    from ftrobot.jacobian.fault_tolerance import fault_tolerance
 
     built = fault_tolerance(syn.jacobian)
     requested = fault_tolerance(syn.jacobian_requested)
@@ -51,10 +51,10 @@ def design_json(syn: Any) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.fault_tolerance import fault_tolerance
-    from ftrobot.io_jacobian import load_jacobian
-    from ftrobot.synthesis import synthesize
-    from ftrobot.urdf_export import write_urdf
+    from ftrobot.design.synthesis import synthesize
+    from ftrobot.design.urdf_export import write_urdf
+    from ftrobot.jacobian.fault_tolerance import fault_tolerance
+    from ftrobot.jacobian.files import load_jacobian
 
     from .common import write_json
 
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         path = write_urdf(syn.dh, args.urdf, name=args.name)
         print(f"wrote {path}")
     if args.dh_csv:
-        from ftrobot.store_io import atomic_write_text
+        from ftrobot.files import atomic_write_text
 
         atomic_write_text(args.dh_csv, syn.dh.to_csv())
         print(f"wrote {args.dh_csv}")

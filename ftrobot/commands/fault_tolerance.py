@@ -19,9 +19,9 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.fault_tolerance import fault_tolerance, is_optimally_fault_tolerant
-    from ftrobot.io_jacobian import load_jacobian
-    from ftrobot.realizability import realizability
+    from ftrobot.jacobian.fault_tolerance import fault_tolerance, is_optimally_fault_tolerant
+    from ftrobot.jacobian.files import load_jacobian
+    from ftrobot.jacobian.realizability import realizability
 
     from .common import write_json
 

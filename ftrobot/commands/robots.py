@@ -12,7 +12,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.robots import BUNDLED
+    from ftrobot.arm.robots import BUNDLED
 
     for robot in BUNDLED.values():
         print(f"{robot.name:<8} tip {robot.tip:<16} {robot.description}")

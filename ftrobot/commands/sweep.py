@@ -9,7 +9,7 @@ from .common import add_k_min_option, positive_int
 
 
 def add_parser(sub: Any) -> None:
-    from ftrobot.sweep import DEFAULT_ASCENT_STARTS, DEFAULT_BATCH, DEFAULT_REACH_SAMPLES
+    from ftrobot.sweep.run import DEFAULT_ASCENT_STARTS, DEFAULT_BATCH, DEFAULT_REACH_SAMPLES
 
     p = sub.add_parser(
         "sweep",
@@ -79,7 +79,7 @@ def add_parser(sub: Any) -> None:
 
 def _params(args: argparse.Namespace, jacobian: Any) -> Any:
     from ftrobot.exceptions import InvalidOptionError
-    from ftrobot.sweep import SweepParams, jacobian_digest
+    from ftrobot.sweep.run import SweepParams, jacobian_digest
 
     full = args.measures == "full"
     k_min = tuple(args.k_min) if args.k_min is not None else (0.2, 0.0)
@@ -100,7 +100,7 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.sweep_store import SweepStore
+    from ftrobot.sweep.store import SweepStore
 
     if args.report is not None:
         with SweepStore.read(args.report) as store:
@@ -109,12 +109,12 @@ def run(args: argparse.Namespace) -> int:
 
     import time
 
+    from ftrobot.design.synthesis import synthesize
     from ftrobot.exceptions import SchedulerError
-    from ftrobot.io_jacobian import load_jacobian
-    from ftrobot.jacobian import format_order
-    from ftrobot.sweep import parse_orders, run_sweep
-    from ftrobot.sweep_cluster import sweep_client
-    from ftrobot.synthesis import synthesize
+    from ftrobot.jacobian.files import load_jacobian
+    from ftrobot.jacobian.matrix import format_order
+    from ftrobot.sweep.cluster import sweep_client
+    from ftrobot.sweep.run import parse_orders, run_sweep
 
     from .common import progress_bar
 
@@ -157,8 +157,8 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
     import sys
     from pathlib import Path
 
-    from ftrobot.store_io import atomic_write_text
-    from ftrobot.sweep_report import plot_fig3, ranking_csv, summary
+    from ftrobot.files import atomic_write_text
+    from ftrobot.sweep.report import plot_fig3, ranking_csv, summary
 
     from .common import write_json
 

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from ftrobot.tool_offset import DEFAULT_OFFSETS, plot_tool_offset, tool_offset_study
+    from ftrobot.studies.tool_offset import DEFAULT_OFFSETS, plot_tool_offset, tool_offset_study
 
     from .common import write_json
 
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         path = plot_tool_offset(study, Path(args.plot) / "tool_offset.png")
         print(f"wrote {path}")
     if args.csv:
-        from ftrobot.store_io import atomic_write_text
+        from ftrobot.files import atomic_write_text
 
         atomic_write_text(args.csv, study.to_csv())
         print(f"wrote {args.csv}")

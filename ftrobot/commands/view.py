@@ -73,15 +73,15 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import ViewerError
-    from ftrobot.robots import load_robot
-    from ftrobot.viewer import ArmViewer, check_joint, load_workspace
+    from ftrobot.viewer import ArmViewer, load_workspace
 
     arm = load_robot(args.robot)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
-        check_joint(arm, args.lock)
+        arm.check_joint(args.lock)
     workspace = None
     if args.workspace:
         workspace = load_workspace(args.workspace)

@@ -1,11 +1,11 @@
-"""A meshcat viewer for an :class:`~ftrobot.model.ArmModel`: pose, locked joint, workspace.
+"""A meshcat viewer for an :class:`~ftrobot.arm.ArmModel`: pose, locked joint, workspace.
 
 :class:`ArmViewer` starts meshcat-python's own server (its bundled viewer, no
 internet needed) in a subprocess and drives it through Pinocchio's
 ``MeshcatVisualizer``. It shows the arm with a tool-frame triad, marks a
 locked joint in red with its post-failure minimum singular value, animates
-the self-motion the remaining joints still have, and draws a workspace
-result as a point cloud coloured by K.
+the self-motion the remaining joints still have (:mod:`ftrobot.arm.self_motion`),
+and draws a workspace result as a point cloud coloured by K.
 
 meshcat cannot draw 2-D overlays on the live page, so the colour bar and the
 locked-joint label are PNG textures (made with matplotlib) on planes in the
@@ -17,7 +17,6 @@ The package's modules, in the order they build on each other:
 
 * :mod:`~ftrobot.viewer.server`: the meshcat server subprocess and port choice;
 * :mod:`~ftrobot.viewer.browser`: headless-Chromium screenshots;
-* :mod:`~ftrobot.viewer.locked_joint`: the self-motion a locked joint leaves (no meshcat);
 * :mod:`~ftrobot.viewer.workspace`: workspace result files and their colours;
 * :mod:`~ftrobot.viewer.scene`: visual geometry, placements, triad, camera framing;
 * :mod:`~ftrobot.viewer.billboards`: colour bar and label images facing the camera;
@@ -26,16 +25,9 @@ The package's modules, in the order they build on each other:
 meshcat, selenium and matplotlib are imported only when they are used.
 """
 
-from ftrobot.viewer.arm_viewer import ArmViewer
+from ftrobot.viewer.arm_viewer import ArmViewer, LockResult
 from ftrobot.viewer.billboards import colorbar_png, text_png
 from ftrobot.viewer.browser import find_chromium, screenshot_url
-from ftrobot.viewer.locked_joint import (
-    LockResult,
-    SelfMotion,
-    check_joint,
-    post_failure_null_space,
-    self_motion,
-)
 from ftrobot.viewer.scene import BACKGROUND, CAMERA_FOV_DEG, LOCKED_RGBA
 from ftrobot.viewer.server import DEFAULT_PORT
 from ftrobot.viewer.workspace import WorkspacePoints, load_workspace
@@ -47,14 +39,10 @@ __all__ = [
     "LOCKED_RGBA",
     "ArmViewer",
     "LockResult",
-    "SelfMotion",
     "WorkspacePoints",
-    "check_joint",
     "colorbar_png",
     "find_chromium",
     "load_workspace",
-    "post_failure_null_space",
     "screenshot_url",
-    "self_motion",
     "text_png",
 ]

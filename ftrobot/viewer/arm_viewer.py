@@ -11,6 +11,7 @@ import tempfile
 import warnings
 import webbrowser
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,12 +19,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ftrobot.arm.model import ArmModel, Task
+from ftrobot.arm.self_motion import SelfMotion, self_motion
 from ftrobot.exceptions import ViewerError
-from ftrobot.jacobian import FloatArray
-from ftrobot.model import ArmModel, Task
+from ftrobot.jacobian.matrix import FloatArray
 from ftrobot.viewer.billboards import Billboard, colorbar_png, draw_billboard, text_png
 from ftrobot.viewer.browser import screenshot_url
-from ftrobot.viewer.locked_joint import LockResult, SelfMotion, check_joint, self_motion
 from ftrobot.viewer.scene import (
     BACKGROUND,
     LOCKED_RGBA,
@@ -52,6 +53,25 @@ from ftrobot.viewer.workspace import (
     load_workspace,
     point_colors,
 )
+
+
+@dataclass(frozen=True)
+class LockResult:
+    """Result of :meth:`ArmViewer.lock`.
+
+    Attributes:
+        joint: The locked joint (1-based).
+        sigma_after_failure: Minimum singular value of the post-failure Jacobian (Eq. (2)).
+        k: K of Eq. (3) at the same configuration (the worst joint's value).
+        worst_joint: The critical joint at that configuration.
+        self_motion: The self-motion left to the other joints in the requested task.
+    """
+
+    joint: int
+    sigma_after_failure: float
+    k: float
+    worst_joint: int
+    self_motion: SelfMotion
 
 
 class ArmViewer:
@@ -234,7 +254,7 @@ class ArmViewer:
         Raises:
             InvalidOptionError: ``joint`` not in ``1..n`` (the message names the range).
         """
-        joint = check_joint(self.arm, joint)
+        joint = self.arm.check_joint(joint)
         self.unlock()
         ft = self.arm.fault_tolerance(self.q, task)
         sigma = float(ft.sigma_after_failure[joint - 1])

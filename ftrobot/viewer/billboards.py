@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ftrobot.jacobian import FloatArray
+from ftrobot.jacobian.matrix import FloatArray
 from ftrobot.viewer.scene import homogeneous, meshcat_geometry
 
 

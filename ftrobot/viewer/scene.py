@@ -14,9 +14,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import ViewerError
-from ftrobot.jacobian import FloatArray
-from ftrobot.model import ArmModel
+from ftrobot.jacobian.matrix import FloatArray
 
 #: Vertical field of view of meshcat's default camera [deg].
 CAMERA_FOV_DEG = 75.0

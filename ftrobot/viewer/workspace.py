@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ftrobot.exceptions import FileFormatError, InvalidOptionError
-from ftrobot.jacobian import FloatArray
+from ftrobot.jacobian.matrix import FloatArray
 
 #: RGB of points not reachable with the full 6-D pose (grey).
 UNREACHABLE_GREY = 0.55

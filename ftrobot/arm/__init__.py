@@ -1,0 +1,36 @@
+"""The arm on Pinocchio: loading a URDF, the bundled robots, IK and self-motion.
+
+Modules, in the order they build on each other:
+
+* :mod:`~ftrobot.arm.model`: :class:`ArmModel` (a Pinocchio model reduced to
+  the chain to a tip frame), FK, the tool-point Jacobian and K(q);
+* :mod:`~ftrobot.arm.ik`: the reference damped-least-squares IK on Pinocchio
+  and :class:`IKOptions`, shared with the compiled engine;
+* :mod:`~ftrobot.arm.self_motion`: the motion the other joints keep when one
+  is locked (the null space of ``^f J``);
+* :mod:`~ftrobot.arm.pa10`: the PA-10-like arm and its tool offset;
+* :mod:`~ftrobot.arm.robots`: the registry of bundled robots (Robot 1,
+  Robot 2, PA-10-like, panda, xarm7).
+
+This layer imports :mod:`ftrobot.design`, :mod:`ftrobot.jacobian` and
+Pinocchio, never the compiled kinematics or anything above.
+"""
+
+from ftrobot.arm.ik import IKOptions, IKResult, solve_ik
+from ftrobot.arm.model import ArmModel, Task, load_arm, task_rows
+from ftrobot.arm.pa10 import load_pa10, pa10_dh
+from ftrobot.arm.robots import bundled_names, load_robot
+
+__all__ = [
+    "ArmModel",
+    "IKOptions",
+    "IKResult",
+    "Task",
+    "bundled_names",
+    "load_arm",
+    "load_pa10",
+    "load_robot",
+    "pa10_dh",
+    "solve_ik",
+    "task_rows",
+]

@@ -1,0 +1,275 @@
+"""The Pinocchio model of a serial revolute arm, loaded from URDF.
+
+:class:`ArmModel` owns a Pinocchio ``Model`` reduced to the chain from the
+root to a tip frame (joints off that chain, such as gripper fingers, are
+locked at their neutral position), its ``Data``, the tip frame and the
+joint limits. It supplies FK as ``pin.SE3``, the 6 x n tool-point Jacobian
+``[v; w]`` in the base-aligned frame (``LOCAL_WORLD_ALIGNED``) and K(q).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ftrobot.design.urdf_export import read_design_q
+from ftrobot.exceptions import FrameNotFoundError, InvalidOptionError, URDFError
+from ftrobot.jacobian.fault_tolerance import FaultTolerance, fault_tolerance
+from ftrobot.jacobian.matrix import FloatArray
+
+Task = Literal["pose", "position"]
+_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+_UNBOUNDED = (
+    "JointModelRUBX",
+    "JointModelRUBY",
+    "JointModelRUBZ",
+    "JointModelRevoluteUnboundedUnaligned",
+)
+
+
+def task_rows(task: Task) -> slice:
+    """Rows of a ``[v; w]`` Jacobian used by a task: all six, or the linear three."""
+    if task == "pose":
+        return slice(0, 6)
+    if task == "position":
+        return slice(0, 3)
+    raise InvalidOptionError(f"task must be 'pose' or 'position', got {task!r}")
+
+
+@dataclass
+class ArmModel:
+    """A serial revolute arm on Pinocchio.
+
+    Attributes:
+        model: Pinocchio model of the chain to the tip (every joint revolute, nq = n).
+        tip: Name of the tip frame.
+        name: Robot name.
+        urdf_path: The URDF it came from, if any.
+        design_q: The design-point configuration [rad] (from the URDF's
+            ``ftrobot:design_q`` comment, else the middle of the joint ranges).
+        locked_joints: Names of joints off the chain that were locked.
+        package_dirs: Folders for ``package://`` mesh paths (viewer only).
+    """
+
+    model: pin.Model
+    tip: str
+    name: str
+    urdf_path: Path | None = None
+    design_q: FloatArray = field(default_factory=lambda: np.zeros(0))
+    locked_joints: tuple[str, ...] = ()
+    package_dirs: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        self.data = self.model.createData()
+        self.tip_id = int(self.model.getFrameId(self.tip))
+        if self.design_q.shape != (self.n,):
+            self.design_q = self.default_configuration()
+
+    # --- structure -------------------------------------------------------
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.model.nq)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the chain's joints, base to tip."""
+        return list(self.model.names)[1:]
+
+    @property
+    def lower(self) -> FloatArray:
+        """Lower joint limits in [rad]."""
+        return np.array(self.model.lowerPositionLimit, dtype=float)
+
+    @property
+    def upper(self) -> FloatArray:
+        """Upper joint limits in [rad]."""
+        return np.array(self.model.upperPositionLimit, dtype=float)
+
+    @property
+    def wraps(self) -> NDArray[np.bool_]:
+        """Joints whose range spans a full turn: angles wrap instead of clamping."""
+        return (self.upper - self.lower) >= 2 * math.pi - 1e-9
+
+    def default_configuration(self) -> FloatArray:
+        """The middle of each joint range (zero for full-turn joints)."""
+        mid = 0.5 * (self.lower + self.upper)
+        return np.where(self.wraps, 0.0, mid)
+
+    def check_joint(self, joint: int) -> int:
+        """Validate a 1-based joint number; returns it as an ``int``.
+
+        Raises:
+            InvalidOptionError: Not an integer in ``1..n`` (names the valid range).
+        """
+        if (
+            isinstance(joint, bool)
+            or not isinstance(joint, (int, np.integer))
+            or not (1 <= joint <= self.n)
+        ):
+            raise InvalidOptionError(
+                f"joint {joint!r} out of range: {self.name} has joints 1..{self.n}"
+            )
+        return int(joint)
+
+    def check_q(self, q: ArrayLike) -> FloatArray:
+        """Validate a configuration vector."""
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.n,):
+            raise InvalidOptionError(
+                f"{self.name} has {self.n} joints; got a configuration of shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InvalidOptionError("configuration has NaN or inf entries")
+        return arr
+
+    def clip_to_limits(self, q: ArrayLike) -> FloatArray:
+        """Bring ``q`` within the limits; values already within them are unchanged.
+
+        Full-turn joints (range >= 2 pi) wrap by multiples of 2 pi into
+        ``[lower, lower + 2 pi)``; the others clamp.
+        """
+        arr = np.asarray(q, dtype=float)
+        lo, hi = self.lower, self.upper
+        outside = (arr < lo) | (arr > hi)
+        wrapped = np.where(outside, lo + np.mod(arr - lo, 2 * math.pi), arr)
+        return np.where(self.wraps, wrapped, np.clip(arr, lo, hi))
+
+    def within_limits(self, q: ArrayLike, tol: float = 1e-9) -> bool:
+        """True when ``q`` lies within the joint limits."""
+        arr = np.asarray(q, dtype=float)
+        return bool(np.all(arr >= self.lower - tol) and np.all(arr <= self.upper + tol))
+
+    # --- kinematics ------------------------------------------------------
+    def forward_kinematics(self, q: ArrayLike) -> pin.SE3:
+        """Pose of the tip frame in the base frame."""
+        qq = self.check_q(q)
+        pin.framesForwardKinematics(self.model, self.data, qq)
+        return self.data.oMf[self.tip_id].copy()
+
+    def tool_position(self, q: ArrayLike) -> FloatArray:
+        """Tip position in the base frame [m]."""
+        return np.array(self.forward_kinematics(q).translation)
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """6 x n Jacobian ``[v; w]`` of the tip point in the base-aligned frame."""
+        qq = self.check_q(q)
+        return np.array(
+            pin.computeFrameJacobian(
+                self.model, self.data, qq, self.tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )
+        )
+
+    def fault_tolerance(self, q: ArrayLike, task: Task = "pose") -> FaultTolerance:
+        """Eq. (3) at ``q``: K, every post-failure sigma and the critical joint."""
+        return fault_tolerance(self.jacobian(q)[task_rows(task)])
+
+    def k(self, q: ArrayLike, task: Task = "pose") -> float:
+        """K(q) of Eq. (3) in the full 6-D task or the 3-D positioning task."""
+        return self.fault_tolerance(q, task).k
+
+    def random_configurations(self, count: int, rng: np.random.Generator) -> FloatArray:
+        """Uniform joint vectors within the limits, ``count x n``."""
+        return rng.uniform(self.lower, self.upper, size=(count, self.n))
+
+
+def _check_urdf_file(path: Path) -> str:
+    if not path.is_file():
+        raise URDFError(f"URDF file {path} does not exist")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise URDFError(f"cannot read URDF {path}: {e}") from e
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as e:
+        raise URDFError(f"URDF {path} is not well-formed XML: {e}") from e
+    if root.tag != "robot":
+        raise URDFError(f"URDF {path} has root element <{root.tag}>, expected <robot>")
+    return text
+
+
+def _chain_joint_ids(model: pin.Model, frame_id: int) -> list[int]:
+    joint = int(model.frames[frame_id].parentJoint)
+    chain = []
+    while joint > 0:
+        chain.append(joint)
+        joint = int(model.parents[joint])
+    return chain[::-1]
+
+
+def load_arm(
+    urdf: str | Path,
+    tip: str = "tool",
+    *,
+    name: str | None = None,
+    design_q: ArrayLike | None = None,
+    package_dirs: tuple[str, ...] = (),
+) -> ArmModel:
+    """Load a serial revolute arm from a URDF into Pinocchio.
+
+    Args:
+        urdf: Path to the URDF file.
+        tip: Name of the tip (tool) frame.
+        name: Robot name (default: the file's stem).
+        design_q: Design-point configuration; default from the URDF's
+            ``ftrobot:design_q`` comment, else the middle of the ranges.
+        package_dirs: Folders for ``package://`` mesh paths.
+
+    Raises:
+        URDFError: Missing or malformed file, a non-revolute joint on the
+            chain to the tip, a continuous joint, or no joint at all.
+        FrameNotFoundError: No frame named ``tip`` (lists the frames there are).
+    """
+    path = Path(urdf)
+    text = _check_urdf_file(path)
+    try:
+        full = pin.buildModelFromUrdf(str(path))
+    except (ValueError, RuntimeError) as e:
+        raise URDFError(f"Pinocchio cannot load URDF {path}: {e}") from e
+    if not full.existFrame(tip):
+        frames = [f.name for f in full.frames if f.name != "universe"]
+        raise FrameNotFoundError(tip, frames)
+    chain = _chain_joint_ids(full, full.getFrameId(tip))
+    if not chain:
+        raise URDFError(
+            f"URDF {path}: frame {tip!r} is not moved by any joint; "
+            "it must be the end of a serial chain of revolute joints"
+        )
+    for jid in chain:
+        kind = full.joints[jid].shortname()
+        jname = full.names[jid]
+        if kind in _UNBOUNDED:
+            raise URDFError(
+                f"URDF {path}: joint {jname!r} is 'continuous' (two coordinates in "
+                "Pinocchio); declare it 'revolute' with limits such as [-pi, pi]"
+            )
+        if kind not in _REVOLUTE:
+            raise URDFError(
+                f"URDF {path}: joint {jname!r} on the chain to {tip!r} is not revolute "
+                f"({kind}); ftrobot analyses serial revolute arms"
+            )
+    off_chain = [j for j in range(1, full.njoints) if j not in chain]
+    model = full
+    if off_chain:
+        model = pin.buildReducedModel(full, off_chain, pin.neutral(full))
+    q0 = read_design_q(text) if design_q is None else np.asarray(design_q, dtype=float)
+    arm = ArmModel(
+        model=model,
+        tip=tip,
+        name=name or path.stem,
+        urdf_path=path,
+        design_q=q0 if q0 is not None else np.zeros(0),
+        locked_joints=tuple(full.names[j] for j in off_chain),
+        package_dirs=package_dirs,
+    )
+    if not arm.within_limits(arm.design_q, tol=1e-6):
+        arm.design_q = arm.clip_to_limits(arm.design_q)
+    return arm

@@ -1,0 +1,186 @@
+"""The batched engine: FK, Jacobians, K and IK over many configurations at once.
+
+Built from a Pinocchio model's joint placements and axes
+(:func:`ftrobot.kinematics.chain.chain_from_arm`), it runs the compiled kernels of
+:mod:`ftrobot.kinematics.kernels` on all cores (numba threads). Results agree with
+Pinocchio to round-off (``tests/test_batch.py``).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ftrobot.arm.ik import IKMode, IKOptions
+from ftrobot.arm.model import ArmModel, Task
+from ftrobot.exceptions import InvalidOptionError
+from ftrobot.jacobian.matrix import FloatArray
+from ftrobot.kinematics import kernels
+from ftrobot.kinematics.chain import Chain, chain_from_arm
+
+_REASONS = {
+    kernels.CONVERGED: "converged",
+    kernels.MAX_ITERATIONS: "max_iterations",
+    kernels.STAGNATED: "stagnated",
+}
+
+
+@dataclass(frozen=True)
+class BatchIKResult:
+    """Results of a batch of IK solves (one row per target).
+
+    Attributes:
+        q: ``count x n`` final configurations [rad].
+        success: Converged to the tolerances.
+        iterations: Steps taken per solve.
+        position_error: Final position errors [m].
+        orientation_error: Final orientation errors [rad].
+        status: 0 converged, 1 max iterations, 2 stagnated.
+    """
+
+    q: FloatArray
+    success: np.ndarray
+    iterations: np.ndarray
+    position_error: FloatArray
+    orientation_error: FloatArray
+    status: np.ndarray
+
+    def reason(self, i: int) -> str:
+        """Why solve ``i`` stopped."""
+        return _REASONS[int(self.status[i])]
+
+
+def task_rows_of(task: Task) -> tuple[int, int]:
+    """``(first row, number of rows)`` of a task in a ``[v; w]`` Jacobian."""
+    if task == "pose":
+        return 0, 6
+    if task == "position":
+        return 0, 3
+    raise InvalidOptionError(f"task must be 'pose' or 'position', got {task!r}")
+
+
+class BatchEngine:
+    """Batched kinematics of one arm.
+
+    Args:
+        arm: The arm (its chain, limits and design point are used).
+        options: IK options.
+        length_scale: Length [m] weighing position against orientation in IK.
+    """
+
+    def __init__(
+        self, arm: ArmModel, options: IKOptions | None = None, length_scale: float | None = None
+    ) -> None:
+        self.arm = arm
+        self.chain: Chain = chain_from_arm(arm)
+        self.options = options or IKOptions()
+        self.length_scale = float(length_scale or self.chain.length_scale)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.chain.n
+
+    def truncated(self, k: int) -> BatchEngine:
+        """The same engine on :meth:`Chain.truncated` ``(k)`` (FK, Jacobians and reach only)."""
+        sub = copy.copy(self)
+        sub.chain = self.chain.truncated(k)
+        return sub
+
+    def _qs(self, qs: ArrayLike) -> FloatArray:
+        arr = np.ascontiguousarray(np.atleast_2d(np.asarray(qs, dtype=float)))
+        if arr.ndim != 2 or arr.shape[1] != self.n:
+            raise InvalidOptionError(
+                f"configurations must be k x {self.n}, got shape {np.shape(qs)}"
+            )
+        return arr
+
+    def fk_jacobian(self, qs: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Tip rotations ``k x 3 x 3``, positions ``k x 3`` [m] and Jacobians ``k x 6 x n``."""
+        q = self._qs(qs)
+        c = self.chain
+        rots = np.empty((q.shape[0], 3, 3))
+        pos = np.empty((q.shape[0], 3))
+        jac = np.empty((q.shape[0], 6, self.n))
+        kernels.batch_fk_jac(q, c.rotations, c.translations, c.axes, c.kinds, rots, pos, jac)
+        return rots, pos, jac
+
+    def positions(self, qs: ArrayLike) -> FloatArray:
+        """Tip positions ``k x 3`` [m]."""
+        q = self._qs(qs)
+        c = self.chain
+        pos = np.empty((q.shape[0], 3))
+        kernels.batch_fk_position(q, c.rotations, c.translations, c.axes, c.kinds, pos)
+        return pos
+
+    def fault_tolerance(
+        self, qs: ArrayLike, task: Task = "pose"
+    ) -> tuple[FloatArray, np.ndarray, FloatArray]:
+        """K (Eq. (3)), the worst joint (1-based) and every ``^f sigma_m`` per configuration."""
+        _, _, jac = self.fk_jacobian(qs)
+        return self.fault_tolerance_of(jac, task)
+
+    def fault_tolerance_of(
+        self, jacobians: FloatArray, task: Task = "pose"
+    ) -> tuple[FloatArray, np.ndarray, FloatArray]:
+        """K, worst joint (1-based) and sigmas of given ``k x 6 x n`` Jacobians."""
+        row0, rows = task_rows_of(task)
+        count = jacobians.shape[0]
+        k = np.empty(count)
+        worst = np.empty(count, dtype=np.int64)
+        sig = np.empty((count, self.n))
+        kernels.batch_k(np.ascontiguousarray(jacobians), row0, rows, k, worst, sig)
+        return k, worst + 1, sig
+
+    def ik(
+        self,
+        targets_p: ArrayLike,
+        targets_r: ArrayLike | None = None,
+        q0: ArrayLike | None = None,
+        mode: IKMode = "pose",
+    ) -> BatchIKResult:
+        """IK for many targets at once.
+
+        Args:
+            targets_p: ``k x 3`` target positions [m].
+            targets_r: ``k x 3 x 3`` target rotations (pose mode).
+            q0: Start configuration(s): one ``n``-vector or ``k x n`` (default: design point).
+            mode: ``"pose"`` or ``"position"``.
+        """
+        tp = np.ascontiguousarray(np.atleast_2d(np.asarray(targets_p, dtype=float)))
+        count = tp.shape[0]
+        if tp.shape != (count, 3):
+            raise InvalidOptionError(f"target positions must be k x 3, got {tp.shape}")
+        if mode == "pose":
+            if targets_r is None:
+                raise InvalidOptionError("pose IK needs target rotations")
+            tr = np.ascontiguousarray(np.asarray(targets_r, dtype=float).reshape(count, 3, 3))
+        elif mode == "position":
+            tr = np.broadcast_to(np.eye(3), (count, 3, 3)).copy()
+        else:
+            raise InvalidOptionError(f"mode must be 'pose' or 'position', got {mode!r}")
+        start = self.arm.design_q if q0 is None else np.asarray(q0, dtype=float)
+        starts = np.ascontiguousarray(np.broadcast_to(start, (count, self.n)), dtype=float)
+        c = self.chain
+        out_q = np.empty((count, self.n))
+        status = np.empty(count, dtype=np.int64)
+        iters = np.empty(count, dtype=np.int64)
+        pe = np.empty(count)
+        re = np.empty(count)
+        kernels.batch_ik(
+            starts,
+            1 if mode == "pose" else 0,
+            tp,
+            tr,
+            c.arrays,
+            self.options.params(self.length_scale),
+            out_q,
+            status,
+            iters,
+            pe,
+            re,
+        )
+        return BatchIKResult(out_q, status == kernels.CONVERGED, iters, pe, re, status)

@@ -1,0 +1,33 @@
+"""The workspace of one arm: R_max and the Monte Carlo volumes (Section III).
+
+Modules, in pipeline order:
+
+* :mod:`~ftrobot.workspace.sampling`: positions in a ball and quaternions by
+  Eq. (10), in counter-based blocks;
+* :mod:`~ftrobot.workspace.reach`: R_max (Section III-D) and the reach of the
+  wrist points;
+* :mod:`~ftrobot.workspace.classify`: the compiled per-sample kernel (which
+  samples are reachable, K where they are reached);
+* :mod:`~ftrobot.workspace.volumes`: options, per-sample results and the
+  estimates of Eq. (11)-(13) with their binomial errors;
+* :mod:`~ftrobot.workspace.run_store`: the resumable on-disk store of a run;
+* :mod:`~ftrobot.workspace.analysis`: :func:`analyze`, which ties them together;
+* :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2).
+
+This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
+"""
+
+from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
+from ftrobot.workspace.volumes import VolumeEstimate, VolumeOptions
+
+__all__ = [
+    "Analysis",
+    "ReachResult",
+    "VolumeEstimate",
+    "VolumeOptions",
+    "WristReach",
+    "analyze",
+    "max_reach",
+    "wrist_reach",
+]

@@ -1,0 +1,275 @@
+"""The global analysis of one arm: R_max, then the Monte Carlo volumes (Tables II, III).
+
+:func:`analyze` ties :mod:`ftrobot.workspace.reach`, :mod:`ftrobot.workspace.volumes` and
+:mod:`ftrobot.workspace.run_store` together and returns an :class:`Analysis` whose
+:meth:`~Analysis.to_json` is the stable interface of ``ftrobot analyze --json``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftrobot.arm.ik import IKOptions
+from ftrobot.arm.model import ArmModel
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.classify import POS_ANY, POSE_ANY
+from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
+from ftrobot.workspace.run_store import RunStore, params_digest
+from ftrobot.workspace.sampling import workspace_samples
+from ftrobot.workspace.volumes import (
+    SampleResults,
+    Thresholds,
+    VolumeOptions,
+    VolumeReport,
+    estimate_volumes,
+    run_volumes,
+)
+
+#: Version of the numbers' recipe; stored with results to refuse mixing.
+ALGORITHM_VERSION = "2"
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Result of :func:`analyze`.
+
+    Attributes:
+        robot: Robot name.
+        options: Volume options.
+        reach: The R_max estimate.
+        k_design: K (Eq. (3)) at the design point, in the chosen task.
+        thresholds: The absolute K thresholds used.
+        report: The volume estimates.
+        results: Per-sample results.
+        seconds: Wall time of the volume part [s].
+        reach_seconds: Wall time of the reach part [s] (R_max and the wrist reach).
+        wrist: Reach of the last two joint origins for the wrist test (None: no test).
+    """
+
+    robot: str
+    options: VolumeOptions
+    reach: ReachResult
+    k_design: float
+    thresholds: Thresholds
+    report: VolumeReport
+    results: SampleResults
+    seconds: float
+    reach_seconds: float
+    wrist: WristReach | None = None
+
+    @property
+    def r_max(self) -> float:
+        """Maximum reach [m]."""
+        return self.reach.r_max
+
+    def table(self) -> str:
+        """The estimates in Table II's layout, with standard errors and 95% intervals."""
+        lines = [
+            f"Global measures for {self.robot} ({self.options.samples:,} samples, seed "
+            f"{self.options.seed}, restarts {self.options.restarts}, K in the "
+            f"{'6-D' if self.options.task == 'pose' else '3-D positioning'} task)",
+            f"{'Global measure':<24} {'value':>12} {'unit':<10} {'%':>7} {'± s.e.':>7}  "
+            f"{'95% interval [%]':<18}",
+            f"{'R_max':<24} {self.r_max:>12.3f} {'m':<10} {'-':>7}",
+        ]
+        for name, est in self.report.measures.items():
+            lo, hi = est.ci95_percent()
+            lines.append(
+                f"{name:<24} {est.value:>12.4g} {est.unit:<10} {est.percent:>7.2f} "
+                f"{est.percent_stderr:>7.2f}  [{lo:.2f}, {hi:.2f}]"
+            )
+        c = self.report.counts
+        lines.append(
+            f"K at the design point: {self.k_design:.4f}; decided only by restarts: "
+            f"{c['only_restarts_3d']} (3-D), {c['only_restarts_6d']} (6-D) samples; "
+            f"proven 6-D unreachable by the wrist test: {c['wrist_test_unreachable']}; "
+            f"{self.seconds:.1f} s"
+        )
+        return "\n".join(lines)
+
+    def readings_table(self) -> str:
+        """Percentages under every reading of :data:`ftrobot.workspace.volumes.READINGS`."""
+        names = list(self.report.readings["endpoint"])
+        lines = [f"{'reading':<10} " + " ".join(f"{n:>16}" for n in names)]
+        for reading, table in self.report.readings.items():
+            lines.append(
+                f"{reading:<10} "
+                + " ".join(
+                    f"{table[n].percent:>9.2f}±{table[n].percent_stderr:<6.2f}" for n in names
+                )
+            )
+        return "\n".join(lines)
+
+    def workspace_points(self, limit: int = 5000) -> dict[str, Any]:
+        """Sampled 3-D-reachable target positions with K, for ``ftrobot view --workspace``."""
+        count = min(len(self.results), max(limit * 4, 1))
+        chain_lower = np.zeros(1)
+        block = workspace_samples(
+            self.options.seed,
+            0,
+            count,
+            self.options.radius_factor * self.r_max,
+            chain_lower,
+            chain_lower + 1.0,
+            0,
+        )
+        flags = self.results.flags[:count]
+        keep = np.flatnonzero(flags & POS_ANY)[:limit]
+        k = self.results.k_design[keep]
+        return {
+            "position": block.positions[keep].round(6).tolist(),
+            "k": [None if not math.isfinite(x) else float(x) for x in k],
+            "reachable_6d": [bool(f & POSE_ANY) for f in flags[keep]],
+        }
+
+    def to_json(self, workspace_limit: int = 2000) -> dict[str, Any]:
+        """The stable JSON form (documented in ``docs/cli.md``)."""
+        return {
+            "robot": self.robot,
+            "samples": self.options.samples,
+            "seed": self.options.seed,
+            "restarts": self.options.restarts,
+            "task": self.options.task,
+            "r_max_m": self.r_max,
+            "reach": {
+                "r_max_m": self.reach.r_max,
+                "best_sample_m": self.reach.r_best_sample,
+                "ascent_gain_m": self.reach.gain,
+                "samples": self.reach.samples,
+            },
+            "k_design": self.k_design,
+            "k_floor": self.options.k_floor,
+            "wrist_reach_m": None
+            if self.wrist is None
+            else {"last": self.wrist.last, "second_last": self.wrist.second_last},
+            "thresholds": dict(zip(self.thresholds.labels, self.thresholds.values, strict=True)),
+            "measures": {n: e.to_dict() for n, e in self.report.measures.items()},
+            "readings": {
+                r: {n: e.to_dict() for n, e in t.items()} for r, t in self.report.readings.items()
+            },
+            "counts": self.report.counts,
+            "seconds": self.seconds,
+            "algorithm_version": ALGORITHM_VERSION,
+            "workspace_points": self.workspace_points(workspace_limit),
+        }
+
+
+def run_params(
+    arm: ArmModel, options: VolumeOptions, ik: IKOptions, reach_samples: int
+) -> dict[str, Any]:
+    """Everything the per-sample results depend on."""
+    return {
+        "algorithm_version": ALGORITHM_VERSION,
+        "robot": arm.name,
+        "urdf": str(arm.urdf_path) if arm.urdf_path else None,
+        "tip": arm.tip,
+        "design_q": [float(x) for x in arm.design_q],
+        "reach_samples": reach_samples,
+        "ik": {k: getattr(ik, k) for k in ik.__dataclass_fields__},
+        **options.key(),
+    }
+
+
+def default_store(arm: ArmModel, params: dict[str, Any]) -> Path:
+    """``results/runs/<robot>-<hash>``: one folder per set of parameters."""
+    return Path("results") / "runs" / f"{arm.name}-{params_digest(params)}"
+
+
+def analyze(
+    arm: ArmModel,
+    options: VolumeOptions | None = None,
+    *,
+    reach_samples: int = 1_000_000,
+    ik: IKOptions | None = None,
+    store: str | Path | None = None,
+    resume: bool = False,
+    progress: Callable[[int], None] | None = None,
+) -> Analysis:
+    """R_max (Section III-D) then V_r, V_6d and V_FT (Eq. (11)-(13)) of one arm.
+
+    Args:
+        arm: The arm.
+        options: Volume options.
+        reach_samples: Random joint vectors for R_max.
+        ik: IK options of the batched engine.
+        store: Folder to save chunks in (``None``: keep in memory only).
+        resume: Reuse the chunks already in ``store``.
+        progress: Called with the number of samples finished by each chunk.
+    """
+    opts = options or VolumeOptions()
+    ik_opts = ik or IKOptions()
+    engine = BatchEngine(arm, ik_opts)
+    params = run_params(arm, opts, ik_opts, reach_samples)
+    run_store = RunStore(store, params) if store is not None else None
+    manifest = run_store.read_manifest() if (run_store and resume) else None
+    t0 = time.perf_counter()
+    if manifest is not None and "reach" in manifest:
+        r = manifest["reach"]
+        reach = ReachResult(
+            float(r["r_max"]),
+            float(r["r_best_sample"]),
+            int(r["samples"]),
+            int(r["seed"]),
+            np.array(r["q_max"]),
+            int(r["ascent_starts"]),
+        )
+    else:
+        reach = max_reach(engine, reach_samples, opts.seed)
+    # The wrist reach from a tenth of the reach samples (at least 20,000): its
+    # ascents, not its samples, decide it, as for R_max.
+    wrist_samples = max(reach_samples // 10, min(reach_samples, 20_000))
+    wrist = wrist_reach(engine, wrist_samples, opts.seed) if opts.wrist_test else None
+    reach_seconds = time.perf_counter() - t0
+    done: dict[int, SampleResults] = {}
+    if run_store is not None:
+        # Without resume every chunk is recomputed and overwritten in place; the
+        # results are the same (same parameters), so nothing saved is lost.
+        run_store.read_manifest()  # refuse a store made with other parameters
+        if resume:
+            done = run_store.load_chunks()
+        run_store.open(
+            {
+                "reach": {
+                    "r_max": reach.r_max,
+                    "r_best_sample": reach.r_best_sample,
+                    "samples": reach.samples,
+                    "seed": reach.seed,
+                    "q_max": [float(x) for x in reach.q_max],
+                    "ascent_starts": reach.ascent_starts,
+                }
+            }
+        )
+    if progress is not None:
+        progress(sum(len(c) for s, c in done.items() if s < opts.samples))
+
+    def on_chunk(start: int, chunk: SampleResults) -> None:
+        if run_store is not None:
+            run_store.save_chunk(start, chunk)
+        if progress is not None:
+            progress(len(chunk))
+
+    t1 = time.perf_counter()
+    results = run_volumes(engine, reach.r_max, opts, done=done, on_chunk=on_chunk, wrist=wrist)
+    seconds = time.perf_counter() - t1
+    k_design = arm.k(arm.design_q, opts.task)
+    thresholds = Thresholds.resolve(opts, k_design)
+    report = estimate_volumes(results, reach.r_max, opts, thresholds)
+    return Analysis(
+        robot=arm.name,
+        options=opts,
+        reach=reach,
+        k_design=k_design,
+        thresholds=thresholds,
+        report=report,
+        results=results,
+        seconds=seconds,
+        reach_seconds=reach_seconds,
+        wrist=wrist,
+    )

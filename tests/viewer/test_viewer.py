@@ -1,0 +1,208 @@
+"""Tests of ftrobot.viewer and ``ftrobot view`` on a real meshcat server and headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftrobot.arm.model import ArmModel
+from ftrobot.arm.self_motion import self_motion
+from ftrobot.cli import main
+from ftrobot.exceptions import InvalidOptionError, ViewerError
+from ftrobot.viewer import BACKGROUND, ArmViewer, screenshot_url
+
+CHROMIUM = "/usr/bin/chromium"
+
+
+@pytest.fixture(scope="module")
+def viewer(robot1: ArmModel) -> Iterator[ArmViewer]:
+    with ArmViewer(robot1) as v:
+        yield v
+
+
+@pytest.fixture
+def chromium(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Skip without Chromium; keep its profile and caches in the test's folder."""
+    if not (Path(CHROMIUM).is_file() or shutil.which("chromium")):
+        pytest.skip(f"headless Chromium not found at {CHROMIUM}: apt-get install chromium")
+    for var in ("TMPDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME"):
+        folder = tmp_path / var.lower()
+        folder.mkdir()
+        monkeypatch.setenv(var, str(folder))
+
+
+def workspace_file(path: Path, robot: str, n: int = 50) -> Path:
+    rng = np.random.default_rng(1)
+    data = {
+        "robot": robot,
+        "workspace_points": {
+            "position": rng.uniform(-2, 2, size=(n, 3)).tolist(),
+            "k": rng.uniform(0, 1, size=n).tolist(),
+            "reachable_6d": (rng.random(n) < 0.8).tolist(),
+        },
+    }
+    path.write_text(json.dumps(data))
+    return path
+
+
+def assert_arm_drawn(png: Path) -> None:
+    """The arm's saturated colours cover a real part of the frame, inside it.
+
+    The viewer's background is an unsaturated gradient (BACKGROUND) and the
+    grid is grey, so a pixel belongs to the arm when it differs from the
+    background of its row and is clearly coloured (robot1's links are orange
+    and blue).
+    """
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("RGB"), dtype=float)
+    h, w, _ = img.shape
+    t = np.linspace(0.0, 1.0, h)[:, None]
+    top, bottom = 255 * np.array(BACKGROUND[0]), 255 * np.array(BACKGROUND[1])
+    background = (1 - t) * top + t * bottom
+    corner = np.abs(img[-20:, :20] - background[-20:, None, :]).max(axis=2)
+    assert np.median(corner) < 20, "the background is not the viewer's gradient"
+    differs = np.abs(img - background[:, None, :]).max(axis=2) > 40
+    arm = differs & (img.max(axis=2) - img.min(axis=2) > 60)
+    arm[:25, w // 2 :] = False  # meshcat's "Open Controls" bar
+    centre = arm[h // 10 : 9 * h // 10, w // 8 : 7 * w // 8]
+    assert centre.mean() > 0.04, f"only {centre.mean():.1%} of the centre shows the arm"
+    rows = np.flatnonzero(arm.any(axis=1))
+    assert np.ptp(rows) > 0.3 * h, "the arm is drawn too small: the camera is not framing it"
+    border = np.concatenate([arm[:3].ravel(), arm[-3:].ravel(), arm[:, :3].ravel()])
+    assert border.mean() < 0.02, "the arm runs off the frame"
+
+
+@pytest.mark.browser
+def test_live_page_shows_the_arm(viewer: ArmViewer, chromium: None, tmp_path: Path) -> None:
+    viewer.unlock()
+    viewer.show(viewer.arm.design_q)
+    assert viewer.url().startswith("http://127.0.0.1:")
+    png = viewer.screenshot(tmp_path / "live.png")
+    assert_arm_drawn(png)
+
+
+@pytest.mark.browser
+def test_html_page_from_file_shows_the_arm(
+    chromium: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    html = tmp_path / "robot1.html"
+    assert main(["view", "robot1", "--html", str(html)]) == 0
+    assert f"wrote {html}" in capsys.readouterr().out
+    assert "MeshCat.Viewer" in html.read_text()
+    png = screenshot_url(html.resolve().as_uri(), tmp_path / "static.png")
+    assert_arm_drawn(png)
+
+
+def test_lock_reports_post_failure_sigma(viewer: ArmViewer) -> None:
+    arm = viewer.arm
+    viewer.show(arm.design_q)
+    result = viewer.lock(3, animate=False)
+    expected = arm.fault_tolerance(arm.design_q).sigma_after_failure[2]
+    assert result.sigma_after_failure == pytest.approx(expected)
+    assert viewer.locked_joint == 3
+    # 7 joints, pose task: the 6 x 6 post-failure Jacobian leaves no self-motion.
+    assert result.self_motion.null_space_dim == 0
+    assert "no self-motion" in result.self_motion.message
+    moving = viewer.lock(3, task="position")
+    assert moving.self_motion.null_space_dim == 3
+    assert len(moving.self_motion.trajectory) > 1
+    viewer.unlock()
+    assert viewer.locked_joint is None
+
+
+@pytest.mark.parametrize("joint", [0, 8, -1])
+def test_lock_out_of_range_names_the_range(viewer: ArmViewer, joint: int) -> None:
+    with pytest.raises(InvalidOptionError, match=r"1\.\.7"):
+        viewer.lock(joint)
+
+
+def test_workspace_of_another_robot_is_refused(viewer: ArmViewer, tmp_path: Path) -> None:
+    ws = viewer.show_workspace(workspace_file(tmp_path / "own.json", "robot1"))
+    assert ws.position.shape == (50, 3)
+    with pytest.raises(ViewerError, match=r"'panda'.*'robot1'"):
+        viewer.show_workspace(workspace_file(tmp_path / "other.json", "panda"))
+
+
+def test_cli_bad_input_exits_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    other = workspace_file(tmp_path / "other.json", "panda")
+    for argv in (
+        ["view", "robot1", "--q", "0.1,0.2"],
+        ["view", "robot1", "--q", "a,b,c,d,e,f,g"],
+        ["view", "robot1", "--lock", "9"],
+        ["view", "robot1", "--workspace", str(other)],
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("ftrobot: error:") and err.count("\n") == 1, err
+
+
+def test_busy_port_moves_to_the_next_and_says_so(
+    robot1: ArmModel, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with ArmViewer(robot1, port=port) as v:
+            assert v.port != port
+            assert f":{v.port}/" in v.url()
+            assert v.port_notice is not None and str(port) in v.port_notice
+        assert main(["view", "robot1", "--port", str(port), "--no-serve"]) == 0
+        out = capsys.readouterr()
+        assert f"port {port} is in use" in out.err
+        assert "meshcat viewer: http://127.0.0.1:" in out.out
+
+
+def test_self_motion_keeps_the_tool_still(robot1: ArmModel) -> None:
+    """Position task, joint 3 locked: the tool stays put along the null-space path.
+
+    Uncorrected Euler steps along the null space move the tool only at second
+    order: ``|dx| <= h^2 / 2 |d^T H d| <= h^2 (n-1) R / 2`` with ``|d| = 1``, R
+    the largest joint-to-tool distance (each Hessian block is bounded by it).
+    Halving h then divides the per-step drift by about 4. With the
+    Gauss-Newton correction the drift stays below 1e-6 m over the whole path.
+    """
+    arm, q0, joint = robot1, robot1.design_q, 3
+    pts = [arm.data.oMi[i].translation for i in range(1, arm.n + 1)]
+    arm.forward_kinematics(q0)
+    reach = max(np.linalg.norm(arm.tool_position(q0) - p) for p in pts) + 1.0
+    worst = []
+    for steps in (20, 40):
+        m = self_motion(arm, q0, joint, "position", steps=steps, amplitude=0.2, correct=False)
+        assert m.null_space_dim == 3 and len(m.trajectory) == steps + 1
+        assert np.all(m.trajectory[:, joint - 1] == q0[joint - 1])
+        tool = np.array([arm.tool_position(q) for q in m.trajectory])
+        per_step = np.linalg.norm(np.diff(tool, axis=0), axis=1)
+        assert per_step.max() <= 0.5 * (arm.n - 1) * reach * m.step**2
+        worst.append(per_step.max() / m.step**2)
+    assert worst[1] == pytest.approx(worst[0], rel=0.25)  # O(h^2): the ratio is h-free
+    fixed = self_motion(arm, q0, joint, "position", steps=40, amplitude=0.5)
+    assert fixed.tool_drift.max() < 1e-6
+    path = np.linalg.norm(np.diff(fixed.trajectory, axis=0), axis=1).sum()
+    assert path == pytest.approx(0.5, rel=0.05)
+
+
+def test_workspace_from_a_real_analysis(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """`ftrobot analyze --json` writes null K where the design-point IK failed."""
+    from ftrobot import VolumeOptions, analyze, load_robot
+    from ftrobot.viewer import load_workspace
+    from ftrobot.viewer.workspace import point_colors
+
+    arm = load_robot("robot1")
+    data = analyze(arm, VolumeOptions(samples=1500), reach_samples=2000).to_json()
+    assert None in data["workspace_points"]["k"]
+    path = tmp_path / "a.json"
+    path.write_text(json.dumps(data))
+    ws = load_workspace(path)
+    colors, vmax = point_colors(ws)
+    assert np.all(np.isfinite(colors)) and vmax > 0
+    assert len(ws.position) == len(data["workspace_points"]["position"])

@@ -1,0 +1,241 @@
+"""The analyze command: determinism, resume after interruption, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ftrobot import StoreError, load_robot
+from ftrobot.cli import main
+from ftrobot.workspace.analysis import analyze
+from ftrobot.workspace.volumes import VolumeOptions
+
+from conftest import REPO
+
+BASE = ["--samples", "3000", "--chunk", "1000", "--reach-samples", "20000", "--no-progress"]
+
+
+def _measures(path: Path) -> dict:  # type: ignore[type-arg]
+    data = json.loads(path.read_text())
+    return {"r_max": data["r_max_m"], "measures": data["measures"], "counts": data["counts"]}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> dict:  # type: ignore[type-arg]
+    d = tmp_path_factory.mktemp("ref")
+    out = d / "ref.json"
+    assert (
+        main(
+            [
+                "analyze",
+                "robot1",
+                *BASE,
+                "--store",
+                str(d / "s"),
+                "--json",
+                str(out),
+                "--plot",
+                str(d / "plots"),
+            ]
+        )
+        == 0
+    )
+    assert (d / "plots" / "robot1_convergence.png").stat().st_size > 10_000
+    assert "V_FT(K>0.2)" in (d / "plots" / "robot1_convergence.csv").read_text()
+    return _measures(out)
+
+
+def test_json_stable_interface(reference) -> None:  # type: ignore[no-untyped-def]
+    for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)"):
+        m = reference["measures"][name]
+        assert {"value", "unit", "percent", "percent_stderr", "ci95_percent"} <= set(m)
+        lo, hi = m["ci95_percent"]
+        assert lo <= m["percent"] <= hi
+    assert reference["measures"]["V_r"]["unit"] == "m^3"
+    assert reference["measures"]["V_6d"]["unit"] == "m^3 rad^3"
+
+
+def test_resume_after_lost_chunk_gives_same_numbers(reference, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    store = tmp_path / "s"
+    assert main(["analyze", "robot1", *BASE, "--store", str(store)]) == 0
+    chunks = sorted(store.glob("chunk_*.npz"))
+    assert len(chunks) == 3
+    chunks[1].unlink()
+    out = tmp_path / "resumed.json"
+    assert (
+        main(
+            [
+                "analyze",
+                "robot1",
+                *BASE,
+                "--store",
+                str(store),
+                "--resume",
+                "--json",
+                str(out),
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
+    assert _measures(out) == reference
+
+
+def test_interrupted_run_keeps_chunks_and_resumes(reference, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    arm = load_robot("robot1")
+    options = VolumeOptions(samples=3000, chunk=1000)
+    seen = []
+
+    def interrupt(done: int) -> None:
+        seen.append(done)
+        if len(seen) == 3:  # the first report is 0, then one per chunk
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        analyze(arm, options, reach_samples=20_000, store=tmp_path, progress=interrupt)
+    assert len(list(tmp_path.glob("chunk_*.npz"))) == 2
+    result = analyze(arm, options, reach_samples=20_000, store=tmp_path, resume=True)
+    got = {n: e.to_dict() for n, e in result.report.measures.items()}
+    assert got == reference["measures"]
+
+
+def test_ctrl_c_from_the_shell_then_resume(reference, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    store = tmp_path / "s"
+    cmd = [
+        sys.executable,
+        "-m",
+        "ftrobot.cli",
+        "analyze",
+        "robot1",
+        "--samples",
+        "60000",
+        "--chunk",
+        "1000",
+        "--reach-samples",
+        "20000",
+        "--no-progress",
+        "--store",
+        str(store),
+    ]
+    # A background job of a non-interactive shell (as CI may be) inherits SIGINT ignored;
+    # give the child the default disposition so that Python raises KeyboardInterrupt.
+    proc = subprocess.Popen(
+        cmd,
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(store.glob("chunk_*.npz"))) < 3:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert b"saved" in err
+    kept = len(list(store.glob("chunk_*.npz")))
+    assert 3 <= kept < 60
+    out = tmp_path / "r.json"
+    assert (
+        main(["analyze", "robot1", *BASE, "--store", str(store), "--resume", "--json", str(out)])
+        == 0
+    )
+    assert _measures(out) == reference
+
+
+def test_store_with_other_parameters_is_refused(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    store = tmp_path / "s"
+    assert main(["analyze", "robot1", *BASE, "--store", str(store)]) == 0
+    before = {p.name: p.read_bytes() for p in store.iterdir()}
+    capsys.readouterr()
+    assert main(["analyze", "robot1", *BASE, "--store", str(store), "--seed", "5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "other parameters" in err
+    assert {p.name: p.read_bytes() for p in store.iterdir()} == before
+
+
+def test_corrupt_resume_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    store = tmp_path / "s"
+    assert main(["analyze", "robot1", *BASE, "--store", str(store)]) == 0
+    chunk = sorted(store.glob("chunk_*.npz"))[0]
+    chunk.write_bytes(b"not a zip file")
+    capsys.readouterr()
+    assert main(["analyze", "robot1", *BASE, "--store", str(store), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "corrupt" in err
+    assert chunk.read_bytes() == b"not a zip file"  # left for the user to inspect
+    (store / "manifest.json").write_text("{oops")
+    assert main(["analyze", "robot1", *BASE, "--store", str(store), "--resume"]) == 2
+    with pytest.raises(StoreError):
+        analyze(
+            load_robot("robot1"),
+            VolumeOptions(samples=10),
+            reach_samples=100,
+            store=store,
+            resume=True,
+        )
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["analyze", "robot1", "--samples", "0"], "positive"),
+        (["analyze", "robot1", "--samples", "-5"], "positive"),
+        (["analyze", "robot1", "--k-min", "-0.1"], "K threshold"),
+        (["analyze", "robot1", "--k-min", "abc"], "K threshold"),
+        (["analyze", "robot1", "--gamma", "1.5"], "gamma"),
+        (["analyze", "robot9"], "robot1"),
+        (["analyze", "robot1", "--tip", "hand"], "available frames"),
+        (["analyze", "robot1", "--restarts", "-1"], "restarts"),
+        (["analyze", "missing.urdf"], "does not exist"),
+    ],
+)
+def test_bad_input(argv, match, capsys, tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    monkeypatch.chdir(tmp_path)
+    assert main([*argv, "--no-progress", "--reach-samples", "100"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and match in err, err
+
+
+def test_same_numbers_for_any_worker_count(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    arm = load_robot("robot2")
+    a = analyze(arm, VolumeOptions(samples=2000, chunk=2000), reach_samples=5000)
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    out = tmp_path / "b.json"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ftrobot.cli",
+            "analyze",
+            "robot2",
+            "--samples",
+            "2000",
+            "--chunk",
+            "333",
+            "--reach-samples",
+            "5000",
+            "--no-progress",
+            "--store",
+            str(tmp_path / "s"),
+            "--json",
+            str(out),
+        ],
+        cwd=REPO,
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    b = json.loads(out.read_text())
+    assert b["r_max_m"] == a.r_max
+    assert b["measures"] == {n: e.to_dict() for n, e in a.report.measures.items()}
+    assert np.isfinite(b["k_design"])
