@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "analyze": "analyze",
     "sweep": "sweep",
     "compare": "compare",
+    "failure": "failure",
     "tool-offset": "tool_offset",
     "view": "view",
 }

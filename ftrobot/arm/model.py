@@ -43,6 +43,21 @@ def task_rows(task: Task) -> slice:
     raise InvalidOptionError(f"task must be 'pose' or 'position', got {task!r}")
 
 
+@dataclass(frozen=True)
+class JointLock:
+    """A locked-joint failure: joint ``joint`` fixed at ``angle``.
+
+    Attributes:
+        joint: The failed joint, 1-based, in the arm before the failure.
+        name: Its URDF name.
+        angle: The URDF joint value it is locked at [rad].
+    """
+
+    joint: int
+    name: str
+    angle: float
+
+
 @dataclass
 class ArmModel:
     """A serial revolute arm on Pinocchio.
@@ -56,6 +71,8 @@ class ArmModel:
             ``ftrobot:design_q`` comment, else the middle of the joint ranges).
         locked_joints: Names of joints off the chain that were locked.
         package_dirs: Folders for ``package://`` mesh paths (viewer only).
+        failure: The locked-joint failure this arm is left with (:meth:`locked`), if any.
+        unlocked: The arm before that failure, if any.
     """
 
     model: pin.Model
@@ -65,6 +82,8 @@ class ArmModel:
     design_q: FloatArray = field(default_factory=lambda: np.zeros(0))
     locked_joints: tuple[str, ...] = ()
     package_dirs: tuple[str, ...] = ()
+    failure: JointLock | None = None
+    unlocked: ArmModel | None = None
 
     def __post_init__(self) -> None:
         self.data = self.model.createData()
@@ -178,6 +197,63 @@ class ArmModel:
     def random_configurations(self, count: int, rng: np.random.Generator) -> FloatArray:
         """Uniform joint vectors within the limits, ``count x n``."""
         return rng.uniform(self.lower, self.upper, size=(count, self.n))
+
+    # --- failures ---------------------------------------------------------
+    def locked(self, joint: int, angle: float) -> ArmModel:
+        """The arm left after joint ``joint`` fails and locks at ``angle`` [rad].
+
+        Built with Pinocchio's ``buildReducedModel``: the locked joint's rotation
+        by ``angle`` is folded into the placement of the next joint (or of the
+        tip frame), so the result is a serial revolute chain of ``n - 1`` joints
+        that keep their limits, and its FK at ``q`` equals the FK of this arm at
+        :meth:`full_configuration` ``(q)``. Its design point is this arm's without
+        the locked joint's angle.
+
+        Args:
+            joint: The failed joint, 1-based.
+            angle: The value of the URDF joint it locks at [rad], within its limits.
+
+        Raises:
+            InvalidOptionError: ``joint`` out of range, ``angle`` not finite or
+                outside the joint's limits, or this arm already has a failure.
+        """
+        j = self.check_joint(joint)
+        if self.failure is not None:
+            raise InvalidOptionError(
+                f"{self.name} already has joint {self.failure.joint} locked; lock the joints "
+                "of the arm before the failure"
+            )
+        value = float(angle)
+        lo, hi = float(self.lower[j - 1]), float(self.upper[j - 1])
+        if not (math.isfinite(value) and lo - 1e-9 <= value <= hi + 1e-9):
+            raise InvalidOptionError(
+                f"joint {j} of {self.name} moves within [{math.degrees(lo):.6g}, "
+                f"{math.degrees(hi):.6g}] deg; cannot lock it at {math.degrees(value):.6g} deg"
+            )
+        reference = self.design_q.copy()
+        reference[j - 1] = value
+        model = pin.buildReducedModel(self.model, [j], reference)
+        return ArmModel(
+            model=model,
+            tip=self.tip,
+            name=f"{self.name}-lock{j}",
+            urdf_path=self.urdf_path,
+            design_q=np.delete(self.design_q, j - 1),
+            locked_joints=self.locked_joints,
+            package_dirs=self.package_dirs,
+            failure=JointLock(j, self.joint_names[j - 1], value),
+            unlocked=self,
+        )
+
+    def full_configuration(self, q: ArrayLike) -> FloatArray:
+        """``q`` with the locked joint's angle put back: a configuration of :attr:`unlocked`.
+
+        For an arm without a failure, a checked copy of ``q``.
+        """
+        arr = self.check_q(q)
+        if self.failure is None:
+            return arr.copy()
+        return np.insert(arr, self.failure.joint - 1, self.failure.angle)
 
 
 def _check_urdf_file(path: Path) -> str:

@@ -1,0 +1,172 @@
+"""``ftrobot failure``: the post-failure workspace of every joint locked at every angle."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from ftrobot.exceptions import InvalidOptionError
+
+from .common import positive_int
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "failure",
+        help="post-failure workspaces: each joint locked at each angle",
+        description=(
+            "For every joint f and lock angle theta (default: 12 angles evenly over the joint's "
+            "range plus its design-point angle), the Monte Carlo V_r and V_6d of the arm with "
+            "joint f locked at theta, over the same samples as `ftrobot analyze` with the same "
+            "seed, the retained fraction of the pre-failure workspace (binomial, 95% "
+            "Clopper-Pearson interval), per joint the least / mean / largest retained fraction, "
+            "and the guaranteed workspace reached after any single failure of the grid."
+        ),
+    )
+    p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
+    p.add_argument(
+        "--joints",
+        default=None,
+        metavar="J1,J2,...",
+        help="failed joints, 1-based, comma separated (default: every joint)",
+    )
+    angles = p.add_mutually_exclusive_group()
+    angles.add_argument(
+        "--angles",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="lock angles per joint, evenly over its range, plus its design angle (default 12)",
+    )
+    angles.add_argument(
+        "--angle",
+        type=float,
+        action="append",
+        default=None,
+        metavar="DEG",
+        help="lock every joint at this angle [deg] instead, repeatable",
+    )
+    p.add_argument(
+        "--task",
+        choices=("position", "pose", "both"),
+        default="both",
+        help="V_r (position), V_6d (pose) or both (default)",
+    )
+    p.add_argument(
+        "--samples", type=positive_int, default=20_000, help="workspace samples N (default 20000)"
+    )
+    p.add_argument(
+        "--reach-samples",
+        type=positive_int,
+        default=1_000_000,
+        help="random joint vectors for R_max (default 1000000)",
+    )
+    p.add_argument(
+        "--restarts", type=int, default=10, help="extra IK attempts after the design point (10)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0), as for analyze")
+    p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
+    p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
+    p.add_argument(
+        "--store",
+        default=None,
+        help="folder for saved chunks (default results/failure/<robot>-<hash>)",
+    )
+    p.add_argument("--resume", action="store_true", help="continue from saved chunks")
+    p.add_argument("--json", default=None, metavar="OUT", help="write results as JSON")
+    p.add_argument(
+        "--plot", default=None, metavar="DIR", help="write the failure map and slice (PNG) here"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
+    """``--joints 1,4,7`` -> ``(1, 4, 7)``; ``None`` stays ``None`` (every joint).
+
+    Raises:
+        InvalidOptionError: Not integers, empty, repeated or out of ``1..n``.
+    """
+    if text is None:
+        return None
+    parts = [t.strip() for t in text.split(",") if t.strip()]
+    if not parts:
+        raise InvalidOptionError(f"--joints needs joint numbers 1..{n}, comma separated")
+    try:
+        joints = tuple(int(t) for t in parts)
+    except ValueError as e:
+        raise InvalidOptionError(
+            f"--joints takes joint numbers 1..{n}, comma separated; got {text!r}"
+        ) from e
+    bad = [j for j in joints if not 1 <= j <= n]
+    if bad:
+        raise InvalidOptionError(f"joint {bad[0]} out of range: the arm has joints 1..{n}")
+    if len(set(joints)) != len(joints):
+        raise InvalidOptionError(f"--joints lists a joint twice: {text!r}")
+    return joints
+
+
+def run(args: argparse.Namespace) -> int:
+    from ftrobot.arm.ik import IKOptions
+    from ftrobot.arm.robots import load_robot
+    from ftrobot.workspace.analysis import run_params
+    from ftrobot.workspace.failure import FailureOptions, failure_analysis
+    from ftrobot.workspace.run_store import params_digest
+    from ftrobot.workspace.volumes import VolumeOptions
+
+    from .common import progress_bar, set_workers, write_json
+
+    if args.restarts < 0:
+        raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
+    set_workers(args.workers)
+    arm = load_robot(args.robot)
+    tasks: tuple[Any, ...] = ("position", "pose") if args.task == "both" else (args.task,)
+    failure = FailureOptions(
+        joints=parse_joints(args.joints, arm.n),
+        angle_count=args.angles if args.angles is not None else 12,
+        angles=None if args.angle is None else tuple(math.radians(a) for a in args.angle),
+        tasks=tasks,
+    )
+    grid = failure.grid(arm)  # bad joints and angles fail here, before any work
+    options = VolumeOptions(
+        samples=args.samples, seed=args.seed, restarts=args.restarts, chunk=args.chunk
+    )
+    ik = IKOptions()
+    store = args.store
+    if store is None:
+        from pathlib import Path
+
+        digest = params_digest(run_params(arm, options, ik, args.reach_samples))
+        store = Path("results") / "failure" / f"{arm.name}-{digest}"
+    total = args.samples * (len(grid) + 1)
+    with progress_bar(total, "samples", disable=args.no_progress) as bar:
+
+        def on_lock(lock: Any) -> None:
+            bar.set_description(f"joint {lock.joint} at {math.degrees(lock.angle):.1f} deg")
+
+        result = failure_analysis(
+            arm,
+            options,
+            failure,
+            reach_samples=args.reach_samples,
+            ik=ik,
+            store=store,
+            resume=args.resume,
+            progress=bar.update,
+            on_lock=on_lock,
+        )
+    print(result.table())
+    print(f"chunks saved in {store}")
+    if args.json:
+        write_json(args.json, result.to_json())
+        print(f"wrote {args.json}")
+    if args.plot:
+        from ftrobot.plots.failure import plot_failure_map, plot_failure_slice
+
+        paths = [
+            plot_failure_map(result, f"{args.plot}/{arm.name}_failure_map.png"),
+            plot_failure_slice(result, f"{args.plot}/{arm.name}_failure_slice.png"),
+        ]
+        print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
