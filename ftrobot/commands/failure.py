@@ -130,7 +130,11 @@ def run(args: argparse.Namespace) -> int:
     )
     grid = failure.grid(arm)  # bad joints and angles fail here, before any work
     options = VolumeOptions(
-        samples=args.samples, seed=args.seed, restarts=args.restarts, chunk=args.chunk
+        samples=args.samples,
+        seed=args.seed,
+        restarts=args.restarts,
+        chunk=args.chunk,
+        task="pose" if arm.n >= 7 else "position",  # K of the pre-failure table only
     )
     ik = IKOptions()
     store = args.store

@@ -213,6 +213,7 @@ class LockedWorkspace:
         reached: Task -> per-sample flags: reached by the locked arm.
         measures: Task -> post-failure V_r / V_6d.
         retained: Task -> retained fraction among the samples reached before the failure.
+        iterations: Per sample, the IK steps the locked arm spent on it.
         seconds: Wall time [s] of this lock (reach of its wrist points and volumes).
     """
 
@@ -221,6 +222,7 @@ class LockedWorkspace:
     reached: dict[str, np.ndarray]
     measures: dict[str, VolumeEstimate]
     retained: dict[str, Proportion]
+    iterations: np.ndarray
     seconds: float
 
     def to_json(self, tasks: Sequence[str]) -> dict[str, Any]:
@@ -547,7 +549,9 @@ def failure_analysis(
             None,
             progress,
         )
-        reached, measures, retained = {}, {}, {}
+        reached: dict[str, np.ndarray] = {}
+        measures: dict[str, VolumeEstimate] = {}
+        retained: dict[str, Proportion] = {}
         for task in fail.tasks:
             flag = TASK_FLAG[task]
             before = (pre.results.flags & flag) != 0
@@ -558,7 +562,15 @@ def failure_analysis(
             measures[task] = _volume(TASK_MEASURE[task], after, pre, task)
             retained[task] = Proportion(int(np.count_nonzero(after & before)), int(before.sum()))
         locks.append(
-            LockedWorkspace(lock, is_design, reached, measures, retained, time.perf_counter() - t1)
+            LockedWorkspace(
+                lock,
+                is_design,
+                reached,
+                measures,
+                retained,
+                res.iterations,
+                time.perf_counter() - t1,
+            )
         )
     return FailureAnalysis(
         pre, fail, tuple(locks), time.perf_counter() - t0, tuple(bool(w) for w in arm.wraps)
