@@ -25,6 +25,8 @@ from ftrobot.jacobian.fault_tolerance import FaultTolerance, fault_tolerance
 from ftrobot.jacobian.matrix import FloatArray
 
 Task = Literal["pose", "position"]
+#: Every task, 6-D first: the full pose, then the 3-D positioning task (linear rows).
+TASKS: tuple[Task, ...] = ("pose", "position")
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 _UNBOUNDED = (
     "JointModelRUBX",
@@ -166,6 +168,29 @@ class ArmModel:
                 self.model, self.data, qq, self.tip_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
             )
         )
+
+    def jacobians(self, qs: ArrayLike) -> FloatArray:
+        """``k x 6 x n`` Jacobians ``[v; w]`` of the tip point, one per row of ``qs``.
+
+        The same frame as :meth:`jacobian` (``LOCAL_WORLD_ALIGNED``), one
+        Pinocchio call per configuration.
+
+        Raises:
+            InvalidOptionError: ``qs`` is not ``k x n`` or has NaN or inf entries.
+        """
+        configs = np.asarray(qs, dtype=float)
+        if configs.ndim != 2 or configs.shape[1] != self.n:
+            raise InvalidOptionError(
+                f"{self.name} has {self.n} joints; configurations must be k x {self.n}, "
+                f"got shape {configs.shape}"
+            )
+        if not np.all(np.isfinite(configs)):
+            raise InvalidOptionError("configurations have NaN or inf entries")
+        out = np.empty((configs.shape[0], 6, self.n))
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for i, q in enumerate(configs):
+            out[i] = pin.computeFrameJacobian(self.model, self.data, q, self.tip_id, frame)
+        return out
 
     def fault_tolerance(self, q: ArrayLike, task: Task = "pose") -> FaultTolerance:
         """Eq. (3) at ``q``: K, every post-failure sigma and the critical joint."""

@@ -132,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         from pathlib import Path
 
         from ftrobot.files import atomic_write_text
-        from ftrobot.workspace.convergence import convergence, convergence_csv, plot_convergence
+        from ftrobot.plots.convergence import plot_convergence
+        from ftrobot.workspace.convergence import convergence, convergence_csv
 
         points = convergence(result.results, result.r_max, options, result.thresholds)
         folder = Path(args.plot)

@@ -63,12 +63,9 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from ftrobot.arm.robots import load_robot
-    from ftrobot.studies.compare import (
-        check_arm,
-        compare,
-        format_tool_offset_trend,
-        plot_comparison,
-    )
+    from ftrobot.plots.compare import plot_comparison
+    from ftrobot.studies.compare import compare
+    from ftrobot.studies.tool_offset_report import format_tool_offset_trend
     from ftrobot.workspace.volumes import VolumeOptions
 
     from .common import progress_bar, write_json
@@ -87,8 +84,6 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidOptionError(f"robot {name!r} is given more than once")
         seen.add(name)
     arms = [load_robot(name) for name in args.robots]
-    for arm in arms:
-        check_arm(arm, args.task)
     bars: list[Any] = []
 
     def on_robot(name: str) -> Any:
@@ -133,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
         if study is not None:
             from pathlib import Path
 
-            from ftrobot.studies.tool_offset import plot_tool_offset
+            from ftrobot.plots.tool_offset import plot_tool_offset
 
             paths.append(plot_tool_offset(study, Path(args.plot) / "compare_tool_offset.png"))
         print("wrote " + ", ".join(str(p) for p in paths), file=out)

@@ -158,7 +158,8 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
     from pathlib import Path
 
     from ftrobot.files import atomic_write_text
-    from ftrobot.sweep.report import plot_fig3, ranking_csv, summary
+    from ftrobot.plots.sweep import plot_fig3
+    from ftrobot.sweep.report import ranking_csv, summary
 
     from .common import write_json
 

@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from ftrobot.studies.tool_offset import DEFAULT_OFFSETS, plot_tool_offset, tool_offset_study
+    from ftrobot.plots.tool_offset import plot_tool_offset
+    from ftrobot.studies.tool_offset import DEFAULT_OFFSETS, tool_offset_study
 
     from .common import write_json
 

@@ -1,4 +1,7 @@
-"""Reports of a sweep store: summary, ranking table (text and CSV), Fig. 3 and JSON."""
+"""Reports of a sweep store: summary and ranking table (text and CSV).
+
+Fig. 3 of a store is drawn by :func:`ftrobot.plots.sweep.plot_fig3`.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +9,6 @@ import csv
 import io
 import math
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -118,45 +120,3 @@ def ranking_csv(designs: Sequence[dict[str, Any]]) -> str:
                 row.append(f"{float(m.get('percent_stderr', math.nan)):.6f}")
         writer.writerow(row)
     return buf.getvalue()
-
-
-def plot_fig3(
-    designs: Sequence[dict[str, Any]], path: str | Path, title: str | None = None
-) -> Path:
-    """Fig. 3: R_max of every design in increasing order, Robot 1 and Robot 2 marked (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ranked = ascending(designs, "r_max_m")
-    x = np.arange(1, len(ranked) + 1)
-    y = np.array([d["r_max_m"] for d in ranked])
-    fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=150)
-    ax.plot(x, y, color="tab:blue", lw=1.5, label="all designs")
-    for (order, label), (color, marker) in zip(
-        NAMED.items(), (("tab:red", "o"), ("tab:green", "s")), strict=True
-    ):
-        idx = [i for i, d in enumerate(ranked) if d["order"] == order]
-        if idx:
-            i = idx[0]
-            ax.plot(x[i], y[i], marker, color=color, ms=8, label=f"{label} ({order})")
-            ax.annotate(
-                f"{label}: {y[i]:.2f} m",
-                (x[i], y[i]),
-                textcoords="offset points",
-                xytext=(-80 if i > len(y) / 2 else 10, 12),
-                color=color,
-            )
-    ax.set_xlabel("permutation index (increasing R_max)")
-    ax.set_ylabel("maximum reach R_max [m]")
-    ax.set_title(title or f"Maximum reach of {len(ranked)} column orders of Eq. (6)")
-    ax.set_xlim(0, max(len(ranked), 1) + 1)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left")
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return out

@@ -1,28 +1,16 @@
-"""Figures from stored results: Fig. 2, Fig. 3, a K histogram and a workspace slice.
+"""Figures of one analysis: the distribution of K and a slice of the sampled workspace.
 
-Every function reads results that were already computed (a CSV or JSON file
-written by ``ftrobot analyze``, or plain arrays), draws with matplotlib's Agg
-backend (no display needed) and returns the path of the image it wrote. The
-format follows the suffix (``.png``, ``.pdf``, ``.svg``).
-
-* :func:`plot_convergence_csv`: Fig. 2, the estimates against the sample
-  count, from the CSV of ``ftrobot analyze --plot`` (drawn by
-  :func:`ftrobot.workspace.convergence.plot_convergence`).
-* :func:`plot_reach_sorted`: Fig. 3, R_max of many designs in increasing
-  order with named designs marked (for a sweep store see
-  :func:`ftrobot.sweep.report.plot_fig3`).
 * :func:`plot_k_histogram`: the distribution of K (Eq. (3)) over samples.
 * :func:`plot_workspace_slice`: a slab through the base of the
   ``workspace_points`` of ``ftrobot analyze --json``, coloured by reachable,
-  6-D reachable and fault tolerant.
+  6-D reachable and fault tolerant (Eq. (11)-(13)).
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,146 +18,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ftrobot.exceptions import FileFormatError, InvalidOptionError
-from ftrobot.workspace.convergence import ConvergencePoint, plot_convergence
+from ftrobot.plots.figure import pyplot, save
 
-#: Columns of the convergence CSV (:func:`ftrobot.workspace.convergence.convergence_csv`).
-CONVERGENCE_COLUMNS = ("measure", "samples", "value", "ci95_low", "ci95_high", "percent", "unit")
 #: Planes of :func:`plot_workspace_slice`: (horizontal axis, vertical axis, normal axis).
 PLANES = {"xy": (0, 1, 2), "xz": (0, 2, 1), "yz": (1, 2, 0)}
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, out: str | Path, dpi: int = 120) -> Path:
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    _pyplot().close(fig)
-    return path
-
-
-def read_convergence_csv(csv_path: str | Path) -> list[ConvergencePoint]:
-    """Parse the CSV written by ``ftrobot analyze --plot`` into convergence points.
-
-    Raises:
-        FileFormatError: Unreadable file, missing columns or non-numeric values.
-    """
-    path = Path(csv_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise FileFormatError(f"cannot read convergence CSV {path}: {e}") from e
-    reader = csv.DictReader(text.splitlines())
-    missing = set(CONVERGENCE_COLUMNS) - set(reader.fieldnames or [])
-    if missing:
-        raise FileFormatError(
-            f"convergence CSV {path} lacks column(s) {', '.join(sorted(missing))}; "
-            f"the header must be {','.join(CONVERGENCE_COLUMNS)}"
-        )
-    points = []
-    for lineno, row in enumerate(reader, start=2):
-        try:
-            points.append(
-                ConvergencePoint(
-                    measure=row["measure"],
-                    samples=int(row["samples"]),
-                    value=float(row["value"]),
-                    ci_low=float(row["ci95_low"]),
-                    ci_high=float(row["ci95_high"]),
-                    percent=float(row["percent"]),
-                    unit=row["unit"],
-                )
-            )
-        except (TypeError, ValueError) as e:
-            raise FileFormatError(f"{path}:{lineno}: malformed row: {e}") from e
-    if not points:
-        raise FileFormatError(f"convergence CSV {path} holds no rows")
-    return points
-
-
-def plot_convergence_csv(
-    csv_path: str | Path,
-    out_png: str | Path,
-    measures: Sequence[str] | None = None,
-    title: str = "",
-) -> Path:
-    """Fig. 2: each estimate against the sample count N with its 95% band.
-
-    Args:
-        csv_path: The ``<robot>_convergence.csv`` of ``ftrobot analyze --plot``.
-        out_png: Output image.
-        measures: Measures to draw (default all), e.g. ``["V_FT(K>0.2)"]`` for Fig. 2 itself.
-        title: Figure title.
-
-    Raises:
-        FileFormatError: A malformed CSV.
-        InvalidOptionError: A requested measure is not in the CSV (lists those that are).
-    """
-    points = read_convergence_csv(csv_path)
-    if measures is not None:
-        have = list(dict.fromkeys(p.measure for p in points))
-        unknown = [m for m in measures if m not in have]
-        if unknown or not measures:
-            raise InvalidOptionError(
-                f"measure(s) {unknown or list(measures)} not in {csv_path}; "
-                f"available: {', '.join(have)}"
-            )
-        points = [p for p in points if p.measure in measures]
-    return plot_convergence(points, out_png, title=title)
-
-
-def plot_reach_sorted(
-    r_max_values: ArrayLike,
-    out_png: str | Path,
-    marks: Mapping[str, float] | None = None,
-    title: str | None = None,
-) -> Path:
-    """Fig. 3: R_max of every design in increasing order, named designs marked.
-
-    Args:
-        r_max_values: Maximum reach of each design [m].
-        out_png: Output image.
-        marks: Label -> R_max [m] of designs to mark, e.g.
-            ``{"robot1": 9.41, "robot2": 7.94}``; each is drawn at the sorted
-            index whose value is nearest.
-        title: Figure title (default: the number of designs).
-
-    Raises:
-        InvalidOptionError: No values, or a non-finite one.
-    """
-    values = np.sort(np.asarray(r_max_values, dtype=float).reshape(-1))
-    if values.size == 0 or not np.all(np.isfinite(values)):
-        raise InvalidOptionError("plot_reach_sorted needs one or more finite R_max values [m]")
-    plt = _pyplot()
-    x = np.arange(1, values.size + 1)
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    ax.plot(x, values, ".-" if values.size < 200 else "-", color="tab:blue", label="designs")
-    for i, (label, r) in enumerate((marks or {}).items()):
-        idx = int(np.argmin(np.abs(values - float(r))))
-        color = f"C{(i + 1) % 10}"
-        ax.plot(x[idx], float(r), "os"[i % 2], color=color, ms=8, label=f"{label}: {r:.2f} m")
-        ax.annotate(
-            f"{label}",
-            (x[idx], float(r)),
-            textcoords="offset points",
-            xytext=(-50 if idx > values.size / 2 else 8, 10),
-            color=color,
-        )
-    ax.set_xlabel("design index (increasing R_max)")
-    ax.set_ylabel("maximum reach R_max [m]")
-    ax.set_title(title or f"Maximum reach of {values.size} designs")
-    ax.set_xlim(0, values.size + 1)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    return _save(fig, out_png)
 
 
 def plot_k_histogram(
@@ -204,7 +56,7 @@ def plot_k_histogram(
         raise InvalidOptionError("plot_k_histogram needs at least one finite K value")
     if bins < 1:
         raise InvalidOptionError(f"bins must be >= 1, got {bins}")
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 3.8))
     ax.hist(k, bins=bins, color="tab:blue", alpha=0.8)
     for t in thresholds:
@@ -218,7 +70,7 @@ def plot_k_histogram(
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, out_png)
+    return save(fig, out_png)
 
 
 def _workspace_arrays(analysis_json_path: str | Path) -> tuple[str, Any, Any, Any]:
@@ -288,7 +140,7 @@ def plot_workspace_slice(
         ("6-D reachable", inside & reach6 & ~ft, "tab:blue", 8),
         (f"fault tolerant (K > {k_min:g})", inside & ft, "tab:red", 14),
     )
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 6.0))
     for label, mask, color, size in groups:
         ax.scatter(
@@ -311,15 +163,4 @@ def plot_workspace_slice(
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    return _save(fig, out_png)
-
-
-__all__ = [
-    "CONVERGENCE_COLUMNS",
-    "PLANES",
-    "plot_convergence_csv",
-    "plot_k_histogram",
-    "plot_reach_sorted",
-    "plot_workspace_slice",
-    "read_convergence_csv",
-]
+    return save(fig, out_png)
