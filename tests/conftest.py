@@ -63,6 +63,40 @@ def finite_difference_jacobian(arm: ArmModel, q: np.ndarray, h: float = 1e-6) ->
     return jac
 
 
+def table_i_urdf(folder: Path, name: str, scale: float = 1.0, joints: int = 7) -> Path:
+    """URDF of Table I (lengths times ``scale``, the first ``joints`` rows) in ``folder``."""
+    from ftrobot.design.dh import DHRow, DHTable
+    from ftrobot.design.urdf_export import dh_to_urdf
+
+    table = DHTable(
+        tuple(
+            DHRow(math.radians(al), scale * a, scale * d, math.radians(th))
+            for al, a, d, th in TABLE_I[:joints]
+        )
+    )
+    path = folder / f"{name}.urdf"
+    path.write_text(dh_to_urdf(table, name))
+    return path
+
+
+def assert_nontrivial_png(path: Path) -> None:
+    """A PNG that PIL reads, of reasonable size with many colours (so something was drawn)."""
+    from PIL import Image
+
+    assert path.is_file()
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert path.stat().st_size > 10_000
+    with Image.open(path) as img:
+        assert img.format == "PNG"
+        pixels = np.asarray(img.convert("RGB")).reshape(-1, 3)
+    assert img.size[0] > 300 and img.size[1] > 300
+    colours = np.unique(pixels, axis=0)
+    assert len(colours) > 50
+    # Not a blank canvas: a real share of the pixels is not the background.
+    background = np.all(pixels == pixels[0], axis=1).mean()
+    assert background < 0.97
+
+
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
 
 

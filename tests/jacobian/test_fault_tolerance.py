@@ -3,10 +3,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ftrobot import fault_tolerance, optimal_k, post_failure_sigmas
+from ftrobot.exceptions import InvalidJacobianError
+from ftrobot.jacobian.fault_tolerance import stacked_fault_tolerance
 
 from conftest import random_rotation, seeds
 
@@ -67,3 +70,44 @@ def test_isotropic_equal_norm_columns_attain_bound(seed: int) -> None:
     j = 2.5 * q @ canonical_jacobian(6, 7)
     assert is_optimally_fault_tolerant(j)
     assert math.isclose(fault_tolerance(j).k, 2.5 * math.sqrt(1 / 7), rel_tol=1e-9)
+
+
+@pytest.mark.parametrize("mn", [(3, 7), (6, 7), (2, 5)])
+def test_stacked_equals_the_loop_of_single_jacobians_exactly(mn: tuple[int, int]) -> None:
+    """Every field of a 4 x 5 stack, bit for bit, equals fault_tolerance of each Jacobian."""
+    m, n = mn
+    stack = np.random.default_rng(7).normal(size=(4, 5, m, n))
+    stack[1, 2] = 0.0  # a rank-deficient one: K = 0, every sigma 0
+    ft = stacked_fault_tolerance(stack)
+    assert ft.k.shape == ft.bound.shape == ft.worst_joint.shape == (4, 5)
+    assert ft.sigma_after_failure.shape == (4, 5, n)
+    assert ft.singular_values.shape == (4, 5, m)
+    sig = post_failure_sigmas(stack)
+    for i, j in np.ndindex(4, 5):
+        one = fault_tolerance(stack[i, j])
+        assert ft.k[i, j] == one.k
+        assert ft.worst_joint[i, j] == one.worst_joint
+        assert ft.bound[i, j] == one.bound
+        assert np.array_equal(ft.sigma_after_failure[i, j], one.sigma_after_failure)
+        assert np.array_equal(ft.singular_values[i, j], one.singular_values)
+        assert np.array_equal(sig[i, j], post_failure_sigmas(stack[i, j]))
+
+
+def test_stacked_of_one_jacobian_has_scalar_fields() -> None:
+    j = _random_jacobian(5, 6, 7)
+    ft = stacked_fault_tolerance(j)
+    assert ft.k.shape == () and ft.sigma_after_failure.shape == (7,)
+    assert float(ft.k) == fault_tolerance(j).k
+
+
+def test_stacked_rejects_bad_stacks() -> None:
+    stack = np.random.default_rng(0).normal(size=(3, 6, 7))
+    stack[2, 4, 1] = np.nan
+    with pytest.raises(InvalidJacobianError, match=r"Jacobian \(2,\) of the stack"):
+        stacked_fault_tolerance(stack)
+    with pytest.raises(InvalidJacobianError, match="m < n"):
+        post_failure_sigmas(np.ones((3, 7, 6)))
+    with pytest.raises(InvalidJacobianError, match="non-empty"):
+        post_failure_sigmas(np.ones((0, 6, 7)))
+    with pytest.raises(InvalidJacobianError, match="numeric"):
+        post_failure_sigmas([[["a"] * 7] * 6])

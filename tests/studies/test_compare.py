@@ -1,4 +1,4 @@
-"""Tests of ftrobot.studies.compare and ``ftrobot compare``.
+"""Tests of ftrobot.studies.compare and ``ftrobot compare``, end to end.
 
 One small comparison of Robot 1 and the PA-10-like arm (6,000 workspace
 samples, seed 0) is run once per module. The sample count was chosen by
@@ -16,35 +16,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
-from ftrobot.arm.model import load_arm
 from ftrobot.cli import main
-from ftrobot.design.dh import DHRow, DHTable
-from ftrobot.design.urdf_export import dh_to_urdf
-from ftrobot.exceptions import InvalidOptionError
-from ftrobot.jacobian.fault_tolerance import fault_tolerance
-from ftrobot.studies.compare import K_BINS, KHistogram, check_arm, scale_jacobians
+from ftrobot.studies.k_histogram import K_BINS
 
-from conftest import TABLE_I
+from conftest import table_i_urdf
 
 MEASURES = ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)")
-
-
-def _table(scale: float = 1.0, joints: int = 7) -> DHTable:
-    return DHTable(
-        tuple(
-            DHRow(math.radians(al), scale * a, scale * d, math.radians(th))
-            for al, a, d, th in TABLE_I[:joints]
-        )
-    )
-
-
-def _urdf(folder: Path, name: str, scale: float = 1.0, joints: int = 7) -> Path:
-    path = folder / f"{name}.urdf"
-    path.write_text(dh_to_urdf(_table(scale, joints), name))
-    return path
 
 
 def _run(argv: list[str]) -> tuple[int, str, str]:
@@ -136,21 +115,6 @@ def test_table_trend_and_plots(run_dir: Any) -> None:
         assert (folder / f"compare_{name}.png").stat().st_size > 1000
 
 
-def test_scaled_k_is_k_of_the_arm_with_lengths_over_r_max(tmp_path: Path) -> None:
-    r = 9.4
-    arm = load_arm(_urdf(tmp_path, "big"), "tool")
-    small = load_arm(_urdf(tmp_path, "small", 1 / r), "tool")
-    for q in arm.random_configurations(5, np.random.default_rng(1)):
-        scaled = scale_jacobians(arm.jacobian(q)[None], r)[0]
-        assert fault_tolerance(scaled).k == pytest.approx(small.k(q), rel=1e-9, abs=1e-12)
-
-
-def test_histogram_fixed_bins() -> None:
-    h = KHistogram.of(np.array([0.0, 1e-9, 0.3, 7.0, np.nan]))
-    assert h.total == 4 and h.counts[0] == 2 and h.counts[-1] == 1
-    assert h.counts[K_BINS.index(0.2)] == 1
-
-
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
@@ -169,18 +133,15 @@ def test_bad_input_exits_2_with_one_line(argv: list[str], needle: str) -> None:
 
 
 def test_six_joint_robot_gets_a_clear_message(tmp_path: Path) -> None:
-    path = _urdf(tmp_path, "six_joint", joints=6)
+    path = table_i_urdf(tmp_path, "six_joint", joints=6)
     code, out, err = _run(["compare", "robot1", str(path)])
     assert code == 2 and out == ""
     assert err.count("\n") == 1
     assert "six_joint has 6 joints" in err and "--task position" in err
-    with pytest.raises(InvalidOptionError, match="6 joints"):
-        check_arm(load_arm(path, "tool"), "pose")
-    check_arm(load_arm(path, "tool"), "position")  # the 3-D task is fine
 
 
 def test_six_joint_robot_in_the_position_task(tmp_path: Path) -> None:
-    path = _urdf(tmp_path, "six_joint", joints=6)
+    path = table_i_urdf(tmp_path, "six_joint", joints=6)
     code, _out, err = _run(
         [
             "compare",

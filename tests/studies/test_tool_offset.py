@@ -1,25 +1,19 @@
+"""Tests of ftrobot.studies.tool_offset: the PA-10-like elbow against the tool offset."""
+
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 
 import numpy as np
 import pytest
 
-from ftrobot import fault_tolerance
 from ftrobot.arm.pa10 import load_pa10, pa10_dh
 from ftrobot.cli import main
 from ftrobot.design.dh import dh_frames
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.studies.tool_offset import (
-    CSV_COLUMNS,
-    batch_fault_tolerance,
-    batch_jacobians,
-    plot_tool_offset,
-    tool_offset_study,
-)
+from ftrobot.jacobian.fault_tolerance import stacked_fault_tolerance
+from ftrobot.studies.tool_offset import tool_offset_study
 
 SQRT_4_7 = math.sqrt(4 / 7)  # Eq. (4) factor for m = 3, n = 7
 SQRT_1_7 = math.sqrt(1 / 7)  # and for m = 6
@@ -28,18 +22,14 @@ SQRT_1_7 = math.sqrt(1 / 7)  # and for m = 6
 def _sigmas(offset: float, count: int = 300, wrist_to_tool: float | None = None, seed: int = 0):  # type: ignore[no-untyped-def]
     arm = load_pa10(offset, wrist_to_tool=wrist_to_tool)
     qs = arm.random_configurations(count, np.random.default_rng(seed))
-    jac = batch_jacobians(arm, qs)
-    return qs, jac, batch_fault_tolerance(jac[:, :3]), batch_fault_tolerance(jac)
-
-
-def test_batch_measures_equal_fault_tolerance() -> None:
-    _, jac, (after3, sv3), (after6, sv6) = _sigmas(0.3, count=20)
-    for i in range(20):
-        ft3, ft6 = fault_tolerance(jac[i, :3]), fault_tolerance(jac[i])
-        np.testing.assert_allclose(after3[i], ft3.sigma_after_failure, atol=1e-12)
-        np.testing.assert_allclose(sv3[i], ft3.singular_values, atol=1e-12)
-        np.testing.assert_allclose(after6[i], ft6.sigma_after_failure, atol=1e-12)
-        np.testing.assert_allclose(sv6[i], ft6.singular_values, atol=1e-12)
+    jac = arm.jacobians(qs)
+    three, six = stacked_fault_tolerance(jac[:, :3]), stacked_fault_tolerance(jac)
+    return (
+        qs,
+        jac,
+        (three.sigma_after_failure, three.singular_values),
+        (six.sigma_after_failure, six.singular_values),
+    )
 
 
 @pytest.mark.parametrize("offset", [0.0, 0.2, 1.0])
@@ -104,17 +94,6 @@ def test_study_runs_and_reports_the_structure(small_study) -> None:  # type: ign
     assert first.position.best_k <= 0.07 + 1e-12 and first.position.best_worst_joint == 4
     assert last.position.best_k > 3 * first.position.best_k
     assert last.position.elbow_sigma.median > first.position.elbow_sigma.median
-
-
-def test_study_exports_csv_json_and_plot(small_study, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    rows = list(csv.DictReader(io.StringIO(small_study.to_csv())))
-    assert len(rows) == 4 and tuple(rows[0]) == CSV_COLUMNS
-    assert [r["task"] for r in rows] == ["pose", "position", "pose", "position"]
-    data = json.loads(json.dumps(small_study.to_dict()))
-    assert data["samples"] == 300 and len(data["rows"]) == 4
-    assert "K max" in small_study.format()
-    png = plot_tool_offset(small_study, tmp_path / "plots" / "t.png")
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_study_refuses_bad_options() -> None:
