@@ -105,7 +105,7 @@ BUNDLED: dict[str, BundledRobot] = {
         lambda: urdf_dir() / "pa10.urdf",
     ),
     # The real arms' design points are the best-K (6-D task) configurations found by
-    # ftrobot.studies.best_k.largest_k from 20,000 uniform joint vectors (seed 0), rounded to
+    # ftrobot.studies.best_k.best_k from 20,000 uniform joint vectors (seed 0), rounded to
     # 1 mrad: K = 0.0510 (panda) and 0.0454 (xarm7). The middle of their joint ranges,
     # the default for URDFs without a design point, is singular (K = 0).
     "panda": BundledRobot(

@@ -60,36 +60,6 @@ def scale_free_weights(r_max: float) -> FloatArray:
     return np.array([1 / r_max] * 3 + [1.0] * 3)
 
 
-def largest_k(
-    engine: BatchEngine,
-    task: Task,
-    qs: FloatArray,
-    jacobians: FloatArray,
-    r_scale: float = 1.0,
-    starts: int = 3,
-    maxiter: int = 600,
-) -> KMaximum:
-    """The largest K of ``diag(I3 / r_scale, I3) J`` found from the design point and ``qs``.
-
-    Args:
-        engine: The arm's batch engine (ranks the starts).
-        task: ``"pose"`` or ``"position"``.
-        qs: ``k x n`` sampled configurations [rad] within the limits.
-        jacobians: Their ``k x 6 x n`` Jacobians.
-        r_scale: Length [m] the linear rows are divided by (1 for K itself).
-        starts: Sampled configurations of largest K that start a search, after
-            the design point.
-        maxiter: Nelder-Mead iterations per start.
-    """
-    arm = engine.arm
-    k0 = engine.fault_tolerance_of(scale_jacobians(jacobians, r_scale), task)[0]
-    candidates = [np.asarray(arm.design_q, dtype=float)]
-    candidates += [qs[i] for i in np.argsort(k0)[::-1][:starts]]
-    return maximize_k(
-        arm, task, candidates, row_weights=scale_free_weights(r_scale), maxiter=maxiter
-    )
-
-
 def best_k(
     engine: BatchEngine,
     task: Task,
@@ -101,14 +71,34 @@ def best_k(
 ) -> BestK:
     """K at its best configuration, plain and with lengths over ``r_max`` [m].
 
-    The arguments are :func:`largest_k`'s. In the 3-D task the scaled K is
+    Each search (:func:`~ftrobot.studies.k_search.maximize_k`) starts from the
+    design point and from the ``starts`` configurations of ``qs`` whose
+    scaled Jacobians have the largest K. In the 3-D task the scaled K is
     ``K / r_max`` at the same configuration (exact for the linear rows).
+
+    Args:
+        engine: The arm's batch engine (ranks the starts).
+        task: ``"pose"`` or ``"position"``.
+        qs: ``k x n`` sampled configurations [rad] within the limits.
+        jacobians: Their ``k x 6 x n`` Jacobians.
+        r_max: Maximum reach [m] the lengths are divided by for the scaled K.
+        starts: Sampled configurations that start a search, after the design point.
+        maxiter: Nelder-Mead iterations per start.
     """
-    q_best, k_best = largest_k(engine, task, qs, jacobians, 1.0, starts, maxiter)
+    arm = engine.arm
+
+    def largest_k(r_scale: float) -> KMaximum:
+        k0 = engine.fault_tolerance_of(scale_jacobians(jacobians, r_scale), task)[0]
+        candidates = [np.asarray(arm.design_q, dtype=float)]
+        candidates += [qs[i] for i in np.argsort(k0)[::-1][:starts]]
+        weights = scale_free_weights(r_scale)
+        return maximize_k(arm, task, candidates, row_weights=weights, maxiter=maxiter)
+
+    q_best, k_best = largest_k(1.0)
     if task == "position":
         q_scaled, k_scaled = q_best, k_best / r_max
     else:
-        q_scaled, k_scaled = largest_k(engine, task, qs, jacobians, r_max, starts, maxiter)
+        q_scaled, k_scaled = largest_k(r_max)
     return BestK(
         k_best, tuple(float(x) for x in q_best), k_scaled, tuple(float(x) for x in q_scaled)
     )
