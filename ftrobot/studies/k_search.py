@@ -10,7 +10,7 @@ for the scale-free K) and the tool-offset study (with its tie-break).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,7 +25,7 @@ from ftrobot.jacobian.matrix import FloatArray
 #: largest K, the one of smallest ``sigma_1`` (the best scale-free ratio
 #: ``K / sigma_1`` when K's maximum is a plateau set by one joint).
 TieBreak = Literal["first", "smallest_sigma_1"]
-TIE_BREAKS: tuple[TieBreak, ...] = ("first", "smallest_sigma_1")
+TIE_BREAKS: tuple[TieBreak, ...] = get_args(TieBreak)
 #: Relative tolerance within which two K count as equal for ``"smallest_sigma_1"``.
 TIE_RTOL = 1e-9
 
