@@ -104,3 +104,37 @@ class SchedulerError(FtrobotError):
 
 class ViewerError(FtrobotError):
     """The meshcat viewer cannot be started or given what it was asked to show."""
+
+
+class OptionValueError(InvalidOptionError):
+    """An option's value is not of the kind or in the range it must be.
+
+    Raised by :mod:`ftrobot.validate`; the message names the option, what it
+    must be (with the limit) and the value given.
+
+    Attributes:
+        option: The option's name, such as ``--samples``.
+        value: The value given.
+        requirement: What the value must be, e.g. ``"must be a whole number <= 1000000000"``.
+    """
+
+    def __init__(self, option: str, value: object, requirement: str) -> None:
+        self.option = option
+        self.value = value
+        self.requirement = requirement
+        super().__init__(f"{option} {requirement}; got {value!r}")
+
+
+class OutputPathError(FtrobotError, ValueError):
+    """An output path cannot or must not be written.
+
+    It is an existing directory, a device, FIFO or socket, a file that is
+    also an input of the same command, or in a folder that does not exist.
+
+    Attributes:
+        path: The output path as given.
+    """
+
+    def __init__(self, path: object, message: str) -> None:
+        self.path = path
+        super().__init__(message)

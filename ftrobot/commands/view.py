@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
 from typing import Any
 
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.validate import input_file, integer_arg, port_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -18,7 +20,8 @@ def add_parser(sub: Any) -> None:
         description=(
             "Start a meshcat server (no internet needed), show ROBOT at its design pose or "
             "at --q, and keep serving until Ctrl-C. With --html, --screenshot or --no-serve, "
-            "exit once the files are written. A busy --port moves to the next free one."
+            "exit once the files are written. The page is served on 127.0.0.1 (this machine "
+            "only) unless --host says otherwise. A busy --port moves to the next free one."
         ),
     )
     p.add_argument("robot", help="robot1, robot2, panda, xarm7, ... or a URDF path")
@@ -29,7 +32,11 @@ def add_parser(sub: Any) -> None:
         help="'design' or the joint angles in radians, comma separated (default: design)",
     )
     p.add_argument(
-        "--lock", type=int, default=None, metavar="J", help="mark joint J (1-based) as locked"
+        "--lock",
+        type=integer_arg(),
+        default=None,
+        metavar="J",
+        help="mark joint J (1-based) as locked",
     )
     p.add_argument(
         "--task",
@@ -44,7 +51,16 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--screenshot", default=None, metavar="OUT.png", help="save a PNG (headless Chromium)"
     )
-    p.add_argument("--port", type=int, default=None, help="first web port to try (default 7000)")
+    p.add_argument(
+        "--port", type=port_arg(), default=None, help="first web port to try (default 7000)"
+    )
+    p.add_argument(
+        "--host",
+        default=None,
+        metavar="ADDRESS",
+        help="address the page listens on (default 127.0.0.1, this machine only; "
+        "0.0.0.0 lets anyone on the network open it)",
+    )
     p.add_argument("--no-serve", action="store_true", help="exit instead of serving")
     p.add_argument("--open", action="store_true", help="open the page in a web browser")
     p.set_defaults(run=run)
@@ -73,10 +89,23 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.arm.robots import load_robot
+    from ftrobot.arm.robots import BUNDLED, load_robot
     from ftrobot.exceptions import ViewerError
+    from ftrobot.files import check_output_file, check_outputs
     from ftrobot.viewer import ArmViewer, load_workspace
+    from ftrobot.viewer.server import check_host
 
+    urdf = None
+    if args.robot not in BUNDLED and os.path.exists(args.robot):
+        urdf = input_file(args.robot, "ROBOT", "URDF file")
+    outputs = {"--html": args.html, "--screenshot": args.screenshot}
+    check_outputs(outputs, {"--workspace": args.workspace, "ROBOT": urdf})
+    for path in outputs.values():
+        if path is not None:
+            check_output_file(path)
+    host = check_host(args.host)
+    if args.workspace:
+        input_file(args.workspace, "--workspace", "workspace result file")
     arm = load_robot(args.robot)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else arm.check_q(values)
@@ -92,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
             )
     # SIGTERM unwinds like Ctrl-C does, so the server is stopped on the way out.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    with ArmViewer(arm, port=args.port, open_browser=args.open) as viewer:
+    with ArmViewer(arm, port=args.port, open_browser=args.open, host=host) as viewer:
         if viewer.port_notice:
             print(f"ftrobot view: {viewer.port_notice}", file=sys.stderr)
         viewer.show(q)

@@ -1,6 +1,7 @@
 """Dask distributed clients for sweeps: a LocalCluster, or an existing scheduler.
 
-Workers are processes with one Dask thread each; numba is held to one thread
+A LocalCluster's scheduler, workers and dashboard listen on 127.0.0.1
+only. Workers are processes with one Dask thread each; numba is held to one thread
 per worker (``NUMBA_NUM_THREADS=1`` in a LocalCluster's worker environment,
 and :class:`OneNumbaThread` on any cluster) so that ``W`` workers use ``W``
 cores. Dask's connection errors are re-raised as
@@ -25,18 +26,25 @@ from ftrobot.exceptions import InvalidOptionError, SchedulerError
 CONNECT_TIMEOUT = 5.0
 
 
-def _dashboard_address() -> str | None:
-    """``:8787`` if free, else any free port; ``None`` without bokeh."""
+#: Address a LocalCluster's scheduler, workers and dashboard listen on: this machine only.
+LOCAL_HOST = "127.0.0.1"
+
+
+def _dashboard_address(host: str = LOCAL_HOST) -> str | None:
+    """``host:8787`` if free, else ``host:0`` (any free port); ``None`` without bokeh.
+
+    The host is always spelled out: Dask binds a bare ``:8787`` to every address.
+    """
     try:
         import bokeh  # noqa: F401
     except ImportError:
         return None
     with socket.socket() as s:
         try:
-            s.bind(("127.0.0.1", 8787))
+            s.bind((host, 8787))
         except OSError:
-            return ":0"
-    return ":8787"
+            return f"{host}:0"
+    return f"{host}:8787"
 
 
 class OneNumbaThread(WorkerPlugin):
@@ -59,6 +67,7 @@ def sweep_client(
     *,
     timeout: float = CONNECT_TIMEOUT,
     quiet: bool = False,
+    host: str = LOCAL_HOST,
 ) -> Iterator[Any]:
     """A ``distributed.Client`` for the duration of a ``with`` block.
 
@@ -68,6 +77,8 @@ def sweep_client(
         workers: LocalCluster worker processes (default: every core).
         timeout: Seconds to wait for ``scheduler`` [s].
         quiet: Do not print the dashboard link.
+        host: Address a LocalCluster's scheduler, workers and dashboard listen
+            on; default 127.0.0.1, this machine only.
 
     Raises:
         SchedulerError: The scheduler cannot be reached or the cluster started.
@@ -88,10 +99,11 @@ def sweep_client(
                 "`dask scheduler` is running"
             ) from e
     else:
-        dashboard = _dashboard_address()
+        dashboard = _dashboard_address(host)
         try:
             cluster = LocalCluster(
                 n_workers=workers or os.cpu_count() or 1,
+                host=host,
                 threads_per_worker=1,
                 processes=True,
                 env={"NUMBA_NUM_THREADS": "1"},

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 from ftrobot.arm.model import ArmModel, Task
 from ftrobot.arm.self_motion import SelfMotion, self_motion
 from ftrobot.exceptions import ViewerError
+from ftrobot.files import atomic_write_text
 from ftrobot.jacobian.matrix import FloatArray
 from ftrobot.viewer.billboards import Billboard, colorbar_png, draw_billboard, text_png
 from ftrobot.viewer.browser import screenshot_url
@@ -43,6 +44,7 @@ from ftrobot.viewer.scene import (
 )
 from ftrobot.viewer.server import (
     MeshcatSession,
+    check_host,
     check_port,
     connection_error,
     connection_errors,
@@ -79,9 +81,12 @@ class ArmViewer:
 
     Args:
         arm: The arm to show (its URDF supplies the visual geometry).
-        port: First web port to try [default 7000]; meshcat moves to the next
-            free one when it is busy, and :attr:`port_notice` says so.
+        port: First web port to try [default 7000]; a busy one moves to the
+            next free one (never past 65535), and :attr:`port_notice` says so.
         open_browser: Open the page in the default web browser.
+        host: Address the web page listens on; default 127.0.0.1, this
+            machine only (``"0.0.0.0"`` lets anyone on the network open it).
+            meshcat's zmq port is on 127.0.0.1 whatever the host.
         view_direction: Direction from the base towards the camera, in the base frame.
 
     Attributes:
@@ -93,7 +98,8 @@ class ArmViewer:
 
     Raises:
         ViewerError: No URDF or unloadable geometry, or the server did not start.
-        InvalidOptionError: ``port`` is not in 1..65535.
+        InvalidOptionError: ``port`` is not in 1..65535, or ``host`` is not an
+            address of this machine.
     """
 
     def __init__(
@@ -102,12 +108,14 @@ class ArmViewer:
         port: int | None = None,
         open_browser: bool = False,
         view_direction: ArrayLike = (1.0, 0.8, 0.8),
+        host: str | None = None,
     ) -> None:
         with warnings.catch_warnings():  # meshcat imports zmq.eventloop.ioloop (deprecated)
             warnings.simplefilter("ignore", DeprecationWarning)
             from pinocchio.visualize import MeshcatVisualizer
 
         first = check_port(port)
+        address = check_host(host)
         model, geom = visual_geometry(arm)
         self.arm = arm
         self.q = arm.design_q.copy()
@@ -115,7 +123,7 @@ class ArmViewer:
         self._animating = False
         direction = np.asarray(view_direction, dtype=float)
         self._view_dir = direction / np.linalg.norm(direction)
-        self._session = MeshcatSession(first)
+        self._session = MeshcatSession(first, address)
         self.port, self.port_notice = self._session.port, self._session.port_notice
         self._vis = self._session.vis
         try:
@@ -147,10 +155,13 @@ class ArmViewer:
         return str(self._vis.static_html())
 
     def write_html(self, path: str | Path) -> Path:
-        """Write :meth:`static_html` to ``path``."""
+        """Write :meth:`static_html` to ``path`` atomically (see :mod:`ftrobot.files`).
+
+        Raises:
+            OutputPathError: ``path`` is a directory, a device, or in a missing folder.
+        """
         out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(self.static_html(), encoding="utf-8")
+        atomic_write_text(out, self.static_html())
         return out
 
     def screenshot(

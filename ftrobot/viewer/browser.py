@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from ftrobot.exceptions import ViewerError
+from ftrobot.files import atomic_write_bytes, check_output_file
 
 
 def find_chromium() -> str:
@@ -68,7 +69,9 @@ def screenshot_url(
     scene holds meshes and has stopped changing for half a second; without
     them Chromium's one-shot ``--screenshot`` is used with a fixed virtual-time
     budget, which can miss a slow scene. Chromium's profile, cache and
-    temporary files go to a temporary folder that is removed afterwards.
+    temporary files go to a temporary folder that is removed afterwards; the
+    PNG is written there and then moved to ``path`` atomically (see
+    :mod:`ftrobot.files`).
 
     Args:
         url: An ``http://`` or ``file://`` address.
@@ -78,14 +81,14 @@ def screenshot_url(
         timeout: Give up after this long [s].
 
     Raises:
+        OutputPathError: ``path`` is a directory, a device, or in a missing folder.
         ViewerError: No Chromium, or it failed or timed out.
     """
-    out = Path(path).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.unlink(missing_ok=True)
+    check_output_file(path)
     binary = find_chromium()
     driver = shutil.which("chromedriver")
     with tempfile.TemporaryDirectory(prefix="ftrobot-chromium-") as tmp:
+        shot = Path(tmp) / "screenshot.png"
         env = dict(os.environ, TMPDIR=tmp, XDG_CONFIG_HOME=tmp, XDG_CACHE_HOME=tmp)
         flags = [*_CHROMIUM_FLAGS, f"--user-data-dir={tmp}/profile"]
         flags.append(f"--window-size={width},{height}")
@@ -94,12 +97,13 @@ def screenshot_url(
         except ImportError:
             driver = None
         if driver:
-            _selenium_screenshot(binary, driver, flags, env, url, out, (width, height), timeout)
+            _selenium_screenshot(binary, driver, flags, env, url, shot, (width, height), timeout)
         else:
-            _oneshot_screenshot(binary, flags, env, url, out, timeout)
-    if not out.is_file() or out.stat().st_size == 0:
-        raise ViewerError(f"Chromium wrote no screenshot of {url}")
-    return out
+            _oneshot_screenshot(binary, flags, env, url, shot, timeout)
+        if not shot.is_file() or shot.stat().st_size == 0:
+            raise ViewerError(f"Chromium wrote no screenshot of {url}")
+        atomic_write_bytes(path, shot.read_bytes())
+    return Path(path)
 
 
 def _selenium_screenshot(

@@ -45,7 +45,14 @@ def load_workspace(result: str | Path | Mapping[str, Any]) -> WorkspacePoints:
     if isinstance(result, (str, Path)):
         source = str(result)
         try:
-            result = json.loads(Path(result).read_text())
+            result = json.loads(Path(result).read_text(encoding="utf-8"))
+        except UnicodeDecodeError as e:
+            raise FileFormatError(
+                f"workspace result {source} is not a JSON text file (byte {e.start} is not "
+                "UTF-8); give the --json output of ftrobot analyze"
+            ) from e
+        except RecursionError as e:
+            raise FileFormatError(f"workspace result {source} is nested too deeply") from e
         except (OSError, json.JSONDecodeError) as e:
             raise FileFormatError(f"cannot read workspace result {source}: {e}") from e
     if not isinstance(result, Mapping) or "robot" not in result:

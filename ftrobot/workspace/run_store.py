@@ -78,7 +78,7 @@ class RunStore:
         manifest = self.read_manifest()
         if manifest is None:
             manifest = {"format": FORMAT, "params": self.params, **extra}
-            atomic_write_json(self.manifest_path, manifest)
+            atomic_write_json(self.manifest_path, manifest, make_parents=True)
         return manifest
 
     def chunk_path(self, start: int) -> Path:
@@ -89,7 +89,7 @@ class RunStore:
         """Write one chunk atomically."""
         buf = io.BytesIO()
         np.savez_compressed(buf, start=np.int64(start), **results.to_arrays())  # type: ignore[arg-type]
-        atomic_write_bytes(self.chunk_path(start), buf.getvalue())
+        atomic_write_bytes(self.chunk_path(start), buf.getvalue(), make_parents=True)
 
     def load_chunks(self) -> dict[int, SampleResults]:
         """Every saved chunk, by start sample.
