@@ -95,8 +95,8 @@ def check_output_file(path: PathLike, make_parents: bool = False) -> Path:
     p = Path(text)
     try:
         st = os.stat(p)  # follows symbolic links
-    except FileNotFoundError:
-        st = None  # a new file, or a link to one
+    except (FileNotFoundError, NotADirectoryError):
+        st = None  # a new file, a link to one, or a parent that is no folder (below)
     except OSError as e:
         raise OutputPathError(path, f"cannot write {text}: {e.strerror or e}") from e
     if st is not None and stat.S_ISDIR(st.st_mode):

@@ -134,15 +134,41 @@ def test_cli_bad_input_exits_2_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     other = workspace_file(tmp_path / "other.json", "panda")
-    for argv in (
-        ["view", "robot1", "--q", "0.1,0.2"],
-        ["view", "robot1", "--q", "a,b,c,d,e,f,g"],
-        ["view", "robot1", "--lock", "9"],
-        ["view", "robot1", "--workspace", str(other)],
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(bytes(range(256)))
+    folder = tmp_path / "folder.html"
+    folder.mkdir()
+    out = tmp_path / "out.html"
+    for argv, message in (
+        (["view", "robot1", "--q", "0.1,0.2"], "--q needs 7"),
+        (["view", "robot1", "--q", "a,b,c,d,e,f,g"], "--q must be"),
+        (["view", "robot1", "--lock", "9"], "1..7"),
+        (["view", "robot1", "--workspace", str(other)], "'panda'"),
+        (["view", "robot1", "--workspace", str(binary)], "is not a JSON text file"),
+        (["view", "robot1", "--workspace", str(tmp_path)], "is a directory, not a workspace"),
+        (["view", "robot1", "--html", str(folder)], "is a directory; give a file name"),
+        (["view", "robot1", "--html", str(tmp_path / "no" / "a.html")], "does not exist"),
+        (["view", "robot1", "--html", "/dev/null"], "character device"),
+        (["view", "robot1", "--html", str(out), "--screenshot", str(out)], "is also the --html"),
+        (["view", "robot1", "--html", str(other), "--workspace", str(other)], "the --workspace"),
+        (["view", str(tmp_path), "--no-serve"], "is a directory, not a URDF file"),
     ):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert err.startswith("ftrobot: error:") and err.count("\n") == 1, err
+        assert message in err, (message, err)
+    assert folder.is_dir() and not out.exists() and not (tmp_path / "no").exists()
+    assert json.loads(other.read_text())["robot"] == "panda"
+
+
+def test_html_through_a_symlink_writes_its_target(tmp_path: Path) -> None:
+    target = tmp_path / "pages" / "robot1.html"
+    target.parent.mkdir()
+    target.write_text("old")
+    link = tmp_path / "latest.html"
+    link.symlink_to(target)
+    assert main(["view", "robot1", "--html", str(link)]) == 0
+    assert link.is_symlink() and "MeshCat.Viewer" in target.read_text()
 
 
 def test_busy_port_moves_to_the_next_and_says_so(
