@@ -13,9 +13,14 @@ from numpy.typing import NDArray
 
 from ftrobot.exceptions import FileFormatError, InvalidOptionError
 from ftrobot.jacobian.matrix import FloatArray
+from ftrobot.validate import MAX_K_THRESHOLD
 
 #: RGB of points not reachable with the full 6-D pose (grey).
 UNREACHABLE_GREY = 0.55
+
+#: Largest coordinate of a workspace point [m]: far beyond any arm's reach, and
+#: small enough that the camera's distances and the point spacing cannot overflow.
+MAX_COORDINATE = 1e6
 
 
 @dataclass(frozen=True)
@@ -38,8 +43,12 @@ class WorkspacePoints:
 def load_workspace(result: str | Path | Mapping[str, Any]) -> WorkspacePoints:
     """Read a workspace result (a JSON file or its parsed dict).
 
+    K values above :data:`ftrobot.validate.MAX_K_THRESHOLD` (beyond any arm's
+    reach) and coordinates beyond :data:`MAX_COORDINATE` are refused.
+
     Raises:
-        FileFormatError: Unreadable file, missing keys or inconsistent lengths.
+        FileFormatError: Unreadable or binary file, missing keys, inconsistent
+            lengths, or values out of range.
     """
     source = "workspace result"
     if isinstance(result, (str, Path)):
@@ -75,10 +84,15 @@ def load_workspace(result: str | Path | Mapping[str, Any]) -> WorkspacePoints:
             f"{source}: {len(position)} positions, {len(k)} K values and "
             f"{len(reach)} reachable_6d flags; they must match"
         )
-    if not np.all(np.isfinite(position)):
-        raise FileFormatError(f"{source}: positions must be finite")
-    if np.any(np.isinf(k)) or np.any(k[np.isfinite(k)] < 0):
-        raise FileFormatError(f"{source}: K values must be >= 0, or null where not reached")
+    if not np.all(np.isfinite(position)) or np.any(np.abs(position) > MAX_COORDINATE):
+        raise FileFormatError(
+            f"{source}: positions must be finite coordinates within {MAX_COORDINATE:g} m"
+        )
+    known = k[np.isfinite(k)]
+    if np.any(np.isinf(k)) or np.any(known < 0) or np.any(known > MAX_K_THRESHOLD):
+        raise FileFormatError(
+            f"{source}: K values must lie in 0..{MAX_K_THRESHOLD:g}, or be null where not reached"
+        )
     return WorkspacePoints(str(result["robot"]), position, k, reach)
 
 

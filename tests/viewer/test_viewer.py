@@ -232,3 +232,36 @@ def test_workspace_from_a_real_analysis(tmp_path) -> None:  # type: ignore[no-un
     colors, vmax = point_colors(ws)
     assert np.all(np.isfinite(colors)) and vmax > 0
     assert len(ws.position) == len(data["workspace_points"]["position"])
+
+
+def test_workspace_values_out_of_range_are_refused(tmp_path: Path) -> None:
+    """Coordinates and K a real result cannot hold, which overflow the camera and colour bar."""
+    import warnings
+
+    from ftrobot.exceptions import FileFormatError
+    from ftrobot.validate import MAX_K_THRESHOLD
+    from ftrobot.viewer import load_workspace
+    from ftrobot.viewer.workspace import MAX_COORDINATE, default_point_size, point_colors
+
+    def result(position: list[list[float]], k: list[float | None]) -> dict[str, object]:
+        points = {"position": position, "k": k, "reachable_6d": [True] * len(k)}
+        return {"robot": "robot1", "workspace_points": points}
+
+    edge = result([[MAX_COORDINATE, -MAX_COORDINATE, 0.0], [0.0, 0.0, 0.0]], [MAX_K_THRESHOLD, 0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the largest values accepted raise no numpy warning
+        ws = load_workspace(edge)
+        point_colors(ws)
+        default_point_size(ws.position, 1e-3)
+    for bad, message in (
+        (result([[1e308, 0.0, 0.0], [0.0, 0.0, 0.0]], [0.1, 0.2]), "positions must be finite"),
+        (result([[2e6, 0.0, 0.0], [0.0, 0.0, 0.0]], [0.1, 0.2]), "within 1e\\+06 m"),
+        (result([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [1e308, 0.2]), "K values must lie in 0..1000"),
+        (result([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [-0.1, None]), "K values must lie"),
+    ):
+        with pytest.raises(FileFormatError, match=message):
+            load_workspace(bad)
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n")
+    with pytest.raises(FileFormatError, match=r"is not a JSON text file \(byte 0 is not UTF-8\)"):
+        load_workspace(binary)
