@@ -134,15 +134,41 @@ def test_cli_bad_input_exits_2_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     other = workspace_file(tmp_path / "other.json", "panda")
-    for argv in (
-        ["view", "robot1", "--q", "0.1,0.2"],
-        ["view", "robot1", "--q", "a,b,c,d,e,f,g"],
-        ["view", "robot1", "--lock", "9"],
-        ["view", "robot1", "--workspace", str(other)],
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(bytes(range(256)))
+    folder = tmp_path / "folder.html"
+    folder.mkdir()
+    out = tmp_path / "out.html"
+    for argv, message in (
+        (["view", "robot1", "--q", "0.1,0.2"], "--q needs 7"),
+        (["view", "robot1", "--q", "a,b,c,d,e,f,g"], "--q must be"),
+        (["view", "robot1", "--lock", "9"], "1..7"),
+        (["view", "robot1", "--workspace", str(other)], "'panda'"),
+        (["view", "robot1", "--workspace", str(binary)], "is not a JSON text file"),
+        (["view", "robot1", "--workspace", str(tmp_path)], "is a directory, not a workspace"),
+        (["view", "robot1", "--html", str(folder)], "is a directory; give a file name"),
+        (["view", "robot1", "--html", str(tmp_path / "no" / "a.html")], "does not exist"),
+        (["view", "robot1", "--html", "/dev/null"], "character device"),
+        (["view", "robot1", "--html", str(out), "--screenshot", str(out)], "is also the --html"),
+        (["view", "robot1", "--html", str(other), "--workspace", str(other)], "the --workspace"),
+        (["view", str(tmp_path), "--no-serve"], "is a directory, not a URDF file"),
     ):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert err.startswith("ftrobot: error:") and err.count("\n") == 1, err
+        assert message in err, (message, err)
+    assert folder.is_dir() and not out.exists() and not (tmp_path / "no").exists()
+    assert json.loads(other.read_text())["robot"] == "panda"
+
+
+def test_html_through_a_symlink_writes_its_target(tmp_path: Path) -> None:
+    target = tmp_path / "pages" / "robot1.html"
+    target.parent.mkdir()
+    target.write_text("old")
+    link = tmp_path / "latest.html"
+    link.symlink_to(target)
+    assert main(["view", "robot1", "--html", str(link)]) == 0
+    assert link.is_symlink() and "MeshCat.Viewer" in target.read_text()
 
 
 def test_busy_port_moves_to_the_next_and_says_so(
@@ -206,3 +232,36 @@ def test_workspace_from_a_real_analysis(tmp_path) -> None:  # type: ignore[no-un
     colors, vmax = point_colors(ws)
     assert np.all(np.isfinite(colors)) and vmax > 0
     assert len(ws.position) == len(data["workspace_points"]["position"])
+
+
+def test_workspace_values_out_of_range_are_refused(tmp_path: Path) -> None:
+    """Coordinates and K a real result cannot hold, which overflow the camera and colour bar."""
+    import warnings
+
+    from ftrobot.exceptions import FileFormatError
+    from ftrobot.validate import MAX_K_THRESHOLD
+    from ftrobot.viewer import load_workspace
+    from ftrobot.viewer.workspace import MAX_COORDINATE, default_point_size, point_colors
+
+    def result(position: list[list[float]], k: list[float | None]) -> dict[str, object]:
+        points = {"position": position, "k": k, "reachable_6d": [True] * len(k)}
+        return {"robot": "robot1", "workspace_points": points}
+
+    edge = result([[MAX_COORDINATE, -MAX_COORDINATE, 0.0], [0.0, 0.0, 0.0]], [MAX_K_THRESHOLD, 0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the largest values accepted raise no numpy warning
+        ws = load_workspace(edge)
+        point_colors(ws)
+        default_point_size(ws.position, 1e-3)
+    for bad, message in (
+        (result([[1e308, 0.0, 0.0], [0.0, 0.0, 0.0]], [0.1, 0.2]), "positions must be finite"),
+        (result([[2e6, 0.0, 0.0], [0.0, 0.0, 0.0]], [0.1, 0.2]), "within 1e\\+06 m"),
+        (result([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [1e308, 0.2]), "K values must lie in 0..1000"),
+        (result([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], [-0.1, None]), "K values must lie"),
+    ):
+        with pytest.raises(FileFormatError, match=message):
+            load_workspace(bad)
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n")
+    with pytest.raises(FileFormatError, match=r"is not a JSON text file \(byte 0 is not UTF-8\)"):
+        load_workspace(binary)
