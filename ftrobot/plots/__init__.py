@@ -14,7 +14,9 @@ Modules, in pipeline order:
   increasing order;
 * :mod:`~ftrobot.plots.compare`: K histograms, volumes and critical joints of
   several arms;
-* :mod:`~ftrobot.plots.tool_offset`: the PA-10-like arm against the tool offset.
+* :mod:`~ftrobot.plots.tool_offset`: the PA-10-like arm against the tool offset;
+* :mod:`~ftrobot.plots.failure`: the failure map and the survivors' slice of a
+  post-failure analysis.
 
 This layer reads results of :mod:`ftrobot.workspace`, :mod:`ftrobot.sweep`
 and :mod:`ftrobot.studies`; nothing below imports it.
@@ -22,6 +24,7 @@ and :mod:`ftrobot.studies`; nothing below imports it.
 
 from ftrobot.plots.compare import plot_comparison
 from ftrobot.plots.convergence import plot_convergence, plot_convergence_csv
+from ftrobot.plots.failure import plot_failure_map, plot_failure_slice
 from ftrobot.plots.sweep import plot_fig3, plot_reach_sorted
 from ftrobot.plots.tool_offset import plot_tool_offset
 from ftrobot.plots.workspace import plot_k_histogram, plot_workspace_slice
@@ -30,6 +33,8 @@ __all__ = [
     "plot_comparison",
     "plot_convergence",
     "plot_convergence_csv",
+    "plot_failure_map",
+    "plot_failure_slice",
     "plot_fig3",
     "plot_k_histogram",
     "plot_reach_sorted",

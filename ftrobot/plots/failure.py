@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ftrobot.plots.figures import _pyplot, _save
+from ftrobot.plots.figure import pyplot, save
 
 if TYPE_CHECKING:
     from ftrobot.workspace.failure import FailureAnalysis
@@ -25,7 +25,7 @@ def plot_failure_map(result: FailureAnalysis, out_png: str | Path) -> Path:
     """Retained fraction against lock angle [deg] per joint, with 95% bands; both tasks."""
     from ftrobot.workspace.failure import TASK_MEASURE
 
-    plt = _pyplot()
+    plt = pyplot()
     tasks = result.tasks
     fig, axes = plt.subplots(
         1, len(tasks), figsize=(6.0 * len(tasks), 4.4), squeeze=False, constrained_layout=True
@@ -58,7 +58,7 @@ def plot_failure_map(result: FailureAnalysis, out_png: str | Path) -> Path:
         f"{result.pre.robot}: workspace kept after one locked joint "
         f"({result.pre.options.samples:,} samples, 95% bands)"
     )
-    return _save(fig, out_png)
+    return save(fig, out_png)
 
 
 def plot_failure_slice(
@@ -81,7 +81,7 @@ def plot_failure_slice(
     slab = 0.2 * pre.r_max if thickness is None else float(thickness)
     inside = np.abs(positions[:, 2]) <= slab / 2
     design = sum(1 for lk in result.locks if lk.is_design_angle)
-    plt = _pyplot()
+    plt = pyplot()
     tasks = result.tasks
     fig, axes = plt.subplots(
         1, len(tasks), figsize=(5.6 * len(tasks), 5.2), squeeze=False, constrained_layout=True
@@ -112,4 +112,4 @@ def plot_failure_slice(
         bar = fig.colorbar(sc, ax=ax, ticks=range(design + 1), shrink=0.8)
         bar.set_label(f"design-angle failures survived (of {design})")
     fig.suptitle(f"{pre.robot}: |z| <= {slab / 2:.3g} m through the base")
-    return _save(fig, out_png)
+    return save(fig, out_png)
