@@ -211,3 +211,25 @@ def test_cli_failure_json_and_bad_input(tmp_path, capsys) -> None:  # type: igno
         assert main(["failure", "robot2", *bad, "--no-progress"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0], err
+
+
+def test_volumes_that_cannot_depend_on_the_lock_angle(robot1: ArmModel) -> None:
+    """Joint 1's axis passes through the centre of the sampling ball: locks at two angles give
+    workspaces that are rotations of one another about it (same V_r and V_6d). Locking the last
+    joint right-multiplies every reachable pose by a fixed rigid motion, which preserves SE(3)'s
+    bi-invariant measure (same V_6d). Tolerance: 4 standard errors of the difference."""
+    options = VolumeOptions(samples=6000, seed=7, restarts=4)
+    result = failure_analysis(
+        robot1,
+        options,
+        FailureOptions(joints=(1, 7), angles=(-2.0, 1.0)),
+        reach_samples=50_000,
+    )
+    checks = [(1, "position"), (1, "pose"), (7, "pose")]
+    for joint, task in checks:
+        a, b = (lk.measures[task] for lk in result.locks if lk.lock.joint == joint)
+        assert a.count > 300
+        assert abs(a.value - b.value) <= 4 * math.hypot(a.stderr, b.stderr), (joint, task)
+    # ... and the last joint does matter for positions: the tool point is 1 m off its axis
+    a, b = (lk.measures["position"] for lk in result.locks if lk.lock.joint == 7)
+    assert abs(a.value - b.value) > 4 * math.hypot(a.stderr, b.stderr)
