@@ -1,0 +1,697 @@
+"""The self-motion tracer, compiled with numba: predictor-corrector continuation.
+
+An ``n = m + 1 = 7`` joint arm held at a 6-D tool pose ``x*`` moves along the
+solution curve of ``F(q) = x* - f(q) = 0`` (its self-motion). From an accepted
+point ``q_k`` with unit tangent ``t_k`` (a null vector of the 6 x 7 Jacobian)
+one step is
+
+* predictor: ``x = q_k + h t_k``;
+* corrector: Newton steps ``dx = J^T (J J^T)^{-1} e`` (the minimum-norm
+  correction, position rows scaled by ``1 / L`` as in the IK), with the IK's
+  error ``e = [(p* - p) / L; log3(R* R^T)]``, until the pose error is below
+  the tolerances;
+* tangent: ``t_{k+1}`` is ``t_k`` projected onto the null space of ``J`` at the
+  new point, ``(I - J^T (J J^T)^{-1} J) t_k``, normalized, so its sign stays
+  continuous (``t_{k+1} . t_k > 0``).
+
+Step control: a step is rejected, and ``h`` halved, when the first correction
+is longer than ``RHO h``, a correction is not at most ``THETA`` times the
+previous one, the corrector needs more than ``max_newton`` iterations, ``J J^T``
+is not positive definite, the tangent turns by more than ``max_turn``, or a
+joint that does not turn fully leaves its limits. After an easy step (at
+most ``EASY_NEWTON`` corrections and a turn below ``max_turn / 2``) ``h`` grows
+by ``GROW`` up to the largest step. The no-branch-jump argument is in
+``docs/self_motion.md``.
+
+Everything works on buffers passed in (:class:`TraceBuffers`,
+:class:`~ftrobot.kinematics.kernels.TrackBuffers`, :class:`TracePoints`), so a
+trace allocates nothing and can run per sample inside a compiled volume
+kernel; a :class:`TracePoints` with zero rows records no points and keeps only
+the summary.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from ftrobot.kinematics.kernels import (
+    _minor_signs_rows,
+    fk_jac,
+    k_measure,
+    log3_error,
+    project_limits,
+)
+
+# Stop codes (STOP_REASONS names them).
+CLOSED = 0
+JOINT_LIMIT = 1
+SINGULAR = 2
+MAX_LENGTH = 3
+MAX_STEPS = 4
+SINGULAR_START = 5
+NOT_TRACED = -1
+STOP_REASONS = ("closed", "joint_limit", "singular", "max_length", "max_steps", "singular_start")
+
+# Indices of the parameter vector (ftrobot.kinematics.self_motion.TraceOptions.params).
+P_STEP = 0  # initial and largest step [rad]
+P_MIN_STEP = 1  # smallest step before giving up [rad]
+P_MAX_LENGTH = 2  # most arc length over both directions [rad]
+P_MAX_STEPS = 3  # most accepted steps over both directions
+P_TOL_POS = 4  # corrector position tolerance [m]
+P_TOL_ROT = 5  # corrector orientation tolerance [rad]
+P_MAX_NEWTON = 6  # most corrections per step
+P_MAX_TURN = 7  # largest tangent turn per step [rad]
+P_RANK_TOL = 8  # sigma_6 / sigma_1 of J below which J has lost rank
+P_CLOSE_TOL = 9  # distance to the start [rad] that closes the loop
+P_LENGTH = 10  # length scale L [m] of the error and the scaled Jacobian
+N_PARAMS = 11
+
+# Indices of the summary vector written by trace_loop.
+S_STOP = 0
+S_FORWARD = 1  # stop code of the forward direction
+S_BACKWARD = 2  # stop code of the backward direction (NOT_TRACED if not traced)
+S_LENGTH = 3  # arc length [rad]
+S_K_START = 4
+S_K_MIN = 5  # least K; 0 once a post-failure determinant changed sign
+S_K_MAX = 6
+S_CROSSINGS = 7
+S_SIZE = 8  # sum of the joint ranges / (n 2 pi)
+S_STEPS = 9  # accepted steps
+S_REJECTED = 10  # rejected steps
+S_START_INDEX = 11  # row of the start in the points
+S_COUNT = 12  # points recorded
+S_K_MIN_RECORDED = 13  # least K over the recorded points
+S_RANK_START = 14  # sigma_6 / sigma_1 of J at the start
+SUMMARY_SIZE = 15
+
+# Step control constants (see the module docstring and docs/self_motion.md).
+RHO = 0.25  # the first correction may be at most RHO h long
+THETA = 0.5  # each correction at most THETA times the previous one
+EASY_NEWTON = 2  # a step with at most this many corrections is easy
+GROW = 1.5  # step growth after an easy step
+#: Relative to sigma_1(J): a post-failure sigma below this at both ends of a step
+#: belongs to a determinant that vanishes identically (round-off signs, not crossings).
+SIGMA_FLOOR = 1e-6
+
+# Corrector outcomes.
+_OK = 0
+_SLOW = 1
+_FAR = 2
+_RANK = 3
+_TURN = 4
+_LIMIT = 5
+
+
+class TraceBuffers(NamedTuple):
+    """Scratch and per-trace state of :func:`trace_loop` (see :func:`new_trace_buffers`).
+
+    ``q_kmin``, ``q_kmax`` (configurations of least and largest K, within the
+    limits) and ``ranges`` (the range each joint sweeps [rad]) are results.
+    """
+
+    p: np.ndarray
+    r: np.ndarray
+    jac: np.ndarray
+    tp: np.ndarray
+    tr: np.ndarray
+    a: np.ndarray
+    e: np.ndarray
+    y: np.ndarray
+    x: np.ndarray
+    dq: np.ndarray
+    qa: np.ndarray
+    ta: np.ndarray
+    t2: np.ndarray
+    q0: np.ndarray
+    t0: np.ndarray
+    qw: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    q_kmin: np.ndarray
+    q_kmax: np.ndarray
+    ranges: np.ndarray
+    sig_prev: np.ndarray
+    sig0: np.ndarray
+    ref: np.ndarray
+    ref0: np.ndarray
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def new_trace_buffers(n):
+    """Allocate :class:`TraceBuffers` for an n-joint arm."""
+    return TraceBuffers(
+        np.empty(3),
+        np.empty((3, 3)),
+        np.empty((6, n)),
+        np.empty(3),
+        np.empty((3, 3)),
+        np.empty((6, 6)),
+        np.empty(6),
+        np.empty(6),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n, np.int64),
+        np.empty(n, np.int64),
+    )
+
+
+class TracePoints(NamedTuple):
+    """The recorded points of a trace, one row each (capacity ``max_steps + 1``, or 0).
+
+    Attributes:
+        q: Configurations within the joint limits [rad].
+        s: Arc length from the start in joint space [rad] (negative before it).
+        k: K of Eq. (3).
+        worst: Critical joint (0-based).
+        signs: Signs of the ``n`` post-failure determinants ``det(^f J)``.
+    """
+
+    q: np.ndarray
+    s: np.ndarray
+    k: np.ndarray
+    worst: np.ndarray
+    signs: np.ndarray
+
+
+def new_trace_points(capacity: int, n: int) -> TracePoints:
+    """Allocate :class:`TracePoints` for ``capacity`` points of an n-joint arm."""
+    return TracePoints(
+        np.empty((capacity, n)),
+        np.empty(capacity),
+        np.empty(capacity),
+        np.empty(capacity, np.int64),
+        np.empty((capacity, n), np.int64),
+    )
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _factor(jac, inv_len, a):
+    """Cholesky factor (lower, in place) of ``Jw Jw^T``; False if not positive definite."""
+    n = jac.shape[1]
+    for i in range(6):
+        si = inv_len if i < 3 else 1.0
+        for j in range(i, 6):
+            sj = inv_len if j < 3 else 1.0
+            s = 0.0
+            for k in range(n):
+                s += jac[i, k] * jac[j, k]
+            a[i, j] = s * si * sj
+            a[j, i] = a[i, j]
+    for j in range(6):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        a[j, j] = d
+        for i in range(j + 1, 6):
+            s = a[i, j]
+            for k in range(j):
+                s -= a[i, k] * a[j, k]
+            a[i, j] = s / d
+    return True
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _min_norm(jac, inv_len, a, rhs, y, out):
+    """``out = Jw^T (Jw Jw^T)^{-1} rhs`` with ``a`` from :func:`_factor`; ``y`` is scratch."""
+    n = jac.shape[1]
+    for i in range(6):
+        s = rhs[i]
+        for k in range(i):
+            s -= a[i, k] * y[k]
+        y[i] = s / a[i, i]
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= a[k, i] * y[k]
+        y[i] = s / a[i, i]
+    for k in range(n):
+        s = 0.0
+        for i in range(6):
+            s += jac[i, k] * (inv_len if i < 3 else 1.0) * y[i]
+        out[k] = s
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _null_projection(jac, inv_len, a, v, e, y, out):
+    """``out = (I - Jw^+ Jw) v`` normalized; returns the norm before normalizing."""
+    n = jac.shape[1]
+    for i in range(6):
+        s = 0.0
+        for k in range(n):
+            s += jac[i, k] * v[k]
+        e[i] = s * (inv_len if i < 3 else 1.0)
+    _min_norm(jac, inv_len, a, e, y, out)
+    norm2 = 0.0
+    for k in range(n):
+        out[k] = v[k] - out[k]
+        norm2 += out[k] * out[k]
+    norm = math.sqrt(norm2)
+    if norm > 0.0:
+        for k in range(n):
+            out[k] /= norm
+    return norm
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def set_target(q, chain, tb):
+    """Hold the tool pose of ``q``: ``tb.tp``, ``tb.tr`` (and ``tb.jac`` at ``q``)."""
+    fk_jac(q, chain.rot, chain.trans, chain.axes, chain.kinds, tb.r, tb.p, tb.jac)
+    for i in range(3):
+        tb.tp[i] = tb.p[i]
+        for j in range(3):
+            tb.tr[i, j] = tb.r[i, j]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def correct(x, h, chain, params, tb):
+    """Newton corrections of ``x`` (in place) back onto the pose ``tb.tp``, ``tb.tr``.
+
+    ``h`` is the predictor step that led to ``x`` [rad]. On success ``tb.jac``
+    holds the Jacobian at ``x`` and ``tb.a`` the Cholesky factor of
+    ``Jw Jw^T`` there. Returns ``(outcome, corrections)``, outcome 0 on success.
+    """
+    inv_len = 1.0 / params[P_LENGTH]
+    tol_pos = params[P_TOL_POS]
+    tol_rot = params[P_TOL_ROT]
+    max_newton = int(params[P_MAX_NEWTON])
+    n = x.shape[0]
+    prev = np.inf
+    for it in range(max_newton + 1):
+        fk_jac(x, chain.rot, chain.trans, chain.axes, chain.kinds, tb.r, tb.p, tb.jac)
+        e = tb.e
+        e[0] = (tb.tp[0] - tb.p[0]) * inv_len
+        e[1] = (tb.tp[1] - tb.p[1]) * inv_len
+        e[2] = (tb.tp[2] - tb.p[2]) * inv_len
+        pos_err = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) / inv_len
+        rot_err = log3_error(tb.tr, tb.r, e, 3)
+        if not _factor(tb.jac, inv_len, tb.a):
+            return _RANK, it
+        if pos_err <= tol_pos and rot_err <= tol_rot:
+            return _OK, it
+        if it == max_newton:
+            return _SLOW, it
+        _min_norm(tb.jac, inv_len, tb.a, e, tb.y, tb.dq)
+        nd = 0.0
+        for k in range(n):
+            nd += tb.dq[k] * tb.dq[k]
+        nd = math.sqrt(nd)
+        if it == 0 and nd > RHO * abs(h) + 1e-10:
+            return _FAR, it
+        if it > 0 and nd > THETA * prev and nd > 1e-10:
+            return _SLOW, it
+        prev = nd
+        for k in range(n):
+            x[k] += tb.dq[k]
+    return _SLOW, max_newton
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _distance_to_start(q, q0, wraps, delta):
+    """``|q0 - q|`` with full-turn joints compared modulo 2 pi; ``delta`` gets the difference."""
+    two_pi = 2.0 * math.pi
+    d2 = 0.0
+    for i in range(q.shape[0]):
+        d = q0[i] - q[i]
+        if wraps[i]:
+            d -= two_pi * math.floor(d / two_pi + 0.5)
+        delta[i] = d
+        d2 += d * d
+    return math.sqrt(d2)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _widen(v, f, lo, hi):
+    if v < lo[f]:
+        lo[f] = v
+    if v > hi[f]:
+        hi[f] = v
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _hermite_extremes(qa, ma, qb, mb, ds, f, lo, hi):
+    """Widen ``[lo[f], hi[f]]`` by the cubic Hermite arc of joint ``f`` over one step.
+
+    ``qa``, ``qb`` are the joint's values at the ends of the step, ``ma``,
+    ``mb`` its rates ``dq_f/ds`` there and ``ds`` the step's arc length; where
+    the rate changes sign the arc's extremum (error ``O(ds^4)``) is used.
+    """
+    _widen(qb, f, lo, hi)
+    if ma * mb >= 0.0:
+        return
+    c1 = ma * ds
+    c2 = 3.0 * (qb - qa) - (2.0 * ma + mb) * ds
+    c3 = 2.0 * (qa - qb) + (ma + mb) * ds
+    # p(u) = qa + c1 u + c2 u^2 + c3 u^3; p'(u) = c1 + 2 c2 u + 3 c3 u^2 = 0 on (0, 1)
+    if abs(c3) <= 1e-12 * (abs(c1) + abs(c2)):
+        u = -c1 / (2.0 * c2)
+        if 0.0 < u < 1.0:
+            _widen(qa + c1 * u + c2 * u * u, f, lo, hi)
+        return
+    disc = c2 * c2 - 3.0 * c3 * c1
+    if disc < 0.0:
+        return
+    sq = math.sqrt(disc)
+    for u in ((-c2 + sq) / (3.0 * c3), (-c2 - sq) / (3.0 * c3)):
+        if 0.0 < u < 1.0:
+            _widen(qa + u * (c1 + u * (c2 + u * c3)), f, lo, hi)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _evaluate(chain, tb, kb, summary, start):
+    """K, critical joint, determinant signs and crossings at ``tb.qa`` (``tb.jac`` there).
+
+    Updates the K extremes, the crossing count and ``tb.qw`` (``qa`` within the
+    limits). Returns ``(K, critical joint, sigma_6 / sigma_1 of J)``.
+    """
+    n = tb.qa.shape[0]
+    k, worst = k_measure(tb.jac, 0, 6, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+    sigma1 = math.sqrt(max(kb.w[5], 0.0))
+    rank = math.sqrt(max(kb.w[0], 0.0)) / sigma1 if sigma1 > 0.0 else 0.0
+    _minor_signs_rows(tb.jac, 0, 6, kb.work, kb.signs)
+    for i in range(n):
+        tb.qw[i] = tb.qa[i]
+    project_limits(tb.qw, chain.lower, chain.upper, chain.wraps)
+    if start:
+        for f in range(n):
+            tb.ref0[f] = kb.signs[f]
+            tb.sig0[f] = kb.sig[f]
+        summary[S_K_START] = k
+        summary[S_K_MIN_RECORDED] = k
+        summary[S_K_MAX] = k
+        for i in range(n):
+            tb.q_kmin[i] = tb.qw[i]
+            tb.q_kmax[i] = tb.qw[i]
+        return k, worst, rank
+    floor = SIGMA_FLOOR * sigma1
+    for f in range(n):
+        sgn = kb.signs[f]
+        if sgn != 0 and sgn != tb.ref[f]:
+            if tb.ref[f] != 0 and (kb.sig[f] > floor or tb.sig_prev[f] > floor):
+                summary[S_CROSSINGS] += 1
+            tb.ref[f] = sgn
+        tb.sig_prev[f] = kb.sig[f]
+    if k > summary[S_K_MAX]:
+        summary[S_K_MAX] = k
+        for i in range(n):
+            tb.q_kmax[i] = tb.qw[i]
+    if k < summary[S_K_MIN_RECORDED]:
+        summary[S_K_MIN_RECORDED] = k
+        for i in range(n):
+            tb.q_kmin[i] = tb.qw[i]
+    return k, worst, rank
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _record(idx, s, k, worst, tb, kb, pts):
+    """Store the point ``tb.qw`` as row ``idx`` of ``pts`` if there is room."""
+    if idx >= pts.q.shape[0]:
+        return
+    for i in range(tb.qw.shape[0]):
+        pts.q[idx, i] = tb.qw[i]
+        pts.signs[idx, i] = kb.signs[i]
+    pts.s[idx] = s
+    pts.k[idx] = k
+    pts.worst[idx] = worst
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _swap_rows(pts, i, j):
+    n = pts.q.shape[1]
+    for c in range(n):
+        pts.q[i, c], pts.q[j, c] = pts.q[j, c], pts.q[i, c]
+        pts.signs[i, c], pts.signs[j, c] = pts.signs[j, c], pts.signs[i, c]
+    pts.s[i], pts.s[j] = pts.s[j], pts.s[i]
+    pts.k[i], pts.k[j] = pts.k[j], pts.k[i]
+    pts.worst[i], pts.worst[j] = pts.worst[j], pts.worst[i]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _reverse(pts, lo, hi):
+    """Reverse rows ``lo .. hi - 1`` of ``pts`` in place."""
+    i, j = lo, hi - 1
+    while i < j:
+        _swap_rows(pts, i, j)
+        i += 1
+        j -= 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _orientation(t, signs):
+    """Sign of ``det([J; t^T])`` from the signs of the post-failure determinants.
+
+    The minors ``c_f = (-1)^f det(^f J)`` form a null vector of ``J`` (expand
+    ``det([J; v^T])`` along its last row), so ``det([J; t^T]) = t . c`` and, as
+    ``t`` is parallel to ``c``, its sign is ``sign(t_f) (-1)^f sign(det(^f J))``
+    for the joint ``f`` of largest ``|t_f|``. It changes sign exactly where the
+    trace passes a point where ``J`` loses rank (a simple bifurcation). 0 if
+    that determinant is exactly 0.
+    """
+    f = 0
+    for i in range(t.shape[0]):
+        if abs(t[i]) > abs(t[f]):
+            f = i
+    parity = 1 if f % 2 == 0 else -1
+    return (1 if t[f] > 0.0 else -1) * parity * signs[f]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
+    """Follow the loop from ``tb.q0`` along ``sign * tb.t0``; returns ``(stop code, idx)``.
+
+    ``idx`` is the next free row of ``pts``; every accepted point is recorded.
+    """
+    n = tb.q0.shape[0]
+    wraps, lower, upper = chain.wraps, chain.lower, chain.upper
+    h_max = params[P_STEP]
+    h_min = params[P_MIN_STEP]
+    max_length = params[P_MAX_LENGTH]
+    max_steps = params[P_MAX_STEPS]
+    max_turn = params[P_MAX_TURN]
+    rank_tol = params[P_RANK_TOL]
+    close_tol = params[P_CLOSE_TOL]
+    inv_len = 1.0 / params[P_LENGTH]
+    for i in range(n):
+        tb.qa[i] = tb.q0[i]
+        tb.ta[i] = sign * tb.t0[i]
+        tb.ref[i] = tb.ref0[i]
+        tb.sig_prev[i] = tb.sig0[i]
+    orient = _orientation(tb.ta, tb.ref0)
+    h = h_max
+    s = 0.0
+    left = False
+    while True:
+        if summary[S_STEPS] >= max_steps:
+            return MAX_STEPS, idx
+        if summary[S_LENGTH] >= max_length:
+            return MAX_LENGTH, idx
+        d = _distance_to_start(tb.qa, tb.q0, wraps, tb.dq)
+        hs = h
+        closing = False
+        if left and d <= h:  # the start is within this step: aim at it
+            hs = 0.0
+            for i in range(n):
+                hs += tb.ta[i] * tb.dq[i]
+            closing = True
+        for i in range(n):
+            tb.x[i] = tb.qa[i] + hs * tb.ta[i]
+        outcome, iters = correct(tb.x, hs, chain, params, tb)
+        turn = 0.0
+        if outcome == _OK:
+            if _null_projection(tb.jac, inv_len, tb.a, tb.ta, tb.e, tb.y, tb.t2) <= 1e-12:
+                outcome = _RANK
+            else:
+                diff2 = 0.0
+                for i in range(n):
+                    diff2 += (tb.t2[i] - tb.ta[i]) ** 2
+                turn = 2.0 * math.asin(min(1.0, 0.5 * math.sqrt(diff2)))
+                if turn > max_turn:
+                    outcome = _TURN
+        if outcome == _OK:
+            for i in range(n):
+                if not wraps[i] and (tb.x[i] < lower[i] or tb.x[i] > upper[i]):
+                    outcome = _LIMIT
+        if outcome != _OK:
+            summary[S_REJECTED] += 1
+            h = min(h, abs(hs)) * 0.5 if closing else h * 0.5
+            if h < h_min:
+                return (JOINT_LIMIT if outcome == _LIMIT else SINGULAR), idx
+            continue
+        # accept: arc length of the step from its chord and the tangent turn
+        chord2 = 0.0
+        for i in range(n):
+            chord2 += (tb.x[i] - tb.qa[i]) ** 2
+        chord = math.sqrt(chord2)
+        half = 0.5 * turn
+        ds = chord * (1.0 + half * half / 6.0 if half < 1e-4 else half / math.sin(half))
+        travel = 1.0 if hs >= 0.0 else -1.0
+        for f in range(n):
+            _hermite_extremes(
+                tb.qa[f], travel * tb.ta[f], tb.x[f], travel * tb.t2[f], ds, f, tb.lo, tb.hi
+            )
+        s += travel * ds
+        summary[S_LENGTH] += travel * ds
+        for i in range(n):
+            tb.qa[i] = tb.x[i]
+            tb.ta[i] = tb.t2[i]
+        k, worst, rank = _evaluate(chain, tb, kb, summary, False)
+        _record(idx, sign * s, k, worst, tb, kb, pts)
+        idx += 1
+        summary[S_STEPS] += 1
+        o = _orientation(tb.ta, kb.signs)
+        if rank <= rank_tol or (o != 0 and orient != 0 and o != orient):
+            return SINGULAR, idx  # J lost rank at this point or on the step to it
+        if o != 0:
+            orient = o
+        d = _distance_to_start(tb.qa, tb.q0, wraps, tb.dq)
+        if left and d <= close_tol:
+            return CLOSED, idx
+        if not left and d > 2.0 * h:
+            left = True
+        if not closing and iters <= EASY_NEWTON and turn <= 0.5 * max_turn:
+            h = min(h * GROW, h_max)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def initial_tangent(tb, inv_len):
+    """The unit null vector of ``J`` at the start into ``tb.t0`` (``tb.jac``, ``tb.a`` there).
+
+    It is the null-space projection of the unit vector ``e_j`` of the joint
+    that moves most along the self-motion (largest ``1 - (J^+ J)_jj``), so
+    that joint increases in the forward direction. Returns that projection's norm.
+    """
+    n = tb.q0.shape[0]
+    best = -1.0
+    jbest = 0
+    for j in range(n):
+        for i in range(n):
+            tb.dq[i] = 0.0
+        tb.dq[j] = 1.0
+        norm = _null_projection(tb.jac, inv_len, tb.a, tb.dq, tb.e, tb.y, tb.t2)
+        if norm > best:
+            best = norm
+            jbest = j
+    for i in range(n):
+        tb.dq[i] = 0.0
+    tb.dq[jbest] = 1.0
+    return _null_projection(tb.jac, inv_len, tb.a, tb.dq, tb.e, tb.y, tb.t0)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def trace_loop(q0, chain, params, tb, kb, pts, summary):
+    """Trace the self-motion through ``q0`` (an n = 7 arm, 6-D pose); returns the point count.
+
+    Follows the loop forward from ``q0``; unless it closes or a budget
+    (``max_length``, ``max_steps``) runs out, traces backward from ``q0`` too
+    and orders the points along the whole arc. Writes the summary (indices
+    ``S_*``), ``tb.ranges``, ``tb.q_kmin`` and ``tb.q_kmax``. A start where
+    ``sigma_6 / sigma_1`` of ``J`` is below ``rank_tol`` stops at once with
+    ``SINGULAR_START``.
+
+    Args:
+        q0: Start configuration [rad] (full-turn joints may lie outside their limits).
+        chain: :class:`~ftrobot.kinematics.chain.ChainArrays` of the arm.
+        params: Parameter vector (indices ``P_*``).
+        tb: :class:`TraceBuffers`.
+        kb: :class:`~ftrobot.kinematics.kernels.TrackBuffers`.
+        pts: :class:`TracePoints`; rows beyond its capacity are not recorded.
+        summary: ``SUMMARY_SIZE`` floats, overwritten.
+    """
+    n = q0.shape[0]
+    two_pi = 2.0 * math.pi
+    inv_len = 1.0 / params[P_LENGTH]
+    for i in range(summary.shape[0]):
+        summary[i] = 0.0
+    summary[S_BACKWARD] = NOT_TRACED
+    for i in range(n):
+        tb.q0[i] = q0[i]
+        tb.qa[i] = q0[i]
+        tb.lo[i] = q0[i]
+        tb.hi[i] = q0[i]
+    set_target(q0, chain, tb)
+    k0, worst0, rank0 = _evaluate(chain, tb, kb, summary, True)
+    summary[S_RANK_START] = rank0
+    _record(0, 0.0, k0, worst0, tb, kb, pts)
+    count = 1
+    regular = rank0 > params[P_RANK_TOL] and _factor(tb.jac, inv_len, tb.a)
+    if not regular or initial_tangent(tb, inv_len) <= 1e-12:
+        summary[S_STOP] = SINGULAR_START
+        summary[S_FORWARD] = SINGULAR_START
+        summary[S_COUNT] = count
+        summary[S_K_MIN] = k0
+        for i in range(n):
+            tb.ranges[i] = 0.0
+        return count
+    forward, count = _trace_direction(1.0, count, chain, params, tb, kb, pts, summary)
+    summary[S_FORWARD] = forward
+    stop = forward
+    closed = forward == CLOSED
+    winding_q = tb.qa  # the end of the forward direction (unwrapped)
+    if forward == JOINT_LIMIT or forward == SINGULAR:
+        nf = count
+        backward, count = _trace_direction(-1.0, count, chain, params, tb, kb, pts, summary)
+        summary[S_BACKWARD] = backward
+        if backward == CLOSED:
+            stop = CLOSED
+            closed = True
+        elif backward == MAX_LENGTH or backward == MAX_STEPS:
+            stop = backward
+        elif backward == SINGULAR or forward == SINGULAR:
+            stop = SINGULAR
+        else:
+            stop = JOINT_LIMIT
+        if count <= pts.q.shape[0]:
+            _reverse(pts, 0, count)
+            _reverse(pts, count - nf, count)
+            summary[S_START_INDEX] = count - nf
+    summary[S_STOP] = stop
+    summary[S_COUNT] = min(count, pts.q.shape[0])
+    total = 0.0
+    for f in range(n):
+        r = tb.hi[f] - tb.lo[f]
+        if chain.wraps[f]:
+            if closed and abs(winding_q[f] - tb.q0[f]) > math.pi:
+                r = two_pi  # a full turn of this joint around the loop
+            r = min(r, two_pi)
+        tb.ranges[f] = r
+        total += r
+    summary[S_SIZE] = total / (n * two_pi)
+    summary[S_K_MIN] = 0.0 if summary[S_CROSSINGS] > 0 else summary[S_K_MIN_RECORDED]
+    return count
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def point_on_loop(qa, ta, h, chain, params, tb, kb):
+    """The loop point a predictor step ``h`` along ``ta`` from the loop point ``qa`` leads to.
+
+    The pose held is ``tb.tp``, ``tb.tr`` (:func:`set_target`). The corrected
+    point goes into ``tb.x``. Returns ``(True, K there)``, or ``(False, nan)``
+    when the corrector fails.
+    """
+    n = qa.shape[0]
+    for i in range(n):
+        tb.x[i] = qa[i] + h * ta[i]
+    outcome, _it = correct(tb.x, h, chain, params, tb)
+    if outcome != _OK:
+        return False, np.nan
+    k, _worst = k_measure(tb.jac, 0, 6, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+    return True, k
