@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "compare": "compare",
     "tool-offset": "tool_offset",
     "view": "view",
+    "self-motion": "self_motion",
 }
 
 

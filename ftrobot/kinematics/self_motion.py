@@ -46,7 +46,9 @@ class TraceOptions:
         tol_pos: Corrector position tolerance as a fraction of the arm's length scale.
         tol_rot: Corrector orientation tolerance [rad].
         max_newton: Most Newton corrections per step.
-        rank_tol: ``sigma_6 / sigma_1`` of ``J`` below which ``J`` has lost rank.
+        rank_tol: ``sigma_6 / sigma_1`` of ``J`` below which ``J`` has lost rank
+            (taken from the eigenvalues of ``J J^T``, which resolve the ratio
+            down to about ``1e-8``, so smaller values never trigger).
         close_tol: Distance to the start that closes the loop [rad].
     """
 
@@ -58,7 +60,7 @@ class TraceOptions:
     tol_pos: float = 1e-12
     tol_rot: float = 1e-12
     max_newton: int = 6
-    rank_tol: float = 1e-9
+    rank_tol: float = 1e-6
     close_tol: float = 1e-9
 
     def __post_init__(self) -> None:
