@@ -30,7 +30,8 @@ def add_parser(sub: Any) -> None:
         "--q",
         default="design",
         metavar="design|J1,...,J7",
-        help="'design' or the joint angles in radians, comma separated (default: design)",
+        help="'design' or the joint angles in radians, comma separated; write --q=-1.2,... "
+        "when the first is negative (default: design)",
     )
     p.add_argument(
         "--step",
@@ -40,9 +41,7 @@ def add_parser(sub: Any) -> None:
         help=f"largest arc-length step in joint space [rad] (default {_DEFAULT_STEP_TEXT})",
     )
     p.add_argument("--json", default=None, metavar="OUT", help="write the loop as JSON ('-')")
-    p.add_argument(
-        "--plot", default=None, metavar="DIR", help="write DIR/ROBOT_self_motion.png"
-    )
+    p.add_argument("--plot", default=None, metavar="DIR", help="write DIR/ROBOT_self_motion.png")
     p.set_defaults(run=run)
 
 

@@ -231,7 +231,9 @@ def _options(step: float | None, options: TraceOptions | None) -> TraceOptions:
     if step is None:
         return opts
     if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-        raise InvalidOptionError(f"the self-motion step must be a positive angle [rad], got {step!r}")
+        raise InvalidOptionError(
+            f"the self-motion step must be a positive angle [rad], got {step!r}"
+        )
     return TraceOptions(**{**opts.__dict__, "step": float(step)})
 
 
