@@ -1,0 +1,128 @@
+"""Speed of the compiled self-motion tracer: microseconds per step, milliseconds per loop.
+
+Traces the loops through ``--loops`` random configurations of a robot (seeded)
+with :func:`ftrobot.kinematics.trace_kernel.trace_loop` on one thread, as the
+per-sample use will call it: buffers allocated once, no points recorded
+(``TracePoints`` of zero rows), then once more recording the points. Also
+times the parts of one step on one Jacobian: FK + Jacobian, K (Eq. (3)) and
+the post-failure determinant signs.
+
+    python benchmarks/bench_self_motion.py [--robot robot1] [--loops 200] [--step 0.1]
+
+Machines here are shared: take the best of ``--repeat`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba as nb
+import numpy as np
+
+from ftrobot import load_robot
+from ftrobot.kinematics import kernels
+from ftrobot.kinematics import trace_kernel as tk
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.kinematics.self_motion import TraceOptions
+
+
+@nb.njit(cache=True)
+def _trace_all(qs, chain, params, tb, kb, pts, summary, out):
+    for i in range(qs.shape[0]):
+        tk.trace_loop(qs[i], chain, params, tb, kb, pts, summary)
+        for j in range(summary.shape[0]):
+            out[i, j] = summary[j]
+
+
+@nb.njit(cache=True)
+def _fk(q, chain, tb, reps):
+    for _ in range(reps):
+        kernels.fk_jac(q, chain.rot, chain.trans, chain.axes, chain.kinds, tb.r, tb.p, tb.jac)
+
+
+@nb.njit(cache=True)
+def _k(tb, kb, reps):
+    for _ in range(reps):
+        kernels.k_measure(tb.jac, 0, 6, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+
+
+@nb.njit(cache=True)
+def _signs(tb, kb, reps):
+    for _ in range(reps):
+        kernels._minor_signs_rows(tb.jac, 0, 6, kb.work, kb.signs)
+
+
+def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="robot1")
+    ap.add_argument("--loops", type=int, default=200)
+    ap.add_argument("--step", type=float, default=TraceOptions().step)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+
+    arm = load_robot(args.robot)
+    engine = BatchEngine(arm)
+    chain = engine.chain.arrays
+    opts = TraceOptions(step=args.step)
+    params = opts.params(engine.length_scale)
+    qs = np.ascontiguousarray(
+        arm.random_configurations(args.loops, np.random.default_rng(args.seed))
+    )
+    tb, kb = tk.new_trace_buffers(arm.n), kernels.new_track_buffers(arm.n)
+    summary = np.zeros(tk.SUMMARY_SIZE)
+    out = np.zeros((args.loops, tk.SUMMARY_SIZE))
+    none = tk.new_trace_points(0, arm.n)
+    recorded = tk.new_trace_points(opts.max_steps + 1, arm.n)
+    _trace_all(qs[:2], chain, params, tb, kb, none, summary, out[:2])  # compile
+    _trace_all(qs[:2], chain, params, tb, kb, recorded, summary, out[:2])
+
+    t_none = _best(lambda: _trace_all(qs, chain, params, tb, kb, none, summary, out), args.repeat)
+    steps = out[:, tk.S_STEPS].sum()
+    rejected = out[:, tk.S_REJECTED].sum()
+    t_rec = _best(
+        lambda: _trace_all(qs, chain, params, tb, kb, recorded, summary, out), args.repeat
+    )
+    reps = 20_000
+    us_k = []
+    for q in qs[:20]:  # K's eigen-solver takes a varying number of sweeps
+        _fk(q, chain, tb, 1)
+        us_k.append(_best(lambda: _k(tb, kb, reps), args.repeat) / reps * 1e6)
+    part = {
+        "FK + Jacobian": _best(lambda: _fk(qs[0], chain, tb, reps), args.repeat) / reps * 1e6,
+        "K (k_measure, median)": float(np.median(us_k)),
+        "det signs": _best(lambda: _signs(tb, kb, reps), args.repeat) / reps * 1e6,
+    }
+
+    closed = int(np.sum(out[:, tk.S_STOP] == tk.CLOSED))
+    print(
+        f"{arm.name}: {args.loops} loops (seed {args.seed}), step {args.step} rad, one thread, "
+        f"best of {args.repeat}"
+    )
+    print(
+        f"  {closed} closed; {steps:.0f} accepted steps ({steps / args.loops:.0f} per loop), "
+        f"{rejected:.0f} rejected; mean length {out[:, tk.S_LENGTH].mean():.1f} rad"
+    )
+    print(
+        f"  no points recorded: {t_none / steps * 1e6:.1f} us per accepted step, "
+        f"{t_none / args.loops * 1e3:.2f} ms per loop"
+    )
+    print(
+        f"  points recorded:    {t_rec / steps * 1e6:.1f} us per accepted step, "
+        f"{t_rec / args.loops * 1e3:.2f} ms per loop"
+    )
+    print("  parts of one step, us per call: " + ", ".join(f"{k} {v:.2f}" for k, v in part.items()))
+
+
+if __name__ == "__main__":
+    main()
