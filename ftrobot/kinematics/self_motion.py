@@ -15,7 +15,8 @@ The method, its step control and why it does not jump onto another branch:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -64,23 +65,25 @@ class TraceOptions:
     close_tol: float = 1e-9
 
     def __post_init__(self) -> None:
-        for name in ("step", "min_step", "max_length", "max_turn", "tol_pos", "tol_rot"):
+        names = ("step", "min_step", "max_length", "max_turn", "tol_pos", "tol_rot")
+        for name in (*names, "rank_tol", "close_tol"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            real = isinstance(value, numbers.Real) and not isinstance(value, bool)
+            if not (real and math.isfinite(float(value)) and float(value) > 0):
                 raise InvalidOptionError(
-                    f"self-motion option {name} must be a positive finite number, got {value!r}"
+                    f"self-motion option {name} must be a positive number, got {value!r}"
                 )
-        if self.min_step >= self.step:
+        for name in ("max_steps", "max_newton"):
+            value = getattr(self, name)
+            if not (isinstance(value, numbers.Integral) and int(value) >= 1):
+                raise InvalidOptionError(f"self-motion option {name} must be an integer >= 1")
+        if not self.min_step < self.step:
             raise InvalidOptionError(
                 f"the step ({self.step} rad) must exceed min_step ({self.min_step} rad)"
             )
-        if self.max_turn > 1.0:
-            raise InvalidOptionError(f"max_turn must be at most 1 rad, got {self.max_turn}")
-        if self.max_steps < 1 or self.max_newton < 1:
-            raise InvalidOptionError("max_steps and max_newton must be >= 1")
-        if not (0 < self.rank_tol < 1 and 0 < self.close_tol < self.min_step * 1e3):
+        if self.max_turn > 1.0 or self.rank_tol >= 1.0 or self.close_tol >= self.step:
             raise InvalidOptionError(
-                "rank_tol must lie in (0, 1) and close_tol in (0, 1000 min_step)"
+                "self-motion options need max_turn <= 1 rad, rank_tol < 1 and close_tol < step"
             )
 
     def params(self, length_scale: float) -> FloatArray:
@@ -228,13 +231,7 @@ def _start(engine: BatchEngine, q: ArrayLike) -> FloatArray:
 
 def _options(step: float | None, options: TraceOptions | None) -> TraceOptions:
     opts = options or TraceOptions()
-    if step is None:
-        return opts
-    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-        raise InvalidOptionError(
-            f"the self-motion step must be a positive angle [rad], got {step!r}"
-        )
-    return TraceOptions(**{**opts.__dict__, "step": float(step)})
+    return opts if step is None else replace(opts, step=step)
 
 
 def trace_self_motion(

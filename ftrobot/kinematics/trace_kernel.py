@@ -93,6 +93,7 @@ RHO = 0.25  # the first correction may be at most RHO h long
 THETA = 0.5  # each correction at most THETA times the previous one
 EASY_NEWTON = 2  # a step with at most this many corrections is easy
 GROW = 1.5  # step growth after an easy step
+CLOSE_ALIGN = 0.9  # aim at the start only if |t . (q0 - q)| >= CLOSE_ALIGN |q0 - q|
 #: Relative to sigma_1(J): a post-failure sigma below this at both ends of a step
 #: belongs to a determinant that vanishes identically (round-off signs, not crossings).
 SIGMA_FLOOR = 1e-6
@@ -498,7 +499,8 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
     orient = _orientation(tb.ta, tb.ref0)
     h = h_max
     s = 0.0
-    left = False
+    left = False  # has been more than 2 h from the start
+    aim = True  # may aim at the start (off after an aimed step that failed to close in)
     while True:
         if summary[S_STEPS] >= max_steps:
             return MAX_STEPS, idx
@@ -507,11 +509,14 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         d = _distance_to_start(tb.qa, tb.q0, wraps, tb.dq)
         hs = h
         closing = False
-        if left and d <= h:  # the start is within this step: aim at it
-            hs = 0.0
+        if left and aim and d <= h:
+            proj = 0.0
             for i in range(n):
-                hs += tb.ta[i] * tb.dq[i]
-            closing = True
+                proj += tb.ta[i] * tb.dq[i]
+            if abs(proj) >= CLOSE_ALIGN * d:  # the start lies ahead along the loop: aim at it
+                hs = proj
+                closing = True
+        d_before = d
         for i in range(n):
             tb.x[i] = tb.qa[i] + hs * tb.ta[i]
         outcome, iters = correct(tb.x, hs, chain, params, tb)
@@ -565,8 +570,11 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         d = _distance_to_start(tb.qa, tb.q0, wraps, tb.dq)
         if left and d <= close_tol:
             return CLOSED, idx
-        if not left and d > 2.0 * h:
+        if closing and d > 0.5 * d_before:
+            aim = False  # the start is beside this part of the loop, not on it
+        if d > 2.0 * h:
             left = True
+            aim = True
         if not closing and iters <= EASY_NEWTON and turn <= 0.5 * max_turn:
             h = min(h * GROW, h_max)
 
