@@ -143,16 +143,14 @@ def solve_ik(
         restarts: Extra attempts from uniform random configurations.
         rng: Generator for the restarts.
         length_scale: Length [m] that weighs position against orientation
-            errors (default: the arm's chain length scale).
+            errors (default: :attr:`ArmModel.length_scale`).
     """
     if mode not in ("pose", "position"):
         raise InvalidOptionError(f"mode must be 'pose' or 'position', got {mode!r}")
     opts = options or IKOptions()
     tp, tr = _target(target, mode)
     if length_scale is None:
-        from ftrobot.kinematics.chain import chain_from_arm
-
-        length_scale = chain_from_arm(arm).length_scale
+        length_scale = arm.length_scale
     start = arm.design_q if q0 is None else arm.check_q(q0)
     result = _solve_once(arm, tp, tr, start, mode, opts, length_scale)
     generator = rng or np.random.default_rng(0)

@@ -94,6 +94,21 @@ class ArmModel:
         return np.array(self.model.upperPositionLimit, dtype=float)
 
     @property
+    def length_scale(self) -> float:
+        """A characteristic length of the arm [m], weighing position against orientation in IK.
+
+        Half the sum of the lengths of the joint placements' translations and
+        the tip frame's, floored at 1e-3 m.
+        """
+        n = self.n
+        translations = np.empty((n + 1, 3))
+        for i in range(1, n + 1):
+            translations[i - 1] = self.model.jointPlacements[i].translation
+        translations[n] = self.model.frames[self.tip_id].placement.translation
+        length = float(np.linalg.norm(translations, axis=1).sum()) / 2
+        return max(length, 1e-3)
+
+    @property
     def wraps(self) -> NDArray[np.bool_]:
         """Joints whose range spans a full turn: angles wrap instead of clamping."""
         return (self.upper - self.lower) >= 2 * math.pi - 1e-9

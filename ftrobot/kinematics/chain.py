@@ -135,7 +135,6 @@ def chain_from_arm(arm: ArmModel) -> Chain:
         raise URDFError(f"{arm.name}: tip frame {arm.tip!r} is not on the last joint")
     rotations[n] = frame.placement.rotation
     translations[n] = frame.placement.translation
-    length = float(np.linalg.norm(translations, axis=1).sum()) / 2
     return Chain(
         rotations=np.ascontiguousarray(rotations),
         translations=np.ascontiguousarray(translations),
@@ -144,5 +143,5 @@ def chain_from_arm(arm: ArmModel) -> Chain:
         upper=arm.upper.copy(),
         kinds=kinds,
         wraps=arm.wraps.astype(np.int64),
-        length_scale=max(length, 1e-3),
+        length_scale=arm.length_scale,
     )
