@@ -8,6 +8,7 @@ Built on Pinocchio. The pipeline reads like the package: Jacobian
 
 from __future__ import annotations
 
+from ftrobot._version import __version__
 from ftrobot.arm.ik import IKOptions, IKResult, solve_ik
 from ftrobot.arm.model import ArmModel, load_arm
 from ftrobot.arm.pa10 import load_pa10, pa10_dh
@@ -64,8 +65,6 @@ from ftrobot.viewer import ArmViewer
 from ftrobot.workspace.analysis import Analysis, analyze
 from ftrobot.workspace.reach import ReachResult, max_reach
 from ftrobot.workspace.volumes import VolumeEstimate, VolumeOptions
-
-__version__ = "0.1.0"
 
 __all__ = [
     "PAPER_JACOBIAN",

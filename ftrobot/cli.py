@@ -50,13 +50,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for module_name in COMMANDS.values():
-        try:
-            module = importlib.import_module(f"ftrobot.commands.{module_name}")
-        except ModuleNotFoundError as e:
-            if e.name == f"ftrobot.commands.{module_name}":
-                continue  # not built yet
-            raise
-        module.add_parser(sub)
+        importlib.import_module(f"ftrobot.commands.{module_name}").add_parser(sub)
     return parser
 
 

@@ -127,11 +127,6 @@ BUNDLED: dict[str, BundledRobot] = {
 }
 
 
-def register_robot(robot: BundledRobot) -> None:
-    """Add a robot to the name registry."""
-    BUNDLED[robot.name] = robot
-
-
 def bundled_names() -> list[str]:
     """Names of the bundled robots."""
     return list(BUNDLED)

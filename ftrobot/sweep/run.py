@@ -29,7 +29,6 @@ list, one object per design in lexicographic order, with
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 import time
@@ -298,11 +297,3 @@ def run_sweep(
         for fut in futures:
             fut.release()
     return computed, errors
-
-
-def summary_numbers(r_max: Sequence[float]) -> dict[str, float]:
-    """Minimum, median and maximum of R_max [m]."""
-    arr = np.asarray(r_max, dtype=float)
-    if arr.size == 0:
-        return {"min": math.nan, "median": math.nan, "max": math.nan}
-    return {"min": float(arr.min()), "median": float(np.median(arr)), "max": float(arr.max())}
