@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_k_min_option, add_task_option, k_threshold, positive_int
+from .common import add_options, k_threshold, positive_int
 
 
 def add_parser(sub: Any) -> None:
@@ -20,19 +20,12 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
     p.add_argument("--tip", default=None, help="tip frame (default: the robot's own)")
-    p.add_argument(
-        "--samples",
-        type=positive_int,
-        default=100_000,
-        help="workspace samples N (default 100000; the paper uses 1000000)",
+    add_options(
+        p,
+        samples=(100_000, "workspace samples N (default 100000; the paper uses 1000000)"),
+        reach_samples=(1_000_000, "random joint vectors for R_max (default 1000000)"),
+        k_min=True,
     )
-    p.add_argument(
-        "--reach-samples",
-        type=positive_int,
-        default=1_000_000,
-        help="random joint vectors for R_max (default 1000000)",
-    )
-    add_k_min_option(p)
     p.add_argument(
         "--gamma",
         type=k_threshold,
@@ -40,13 +33,14 @@ def add_parser(sub: Any) -> None:
         default=None,
         help="threshold as a fraction of K at the design point, repeatable",
     )
-    add_task_option(p)
-    p.add_argument(
-        "--restarts",
-        type=int,
-        default=10,
-        help="extra IK attempts after the design point (default 10: V_6d changes by less "
-        "than 0.5 points of the R_max sphere beyond it)",
+    add_options(
+        p,
+        task=True,
+        restarts=(
+            10,
+            "extra IK attempts after the design point (default 10: V_6d changes by less "
+            "than 0.5 points of the R_max sphere beyond it)",
+        ),
     )
     p.add_argument(
         "--track-path",
@@ -59,23 +53,17 @@ def add_parser(sub: Any) -> None:
         help="run pose IK even where the wrist test proves a pose unreachable (same numbers, "
         "slower; for checking)",
     )
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    add_options(p, seed="base seed (default 0)")
     p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
-    p.add_argument(
-        "--store",
-        default=None,
-        help="folder for saved chunks (default results/runs/<robot>-<hash>)",
-    )
+    add_options(p, store="folder for saved chunks (default results/runs/<robot>-<hash>)")
     p.add_argument("--resume", action="store_true", help="continue from saved chunks")
-    p.add_argument("--json", default=None, metavar="OUT", help="write results as JSON")
-    p.add_argument(
-        "--plot",
-        default=None,
-        metavar="DIR",
-        help="write the convergence plot (Fig. 2 style) as PNG and CSV here",
+    add_options(
+        p,
+        json="write results as JSON",
+        plot="write the convergence plot (Fig. 2 style) as PNG and CSV here",
+        no_progress="no progress bar",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
@@ -83,10 +71,10 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import InvalidOptionError
-    from ftrobot.workspace.analysis import analyze, default_store, run_params
+    from ftrobot.workspace.analysis import analyze, warm_up
     from ftrobot.workspace.volumes import VolumeOptions
 
-    from .common import progress_bar, set_workers, write_json
+    from .common import compile_kernels, progress_bar, set_workers, with_k_min, write_json
 
     if args.restarts < 0:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
@@ -97,26 +85,26 @@ def run(args: argparse.Namespace) -> int:
             f"{arm.name} has {arm.n} joints: a 6-D fault-tolerance measure needs at least 7 "
             "(use --task position for a 3-D positioning task)"
         )
-    options = VolumeOptions(
+    base = VolumeOptions(
         samples=args.samples,
         seed=args.seed,
         restarts=args.restarts,
-        k_min=tuple(args.k_min) if args.k_min is not None else (0.2, 0.0),
         gamma=tuple(args.gamma or ()),
         task=args.task,
         chunk=args.chunk,
         track_path=args.track_path,
         wrist_test=not args.no_wrist_test,
     )
+    options = with_k_min(base, args)
     ik = IKOptions()
-    store = args.store or default_store(arm, run_params(arm, options, ik, args.reach_samples))
+    compile_kernels(lambda: warm_up(arm, options, ik))
     with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
         result = analyze(
             arm,
             options,
             reach_samples=args.reach_samples,
             ik=ik,
-            store=store,
+            store=args.store or True,
             resume=args.resume,
             progress=bar.update,
         )
@@ -124,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     print()
     print("Every reading of the counts (percent of the R_max sphere ± s.e.):")
     print(result.readings_table())
-    print(f"chunks saved in {store}")
+    print(f"chunks saved in {result.store}")
     if args.json:
         write_json(args.json, result.to_json())
         print(f"wrote {args.json}")

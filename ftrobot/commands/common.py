@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ftrobot.exceptions import InvalidOptionError
+
+if TYPE_CHECKING:
+    from ftrobot.workspace.volumes import VolumeOptions
 
 
 def positive_int(text: str) -> int:
@@ -35,26 +40,65 @@ def k_threshold(text: str) -> float:
         ) from e
 
 
-def add_k_min_option(p: Any) -> None:
-    """``--k-min K`` (repeatable): absolute K thresholds for V_FT."""
-    p.add_argument(
-        "--k-min",
-        type=k_threshold,
-        action="append",
-        default=None,
-        metavar="K",
-        help="absolute K threshold for V_FT, repeatable (default: 0.2 and 0)",
-    )
+#: Options that several commands share: name -> the argparse keywords they
+#: share (the flag is ``--`` + the name with ``-`` for ``_``). A ``help`` here
+#: is the text of commands that give none (see :func:`add_options`).
+SHARED_OPTIONS: dict[str, dict[str, Any]] = {
+    "jacobian": {"default": "paper"},
+    "samples": {"type": positive_int},
+    "reach_samples": {"type": positive_int},
+    "k_min": {
+        "type": k_threshold,
+        "action": "append",
+        "default": None,
+        "metavar": "K",
+        "help": "absolute K threshold for V_FT, repeatable (default: 0.2 and 0)",
+    },
+    "task": {
+        "choices": ("pose", "position"),
+        "default": "pose",
+        "help": "K in the 6-D task (default) or the 3-D positioning task",
+    },
+    "restarts": {"type": int},
+    "seed": {"type": int, "default": 0},
+    "store": {},
+    "json": {"default": None, "metavar": "OUT"},
+    "plot": {"default": None, "metavar": "DIR"},
+    "csv": {"default": None, "metavar": "OUT"},
+    "no_progress": {"action": "store_true"},
+}
 
 
-def add_task_option(p: Any) -> None:
-    """``--task pose|position``: K in the 6-D or the 3-D positioning task."""
-    p.add_argument(
-        "--task",
-        choices=("pose", "position"),
-        default="pose",
-        help="K in the 6-D task (default) or the 3-D positioning task",
-    )
+def add_options(p: Any, **options: bool | str | tuple[Any, str]) -> None:
+    """Add options of :data:`SHARED_OPTIONS` to the parser ``p``, in the order given.
+
+    Each keyword names an option (``no_progress=...`` adds ``--no-progress``);
+    its value is ``True`` for the shared help text, the command's own help
+    text, or ``(default, help)`` where the command has its own default.
+
+    Example::
+
+        add_options(p, samples=(20_000, "workspace samples (default 20000)"), k_min=True)
+    """
+    for name, value in options.items():
+        spec = dict(SHARED_OPTIONS[name])
+        if isinstance(value, tuple):
+            spec["default"], spec["help"] = value
+        elif isinstance(value, str):
+            spec["help"] = value
+        elif value is not True or "help" not in spec:
+            raise TypeError(f"option --{name.replace('_', '-')} needs its help text")
+        p.add_argument("--" + name.replace("_", "-"), **spec)
+
+
+def with_k_min(options: VolumeOptions, args: Any) -> VolumeOptions:
+    """``options`` with the thresholds of ``--k-min`` if it was given.
+
+    The default thresholds live in :class:`~ftrobot.workspace.volumes.VolumeOptions` alone.
+    """
+    if args.k_min is None:
+        return options
+    return dataclasses.replace(options, k_min=tuple(args.k_min))
 
 
 def tool_offsets(text: str, option: str = "--offsets") -> tuple[float, ...]:
@@ -101,6 +145,44 @@ def set_workers(workers: int | None) -> None:
     if workers < 1:
         raise InvalidOptionError(f"--workers must be >= 1, got {workers}")
     numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS, os.cpu_count() or 1))  # type: ignore[attr-defined]
+
+
+#: Printed on stderr before numba compiles the kernels (then they are in its cache).
+COMPILE_NOTICE = "compiling kernels (first run only; about 30 s)"
+
+
+def compile_kernels(warm_up: Callable[[], object]) -> bool:
+    """Run ``warm_up``; if numba compiles on the way, first say so once on stderr.
+
+    Whether the kernels are in numba's on-disk cache is numba's to tell: a
+    dispatcher broadcasts a ``numba:compile`` event (:mod:`numba.core.event`)
+    only when its cache had no entry for the call, right before it compiles.
+    :data:`COMPILE_NOTICE` is printed at the first such event; with the
+    kernels cached there is none and nothing is printed.
+
+    Args:
+        warm_up: Calls the kernels on tiny inputs of the types of the real run.
+
+    Returns:
+        Whether anything was compiled.
+    """
+    from numba.core import event
+
+    class Notice(event.Listener):
+        compiled = False
+
+        def on_start(self, ev: event.Event) -> None:
+            if not self.compiled:
+                self.compiled = True
+                print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    notice = Notice()
+    with event.install_listener("numba:compile", notice):
+        warm_up()
+    return notice.compiled
 
 
 def progress_bar(total: int, unit: str, disable: bool = False) -> Any:

@@ -7,7 +7,7 @@ from typing import Any
 
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import add_k_min_option, add_task_option, positive_int, tool_offsets
+from .common import add_options, positive_int, tool_offsets
 
 DEFAULT_TOOL_OFFSETS = "0,0.25,0.5,0.75,1"
 
@@ -24,14 +24,10 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("robots", nargs="+", metavar="ROBOT", help="bundled robot names or URDF paths")
-    p.add_argument(
-        "--samples", type=positive_int, default=20_000, help="workspace samples (default 20000)"
-    )
-    p.add_argument(
-        "--reach-samples",
-        type=positive_int,
-        default=100_000,
-        help="random joint vectors for R_max (default 100000)",
+    add_options(
+        p,
+        samples=(20_000, "workspace samples (default 20000)"),
+        reach_samples=(100_000, "random joint vectors for R_max (default 100000)"),
     )
     p.add_argument(
         "--joint-samples",
@@ -39,9 +35,7 @@ def add_parser(sub: Any) -> None:
         default=20_000,
         help="uniform joint configurations for K and the critical joint (default 20000)",
     )
-    add_k_min_option(p)
-    add_task_option(p)
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    add_options(p, k_min=True, task=True, seed="base seed (default 0)")
     p.add_argument(
         "--tool-offsets",
         default=DEFAULT_TOOL_OFFSETS,
@@ -53,9 +47,12 @@ def add_parser(sub: Any) -> None:
         default=2000,
         help="uniform samples per tool offset (default 2000)",
     )
-    p.add_argument("--json", default=None, metavar="OUT", help="write a JSON list ('-': stdout)")
-    p.add_argument("--plot", default=None, metavar="DIR", help="write the PNG plots in DIR")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_options(
+        p,
+        json="write a JSON list ('-': stdout)",
+        plot="write the PNG plots in DIR",
+        no_progress="no progress bars",
+    )
     p.set_defaults(run=run)
 
 
@@ -71,16 +68,11 @@ def run(args: argparse.Namespace) -> int:
     )
     from ftrobot.workspace.volumes import VolumeOptions
 
-    from .common import progress_bar, write_json
+    from .common import compile_kernels, progress_bar, with_k_min, write_json
 
     offsets = tool_offsets(args.tool_offsets, "--tool-offsets")
-    options = VolumeOptions(
-        samples=args.samples,
-        seed=args.seed,
-        k_min=tuple(args.k_min) if args.k_min is not None else (0.2, 0.0),
-        task=args.task,
-        track_path=False,
-    )
+    base = VolumeOptions(samples=args.samples, seed=args.seed, task=args.task, track_path=False)
+    options = with_k_min(base, args)
     seen: set[str] = set()
     for name in args.robots:
         if name in seen:
@@ -89,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     arms = [load_robot(name) for name in args.robots]
     for arm in arms:
         check_arm(arm, args.task)
+    compile_kernels(lambda: _warm_up(arms[0], options))
     bars: list[Any] = []
 
     def on_robot(name: str) -> Any:
@@ -138,3 +131,12 @@ def run(args: argparse.Namespace) -> int:
             paths.append(plot_tool_offset(study, Path(args.plot) / "compare_tool_offset.png"))
         print("wrote " + ", ".join(str(p) for p in paths), file=out)
     return 0
+
+
+def _warm_up(arm: Any, options: Any) -> None:
+    """The kernels of :func:`ftrobot.studies.compare.compare` on one sample each."""
+    from ftrobot.kinematics.engine import BatchEngine
+    from ftrobot.workspace.analysis import warm_up
+
+    warm_up(arm, options)
+    BatchEngine(arm).fault_tolerance(arm.design_q[None, :], options.task)

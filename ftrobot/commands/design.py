@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from .common import add_options
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -15,19 +17,13 @@ def add_parser(sub: Any) -> None:
             "6 x n Jacobian in a column order; print K and the Eq. (4) bound; write a URDF."
         ),
     )
-    p.add_argument(
-        "--jacobian",
-        default="paper",
-        help="'paper' (Eq. (6)), or a .csv / .npy file (default: paper)",
-    )
+    add_options(p, jacobian="'paper' (Eq. (6)), or a .csv / .npy file (default: paper)")
     p.add_argument(
         "--order", default=None, help="column order, e.g. 7642315 for Robot 2 (default: identity)"
     )
     p.add_argument("--urdf", default=None, metavar="OUT", help="write the URDF here")
     p.add_argument("--name", default=None, help="robot name in the URDF (default: file stem)")
-    p.add_argument(
-        "--json", default=None, metavar="OUT", help="write the design as JSON ('-': stdout)"
-    )
+    add_options(p, json="write the design as JSON ('-': stdout)")
     p.add_argument("--dh-csv", default=None, metavar="OUT", help="write the DH table as CSV")
     p.set_defaults(run=run)
 

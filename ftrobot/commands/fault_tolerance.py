@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from .common import add_options
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -14,7 +16,7 @@ def add_parser(sub: Any) -> None:
         "worst joint, the Eq. (4) bound and the realizability residuals.",
     )
     p.add_argument("file", help="'paper', or a .csv / .npy Jacobian file")
-    p.add_argument("--json", default=None, metavar="OUT", help="write the result as JSON")
+    add_options(p, json="write the result as JSON")
     p.set_defaults(run=run)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_k_min_option, positive_int
+from .common import add_options, positive_int
 
 
 def add_parser(sub: Any) -> None:
@@ -22,24 +22,20 @@ def add_parser(sub: Any) -> None:
             "to resume. With --report STORE, summarize an existing store instead."
         ),
     )
-    p.add_argument("--jacobian", default="paper", help="'paper' (Eq. (6)), a .csv or .npy file")
+    add_options(p, jacobian="'paper' (Eq. (6)), a .csv or .npy file")
     p.add_argument(
         "--measures",
         choices=("rmax", "full"),
         default="rmax",
         help="rmax: DH, K, R_max (default); full: also the Monte Carlo volumes",
     )
-    p.add_argument(
-        "--samples",
-        type=positive_int,
-        default=20_000,
-        help="workspace samples per design for --measures full (default 20000)",
-    )
-    p.add_argument(
-        "--reach-samples",
-        type=positive_int,
-        default=DEFAULT_REACH_SAMPLES,
-        help=f"random joint vectors per design for R_max (default {DEFAULT_REACH_SAMPLES})",
+    add_options(
+        p,
+        samples=(20_000, "workspace samples per design for --measures full (default 20000)"),
+        reach_samples=(
+            DEFAULT_REACH_SAMPLES,
+            f"random joint vectors per design for R_max (default {DEFAULT_REACH_SAMPLES})",
+        ),
     )
     p.add_argument(
         "--ascent-starts",
@@ -52,9 +48,7 @@ def add_parser(sub: Any) -> None:
         default="all",
         help="'all' (default), a file with one order per line, or 7642315,1234567,...",
     )
-    p.add_argument(
-        "--store", default="results/sweep.sqlite", help="SQLite result store (resumable)"
-    )
+    add_options(p, store=("results/sweep.sqlite", "SQLite result store (resumable)"))
     p.add_argument("--scheduler", default=None, help="existing Dask scheduler, tcp://HOST:PORT")
     p.add_argument(
         "--workers", type=positive_int, default=None, help="local worker processes (every core)"
@@ -65,24 +59,31 @@ def add_parser(sub: Any) -> None:
         default=DEFAULT_BATCH,
         help=f"orders per Dask task (default {DEFAULT_BATCH})",
     )
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    p.add_argument("--restarts", type=int, default=2, help="IK restarts for volumes (default 2)")
-    add_k_min_option(p)
+    add_options(
+        p,
+        seed="base seed (default 0)",
+        restarts=(2, "IK restarts for volumes (default 2)"),
+        k_min=True,
+    )
     p.add_argument("--report", default=None, metavar="STORE", help="summarize an existing store")
-    p.add_argument("--json", default=None, metavar="OUT", help="export the designs as JSON")
-    p.add_argument("--plot", default=None, metavar="DIR", help="write Fig. 3 (PNG) here")
-    p.add_argument("--csv", default=None, metavar="OUT", help="write the ranking table as CSV")
+    add_options(
+        p,
+        json="export the designs as JSON",
+        plot="write Fig. 3 (PNG) here",
+        csv="write the ranking table as CSV",
+    )
     p.add_argument("--top", type=positive_int, default=5, help="designs shown per ranking")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar, no dashboard link")
+    add_options(p, no_progress="no progress bar, no dashboard link")
     p.set_defaults(run=run)
 
 
 def _params(args: argparse.Namespace, jacobian: Any) -> Any:
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.sweep.run import SweepParams, jacobian_digest
+    from ftrobot.workspace.volumes import VolumeOptions
 
     full = args.measures == "full"
-    k_min = tuple(args.k_min) if args.k_min is not None else (0.2, 0.0)
+    k_min = tuple(args.k_min) if args.k_min is not None else VolumeOptions.k_min
     if any(not (k >= 0) for k in k_min):
         raise InvalidOptionError(f"--k-min thresholds must be >= 0, got {list(k_min)}")
     if args.restarts < 0:
@@ -114,9 +115,9 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.jacobian.files import load_jacobian
     from ftrobot.jacobian.matrix import format_order
     from ftrobot.sweep.cluster import sweep_client
-    from ftrobot.sweep.run import parse_orders, run_sweep
+    from ftrobot.sweep.run import parse_orders, run_sweep, warm_up
 
-    from .common import progress_bar
+    from .common import compile_kernels, progress_bar
 
     jacobian = load_jacobian(args.jacobian)
     orders = parse_orders(args.orders, jacobian.shape[1])
@@ -128,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         errors: list[str] = []
         if todo:
+            if args.scheduler is None:  # the local workers share this machine's numba cache
+                compile_kernels(lambda: warm_up(jacobian, orders[0], params))
             with sweep_client(args.scheduler, args.workers, quiet=args.no_progress) as client:
                 with progress_bar(len(orders), "designs", disable=args.no_progress) as bar:
                     bar.update(len(orders) - todo)

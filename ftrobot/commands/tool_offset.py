@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import tool_offsets
+from .common import add_options, positive_int, tool_offsets
 
 
 def add_parser(sub: Any) -> None:
-    from .common import positive_int
-
     p = sub.add_parser(
         "tool-offset",
         help="PA-10-like arm: K and the elbow-lock sigma against the tool offset",
@@ -26,10 +24,9 @@ def add_parser(sub: Any) -> None:
         default=None,
         help="comma-separated tool offsets [m] (default: 0,0.1,...,1)",
     )
-    p.add_argument(
-        "--samples", type=positive_int, default=20_000, help="uniform samples (default 20000)"
+    add_options(
+        p, samples=(20_000, "uniform samples (default 20000)"), seed="sampler seed (default 0)"
     )
-    p.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     p.add_argument(
         "--starts",
         type=positive_int,
@@ -42,9 +39,12 @@ def add_parser(sub: Any) -> None:
         default=600,
         help="Nelder-Mead iterations per start (default 600)",
     )
-    p.add_argument("--plot", default=None, metavar="DIR", help="write tool_offset.png in DIR")
-    p.add_argument("--json", default=None, metavar="OUT", help="write the study as JSON ('-')")
-    p.add_argument("--csv", default=None, metavar="OUT", help="write the table as CSV")
+    add_options(
+        p,
+        plot="write tool_offset.png in DIR",
+        json="write the study as JSON ('-')",
+        csv="write the table as CSV",
+    )
     p.set_defaults(run=run)
 
 

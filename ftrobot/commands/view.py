@@ -10,6 +10,8 @@ from typing import Any
 
 from ftrobot.exceptions import InvalidOptionError
 
+from .common import add_options
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -31,12 +33,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--lock", type=int, default=None, metavar="J", help="mark joint J (1-based) as locked"
     )
-    p.add_argument(
-        "--task",
-        choices=("pose", "position"),
-        default="pose",
-        help="task for --lock: sigma after failure and self-motion (default: pose)",
-    )
+    add_options(p, task="task for --lock: sigma after failure and self-motion (default: pose)")
     p.add_argument(
         "--workspace", default=None, metavar="RESULT.json", help="draw a workspace result"
     )

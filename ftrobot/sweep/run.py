@@ -33,7 +33,7 @@ import os
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -201,16 +201,36 @@ def evaluate_design(
 
 
 def _volumes(engine: Any, r_max: float, seed: int, params: SweepParams) -> dict[str, Any]:
+    from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
     from ftrobot.workspace.volumes import Thresholds, VolumeOptions, estimate_volumes, run_volumes
 
     assert params.samples is not None and params.restarts is not None
     opts = VolumeOptions(
         samples=params.samples, seed=seed, restarts=params.restarts, k_min=params.k_min
     )
-    results = run_volumes(engine, r_max, opts)
+    # The wrist reach from a fixed count, not from params.reach_samples.
+    wrist = wrist_reach(engine, wrist_reach_samples(None), seed)
+    results = run_volumes(engine, r_max, opts, wrist=wrist)
     k_design = engine.arm.k(engine.arm.design_q, opts.task)
     report = estimate_volumes(results, r_max, opts, Thresholds.resolve(opts, k_design))
     return {name: est.to_dict() for name, est in report.measures.items()}
+
+
+def warm_up(jacobian: FloatArray, order: Sequence[int], params: SweepParams) -> None:
+    """Compile the kernels of :func:`evaluate_design`, or load them from numba's cache.
+
+    One design at the smallest counts (one reach sample and ascent, one volume
+    sample): the kernels see the argument types of the sweep, so that workers
+    sharing this machine's numba cache find them compiled. Nothing is stored.
+    """
+    tiny = replace(
+        params,
+        reach_samples=1,
+        ascent_starts=1,
+        samples=1 if params.measures == "full" else None,
+    )
+    with tempfile.TemporaryDirectory(prefix="ftrobot-warm-up-") as tmp:
+        evaluate_design(jacobian, order, tiny, tmp)
 
 
 def evaluate_batch(

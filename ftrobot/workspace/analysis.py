@@ -18,16 +18,24 @@ import numpy as np
 
 from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel
+from ftrobot.exceptions import FileFormatError, StoreError
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
-from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
+from ftrobot.workspace.reach import (
+    ReachResult,
+    WristReach,
+    max_reach,
+    wrist_reach,
+    wrist_reach_samples,
+)
 from ftrobot.workspace.run_store import RunStore, params_digest
-from ftrobot.workspace.sampling import workspace_samples
+from ftrobot.workspace.sampling import workspace_positions
 from ftrobot.workspace.volumes import (
     SampleResults,
     Thresholds,
     VolumeOptions,
     VolumeReport,
+    classify_samples,
     estimate_volumes,
     run_volumes,
 )
@@ -51,6 +59,7 @@ class Analysis:
         seconds: Wall time of the volume part [s].
         reach_seconds: Wall time of the reach part [s] (R_max and the wrist reach).
         wrist: Reach of the last two joint origins for the wrist test (None: no test).
+        store: Folder the per-sample results were saved in (None: kept in memory only).
     """
 
     robot: str
@@ -63,6 +72,7 @@ class Analysis:
     seconds: float
     reach_seconds: float
     wrist: WristReach | None = None
+    store: Path | None = None
 
     @property
     def r_max(self) -> float:
@@ -110,21 +120,13 @@ class Analysis:
     def workspace_points(self, limit: int = 5000) -> dict[str, Any]:
         """Sampled 3-D-reachable target positions with K, for ``ftrobot view --workspace``."""
         count = min(len(self.results), max(limit * 4, 1))
-        chain_lower = np.zeros(1)
-        block = workspace_samples(
-            self.options.seed,
-            0,
-            count,
-            self.options.radius_factor * self.r_max,
-            chain_lower,
-            chain_lower + 1.0,
-            0,
-        )
+        radius = self.options.radius_factor * self.r_max
+        positions = workspace_positions(self.options.seed, 0, count, radius)
         flags = self.results.flags[:count]
         keep = np.flatnonzero(flags & POS_ANY)[:limit]
         k = self.results.k_design[keep]
         return {
-            "position": block.positions[keep].round(6).tolist(),
+            "position": positions[keep].round(6).tolist(),
             "k": [None if not math.isfinite(x) else float(x) for x in k],
             "reachable_6d": [bool(f & POSE_ANY) for f in flags[keep]],
         }
@@ -188,7 +190,7 @@ def analyze(
     *,
     reach_samples: int = 1_000_000,
     ik: IKOptions | None = None,
-    store: str | Path | None = None,
+    store: str | Path | bool | None = None,
     resume: bool = False,
     progress: Callable[[int], None] | None = None,
 ) -> Analysis:
@@ -199,53 +201,40 @@ def analyze(
         options: Volume options.
         reach_samples: Random joint vectors for R_max.
         ik: IK options of the batched engine.
-        store: Folder to save chunks in (``None``: keep in memory only).
-        resume: Reuse the chunks already in ``store``.
+        store: Folder to save chunks in; ``True`` for :func:`default_store`;
+            ``None`` or ``False``: keep in memory only.
+        resume: Reuse R_max and the chunks already in ``store``.
         progress: Called with the number of samples finished by each chunk.
+
+    Raises:
+        StoreError: ``store`` was made with other parameters, or a file in it
+            is corrupt.
     """
     opts = options or VolumeOptions()
     ik_opts = ik or IKOptions()
-    engine = BatchEngine(arm, ik_opts)
     params = run_params(arm, opts, ik_opts, reach_samples)
-    run_store = RunStore(store, params) if store is not None else None
-    manifest = run_store.read_manifest() if (run_store and resume) else None
+    folder = default_store(arm, params) if store is True else store or None
+    run_store = RunStore(folder, params) if folder is not None else None
+    # Read before any work: a store made with other parameters is refused here.
+    manifest = run_store.read_manifest() if run_store is not None else None
+    engine = BatchEngine(arm, ik_opts)
     t0 = time.perf_counter()
-    if manifest is not None and "reach" in manifest:
-        r = manifest["reach"]
-        reach = ReachResult(
-            float(r["r_max"]),
-            float(r["r_best_sample"]),
-            int(r["samples"]),
-            int(r["seed"]),
-            np.array(r["q_max"]),
-            int(r["ascent_starts"]),
-        )
+    if resume and manifest is not None and "reach" in manifest:
+        reach = _stored_reach(manifest, run_store)
     else:
         reach = max_reach(engine, reach_samples, opts.seed)
-    # The wrist reach from a tenth of the reach samples (at least 20,000): its
-    # ascents, not its samples, decide it, as for R_max.
-    wrist_samples = max(reach_samples // 10, min(reach_samples, 20_000))
-    wrist = wrist_reach(engine, wrist_samples, opts.seed) if opts.wrist_test else None
+    wrist = None
+    if opts.wrist_test:
+        wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), opts.seed)
     reach_seconds = time.perf_counter() - t0
     done: dict[int, SampleResults] = {}
     if run_store is not None:
         # Without resume every chunk is recomputed and overwritten in place; the
         # results are the same (same parameters), so nothing saved is lost.
-        run_store.read_manifest()  # refuse a store made with other parameters
         if resume:
             done = run_store.load_chunks()
-        run_store.open(
-            {
-                "reach": {
-                    "r_max": reach.r_max,
-                    "r_best_sample": reach.r_best_sample,
-                    "samples": reach.samples,
-                    "seed": reach.seed,
-                    "q_max": [float(x) for x in reach.q_max],
-                    "ascent_starts": reach.ascent_starts,
-                }
-            }
-        )
+        if manifest is None:
+            run_store.write_manifest({"reach": reach.to_dict()})
     if progress is not None:
         progress(sum(len(c) for s, c in done.items() if s < opts.samples))
 
@@ -272,4 +261,31 @@ def analyze(
         seconds=seconds,
         reach_seconds=reach_seconds,
         wrist=wrist,
+        store=None if folder is None else Path(folder),
     )
+
+
+def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:
+    try:
+        return ReachResult.from_dict(manifest["reach"])
+    except FileFormatError as e:
+        where = run_store.manifest_path if run_store is not None else "the manifest"
+        raise StoreError(
+            f"resume file {where} has a corrupt R_max entry ({e}); delete the folder to start over"
+        ) from e
+
+
+def warm_up(
+    arm: ArmModel, options: VolumeOptions | None = None, ik: IKOptions | None = None
+) -> None:
+    """Compile the kernels :func:`analyze` runs, or load them from numba's cache.
+
+    R_max of one random joint vector and one ascent, then one volume sample:
+    the kernels see the argument types of a full run, so that run finds them
+    compiled. Nothing is returned or saved; no number of a later run changes.
+    """
+    opts = options or VolumeOptions()
+    engine = BatchEngine(arm, ik or IKOptions())
+    reach = max_reach(engine, 1, opts.seed, 1)
+    wrist = WristReach(math.inf, math.inf) if opts.wrist_test else None
+    classify_samples(engine, reach.r_max, opts, 0, 1, wrist)

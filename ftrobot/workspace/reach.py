@@ -11,18 +11,24 @@ Jacobian until it is singular in the radial direction.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ftrobot.exceptions import InvalidOptionError
+from ftrobot.exceptions import FileFormatError, InvalidOptionError
 from ftrobot.jacobian.matrix import FloatArray
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.sampling import block_rng
 
 _REACH_STREAM = 1
 _REACH_BLOCK = 65536
+
+#: Random joint vectors of the wrist reach when it does not follow R_max's
+#: sample count (:func:`wrist_reach_samples` with ``reach_samples=None``).
+WRIST_REACH_SAMPLES = 100_000
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,39 @@ class ReachResult:
     def gain(self) -> float:
         """What the ascent added to the best sample [m]."""
         return self.r_max - self.r_best_sample
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (a run's manifest keeps it); :meth:`from_dict` reads it back exactly."""
+        return {
+            "r_max": self.r_max,
+            "r_best_sample": self.r_best_sample,
+            "samples": self.samples,
+            "seed": self.seed,
+            "q_max": [float(x) for x in self.q_max],
+            "ascent_starts": self.ascent_starts,
+        }
+
+    @staticmethod
+    def from_dict(data: Mapping[str, Any]) -> ReachResult:
+        """Inverse of :meth:`to_dict`.
+
+        Raises:
+            FileFormatError: A key is missing or a value has the wrong type.
+        """
+        try:
+            return ReachResult(
+                r_max=float(data["r_max"]),
+                r_best_sample=float(data["r_best_sample"]),
+                samples=int(data["samples"]),
+                seed=int(data["seed"]),
+                q_max=np.array(data["q_max"], dtype=float),
+                ascent_starts=int(data["ascent_starts"]),
+            )
+        except (KeyError, TypeError, ValueError) as e:
+            raise FileFormatError(
+                f"not a stored R_max result ({type(e).__name__}: {e}); expected the keys "
+                "r_max, r_best_sample, samples, seed, q_max, ascent_starts"
+            ) from e
 
 
 def sample_reach(
@@ -145,8 +184,28 @@ class WristReach:
     second_last: float
 
 
+def wrist_reach_samples(reach_samples: int | None) -> int:
+    """Random joint vectors for :func:`wrist_reach`.
+
+    Its ascents, not its samples, decide the reach, as for R_max. With the
+    sample count of R_max: a tenth of it, at least 20,000 (but no more than
+    R_max's own); the analysis uses this. With ``None``:
+    :data:`WRIST_REACH_SAMPLES`, whatever R_max used; the sweep's volumes use
+    this (and :func:`wrist_reach` by default).
+
+    Args:
+        reach_samples: Random joint vectors of R_max, or ``None``.
+    """
+    if reach_samples is None:
+        return WRIST_REACH_SAMPLES
+    return max(reach_samples // 10, min(reach_samples, 20_000))
+
+
 def wrist_reach(
-    engine: BatchEngine, samples: int = 100_000, seed: int = 0, ascent_starts: int = 8
+    engine: BatchEngine,
+    samples: int = WRIST_REACH_SAMPLES,
+    seed: int = 0,
+    ascent_starts: int = 8,
 ) -> WristReach:
     """:func:`max_reach` of the chains that end at the origins of joints n and n - 1."""
     n = engine.n

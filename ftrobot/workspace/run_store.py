@@ -35,7 +35,7 @@ class RunStore:
     """A folder holding ``manifest.json`` and ``chunk_<start>.npz`` files.
 
     Args:
-        folder: The store's folder (created on :meth:`open`).
+        folder: The store's folder (created by :meth:`write_manifest`).
         params: Parameters the stored samples depend on; a store made with
             other parameters is refused.
     """
@@ -73,12 +73,13 @@ class RunStore:
             )
         return manifest
 
-    def open(self, extra: dict[str, Any]) -> dict[str, Any]:
-        """Create the manifest if missing (with ``extra`` such as R_max); return it."""
-        manifest = self.read_manifest()
-        if manifest is None:
-            manifest = {"format": FORMAT, "params": self.params, **extra}
-            atomic_write_json(self.manifest_path, manifest)
+    def write_manifest(self, extra: dict[str, Any]) -> dict[str, Any]:
+        """Write the manifest (creating the folder), with ``extra`` such as R_max; return it.
+
+        Call it when :meth:`read_manifest` found none: an existing manifest is replaced.
+        """
+        manifest = {"format": FORMAT, "params": self.params, **extra}
+        atomic_write_json(self.manifest_path, manifest)
         return manifest
 
     def chunk_path(self, start: int) -> Path:

@@ -112,6 +112,27 @@ class SampleBlock:
     restarts: FloatArray
 
 
+def _span(start: int, stop: int) -> tuple[range, slice]:
+    """The blocks that hold samples ``start <= i < stop``, and where those samples sit in them."""
+    first, last = start // BLOCK, (stop - 1) // BLOCK
+    lo = start - first * BLOCK
+    return range(first, last + 1), slice(lo, lo + (stop - start))
+
+
+def workspace_positions(seed: int, start: int, stop: int, radius: float) -> FloatArray:
+    """The target positions [m] of samples ``start <= i < stop`` (``(stop - start) x 3``).
+
+    The same as ``workspace_samples(seed, start, stop, radius, ...).positions``
+    without drawing the orientations and restarts: the positions are the first
+    draws of each block.
+    """
+    if not 0 <= start < stop:
+        return np.empty((0, 3))
+    blocks, part = _span(start, stop)
+    pos = [uniform_ball(block_rng(seed, b), BLOCK, radius) for b in blocks]
+    return np.ascontiguousarray(np.concatenate(pos)[part])
+
+
 def workspace_samples(
     seed: int,
     start: int,
@@ -121,20 +142,22 @@ def workspace_samples(
     upper: FloatArray,
     restarts: int,
 ) -> SampleBlock:
-    """Samples ``start <= i < stop``, identical for any way of splitting the range."""
+    """Samples ``start <= i < stop``, identical for any way of splitting the range.
+
+    Per block: the positions (:func:`uniform_ball`), then the orientations
+    (:func:`quaternions_eq10`), then the restart configurations.
+    """
     n = lower.shape[0]
-    first, last = start // BLOCK, (stop - 1) // BLOCK
+    blocks, part = _span(start, stop)
     pos, quat, rest = [], [], []
-    for b in range(first, last + 1):
+    for b in blocks:
         rng = block_rng(seed, b)
         pos.append(uniform_ball(rng, BLOCK, radius))
         quat.append(quaternions_eq10(rng, BLOCK))
         rest.append(rng.uniform(lower, upper, size=(BLOCK, max(restarts, 0), n)))
-    lo = start - first * BLOCK
-    hi = lo + (stop - start)
-    p = np.concatenate(pos)[lo:hi]
-    q = np.concatenate(quat)[lo:hi]
-    r = np.concatenate(rest)[lo:hi]
+    p = np.concatenate(pos)[part]
+    q = np.concatenate(quat)[part]
+    r = np.concatenate(rest)[part]
     return SampleBlock(
         positions=np.ascontiguousarray(p),
         quaternions=np.ascontiguousarray(q),
