@@ -108,3 +108,33 @@ def test_real_arms_have_a_nonsingular_design_point(name: str) -> None:
     arm = load_robot(name)
     assert arm.within_limits(arm.design_q)
     assert arm.k(arm.design_q) > 0.04  # the middle of the ranges would give K = 0
+
+
+def test_length_scale_is_half_the_placement_lengths(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Placements of 1.0 (joint 2, tilted), 0.7 (joint 3), 0.4 (joint 4) and 0.3 m (tool)."""
+    from ftrobot import DHRow, DHTable, dh_to_urdf
+    from ftrobot.kinematics.chain import chain_from_arm
+
+    rows = [(1.5708, 0.6, 0.8, 0.0), (-1.5708, 0.7, 0.0, 0.3), (0.0, 0.4, 0.0, -0.5)]
+    rows += [(0.0, 0.3, 0.0, 1.0)]
+    path = tmp_path / "lengths.urdf"
+    path.write_text(dh_to_urdf(DHTable(tuple(DHRow(*r) for r in rows)), "lengths"))
+    arm = load_arm(path)
+    assert arm.length_scale == pytest.approx((1.0 + 0.7 + 0.4 + 0.3) / 2, rel=1e-14)
+    assert chain_from_arm(arm).length_scale == arm.length_scale
+    tiny = tmp_path / "tiny.urdf"
+    tiny.write_text(dh_to_urdf(DHTable((DHRow(0.0, 1e-4, 0.0, 0.0),)), "tiny"))
+    assert load_arm(tiny).length_scale == 1e-3  # floored
+
+
+def test_length_scale_of_the_bundled_arms_matches_their_joint_origins() -> None:
+    """From the URDF: joint origins on the chain, then the tool's fixed offset."""
+    import xml.etree.ElementTree as ET
+
+    arm = load_robot("robot1")
+    root = ET.parse(arm.urdf_path).getroot()
+    lengths = [
+        float(np.linalg.norm([float(x) for x in j.find("origin").get("xyz").split()]))  # type: ignore[union-attr]
+        for j in root.iter("joint")
+    ]
+    assert arm.length_scale == pytest.approx(sum(lengths) / 2, rel=1e-12)

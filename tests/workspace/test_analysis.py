@@ -13,9 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftrobot import StoreError, load_robot
+from ftrobot import IKOptions, StoreError, load_robot
 from ftrobot.cli import main
 from ftrobot.workspace.analysis import analyze
+from ftrobot.workspace.run_store import params_digest
 from ftrobot.workspace.volumes import VolumeOptions
 
 from conftest import REPO
@@ -239,3 +240,58 @@ def test_same_numbers_for_any_worker_count(tmp_path) -> None:  # type: ignore[no
     assert b["r_max_m"] == a.r_max
     assert b["measures"] == {n: e.to_dict() for n, e in a.report.measures.items()}
     assert np.isfinite(b["k_design"])
+
+
+SMALL = VolumeOptions(samples=400, chunk=200, restarts=2, seed=4)
+
+
+def test_workspace_points_are_the_samples_positions() -> None:
+    from ftrobot.workspace.classify import POS_ANY
+    from ftrobot.workspace.sampling import workspace_samples
+
+    arm = load_robot("robot1")
+    result = analyze(arm, SMALL, reach_samples=2000)
+    points = result.workspace_points(limit=50)
+    keep = np.flatnonzero(result.results.flags & POS_ANY)[:50]
+    assert len(points["position"]) == len(keep) > 0
+    radius = SMALL.radius_factor * result.r_max
+    lower, upper = arm.lower, arm.upper
+    block = workspace_samples(SMALL.seed, 0, SMALL.samples, radius, lower, upper, SMALL.restarts)
+    np.testing.assert_array_equal(points["position"], block.positions[keep].round(6))
+
+
+def test_default_store_folder_and_params_refused_before_any_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from ftrobot.workspace import analysis as module
+
+    monkeypatch.chdir(tmp_path)
+    arm = load_robot("robot1")
+    first = analyze(arm, SMALL, reach_samples=2000, store=True)
+    params = module.run_params(arm, SMALL, IKOptions(), 2000)
+    assert first.store == Path("results") / "runs" / f"robot1-{params_digest(params)}"
+    assert len(list(first.store.glob("chunk_*.npz"))) == 2
+
+    def no_reach(*args: object, **kwargs: object) -> None:
+        raise AssertionError("R_max computed again")
+
+    monkeypatch.setattr(module, "max_reach", no_reach)
+    other = VolumeOptions(samples=400, chunk=200, restarts=3, seed=4)
+    with pytest.raises(StoreError, match="other parameters"):
+        analyze(arm, other, reach_samples=2000, store=first.store)
+    resumed = analyze(arm, SMALL, reach_samples=2000, store=first.store, resume=True)
+    assert resumed.reach.to_dict() == first.reach.to_dict()  # from the manifest
+    got = {n: e.to_dict() for n, e in resumed.report.measures.items()}
+    assert got == {n: e.to_dict() for n, e in first.report.measures.items()}
+
+
+def test_wrist_reach_from_the_shared_sample_rule() -> None:
+    from ftrobot.kinematics.engine import BatchEngine
+    from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
+
+    arm = load_robot("robot2")
+    result = analyze(arm, VolumeOptions(samples=50, restarts=0, seed=1), reach_samples=30_000)
+    assert result.wrist == wrist_reach(BatchEngine(arm), wrist_reach_samples(30_000), seed=1)
+    no_test = VolumeOptions(samples=50, restarts=0, seed=1, wrist_test=False)
+    plain = analyze(arm, no_test, reach_samples=2000)
+    assert plain.wrist is None

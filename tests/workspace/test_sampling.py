@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from scipy import stats
 
 from ftrobot.workspace.sampling import (
@@ -14,6 +15,7 @@ from ftrobot.workspace.sampling import (
     rotation_angle,
     rotation_angle_cdf,
     uniform_ball,
+    workspace_positions,
     workspace_samples,
 )
 
@@ -76,3 +78,24 @@ def test_samples_do_not_depend_on_the_split() -> None:
     np.testing.assert_array_equal(np.concatenate([a.restarts, b.restarts]), whole.restarts)
     other = workspace_samples(8, 0, 1000, 3.0, lo, hi, 2)
     assert not np.allclose(other.positions, a.positions)
+
+
+@pytest.mark.parametrize(
+    "start,stop",
+    [(0, 1), (0, 500), (BLOCK - 3, BLOCK + 3), (100, 2 * BLOCK + 100), (3 * BLOCK, 3 * BLOCK + 1)],
+)
+@pytest.mark.parametrize("restarts,n", [(0, 7), (3, 6)])
+def test_positions_alone_equal_the_samples_positions(
+    start: int, stop: int, restarts: int, n: int
+) -> None:
+    """Whatever the restarts and joints the samples also draw, the positions are the same."""
+    lo, hi = np.full(n, -1.0), np.full(n, 2.0)
+    for seed, radius in ((0, 1.0), (11, 7.5)):
+        want = workspace_samples(seed, start, stop, radius, lo, hi, restarts).positions
+        got = workspace_positions(seed, start, stop, radius)
+        np.testing.assert_array_equal(got, want)
+        assert got.flags.c_contiguous and got.shape == (stop - start, 3)
+
+
+def test_positions_of_an_empty_range() -> None:
+    assert workspace_positions(0, 5, 5, 1.0).shape == (0, 3)
