@@ -75,12 +75,15 @@ class ReachResult:
             FileFormatError: A key is missing or a value has the wrong type.
         """
         try:
+            q_max = np.array(data["q_max"], dtype=float)
+            if q_max.ndim != 1:
+                raise ValueError(f"q_max must be a list of joint angles, got {data['q_max']!r}")
             return ReachResult(
                 r_max=float(data["r_max"]),
                 r_best_sample=float(data["r_best_sample"]),
                 samples=int(data["samples"]),
                 seed=int(data["seed"]),
-                q_max=np.array(data["q_max"], dtype=float),
+                q_max=q_max,
                 ascent_starts=int(data["ascent_starts"]),
             )
         except (KeyError, TypeError, ValueError) as e:
