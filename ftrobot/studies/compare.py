@@ -94,6 +94,7 @@ def compare(
     options: VolumeOptions | None = None,
     *,
     on_robot: Callable[[str], Callable[[int], None] | None] | None = None,
+    on_checked: Callable[[], None] | None = None,
     **kwargs: Any,
 ) -> Comparison:
     """The profile of each arm, after checking every arm first.
@@ -103,6 +104,8 @@ def compare(
         options: Volume options shared by all.
         on_robot: Called with each robot's name before its profile; may return
             a progress callback for its samples.
+        on_checked: Called once every argument has been checked, before any work
+            (the CLI compiles the kernels there).
         **kwargs: The fields of :class:`~ftrobot.studies.profile.ProfileOptions`
             (``reach_samples``, ``joint_samples``, ``starts``, ``maxiter``), as
             :func:`~ftrobot.studies.profile.profile` takes them.
@@ -121,6 +124,8 @@ def compare(
     for arm in arms:
         check_arm(arm, opts.task)
     counts = ProfileOptions(**kwargs)
+    if on_checked is not None:
+        on_checked()
     out = []
     for arm in arms:
         progress = on_robot(arm.name) if on_robot is not None else None
