@@ -227,25 +227,18 @@ def analyze(
     if opts.wrist_test:
         wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), opts.seed)
     reach_seconds = time.perf_counter() - t0
-    done: dict[int, SampleResults] = {}
-    if run_store is not None:
-        # Without resume every chunk is recomputed and overwritten in place; the
-        # results are the same (same parameters), so nothing saved is lost.
-        if resume:
-            done = run_store.load_chunks()
-        if manifest is None:
-            run_store.write_manifest({"reach": reach.to_dict()})
-    if progress is not None:
-        progress(sum(len(c) for s, c in done.items() if s < opts.samples))
-
-    def on_chunk(start: int, chunk: SampleResults) -> None:
-        if run_store is not None:
-            run_store.save_chunk(start, chunk)
-        if progress is not None:
-            progress(len(chunk))
-
     t1 = time.perf_counter()
-    results = run_volumes(engine, reach.r_max, opts, done=done, on_chunk=on_chunk, wrist=wrist)
+    results = stored_volumes(
+        engine,
+        reach.r_max,
+        opts,
+        run_store,
+        manifest=manifest,
+        manifest_extra={"reach": reach.to_dict()},
+        resume=resume,
+        progress=progress,
+        wrist=wrist,
+    )
     seconds = time.perf_counter() - t1
     k_design = arm.k(arm.design_q, opts.task)
     thresholds = Thresholds.resolve(opts, k_design)
@@ -263,6 +256,52 @@ def analyze(
         wrist=wrist,
         store=None if folder is None else Path(folder),
     )
+
+
+def stored_volumes(
+    engine: BatchEngine,
+    r_max: float,
+    options: VolumeOptions,
+    run_store: RunStore | None,
+    *,
+    manifest: dict[str, Any] | None,
+    manifest_extra: dict[str, Any],
+    resume: bool,
+    progress: Callable[[int], None] | None,
+    wrist: WristReach | None,
+) -> SampleResults:
+    """:func:`~ftrobot.workspace.volumes.run_volumes` with every chunk saved in ``run_store``.
+
+    Args:
+        engine: The batched engine of the arm.
+        r_max: Radius of the sampling ball over its factor [m].
+        options: Volume options.
+        run_store: Where chunks go (``None``: memory only).
+        manifest: The store's manifest as read before any work (``None``: none yet,
+            so one is written with ``manifest_extra``).
+        manifest_extra: What the manifest records besides the parameters (R_max).
+        resume: Reuse the chunks already in the store.
+        progress: Called with the number of samples finished by each chunk.
+        wrist: Reach of the wrist points for the wrist test.
+    """
+    done: dict[int, SampleResults] = {}
+    if run_store is not None:
+        # Without resume every chunk is recomputed and overwritten in place; the
+        # results are the same (same parameters), so nothing saved is lost.
+        if resume:
+            done = run_store.load_chunks()
+        if manifest is None:
+            run_store.write_manifest(manifest_extra)
+    if progress is not None:
+        progress(sum(len(c) for s, c in done.items() if s < options.samples))
+
+    def on_chunk(start: int, chunk: SampleResults) -> None:
+        if run_store is not None:
+            run_store.save_chunk(start, chunk)
+        if progress is not None:
+            progress(len(chunk))
+
+    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist)
 
 
 def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:

@@ -44,11 +44,11 @@ from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel, JointLock, Task
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
-from ftrobot.workspace.analysis import Analysis, analyze, run_params
+from ftrobot.workspace.analysis import Analysis, analyze, run_params, stored_volumes
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
-from ftrobot.workspace.reach import wrist_reach
+from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
 from ftrobot.workspace.run_store import RunStore
-from ftrobot.workspace.volumes import SampleResults, VolumeEstimate, VolumeOptions, run_volumes
+from ftrobot.workspace.volumes import SampleResults, VolumeEstimate, VolumeOptions
 
 #: The failure tasks, with the per-sample flag that says "reached" and the measure's name.
 TASK_FLAG: dict[str, int] = {"position": POS_ANY, "pose": POSE_ANY}
@@ -277,7 +277,7 @@ class FailureAnalysis:
         return (self.pre.results.flags & TASK_FLAG[task]) != 0
 
     def guaranteed(self, task: str) -> tuple[VolumeEstimate, Proportion]:
-        """The samples reached after every failure: volume, and proportion of the pre-failure ones."""
+        """The samples reached after every failure: volume, and share of the pre-failure ones."""
         mask = self.pre_reached(task).copy()
         for lk in self.locks:
             mask &= lk.reached[task]
@@ -288,7 +288,7 @@ class FailureAnalysis:
         )
 
     def per_joint(self) -> list[dict[str, Any]]:
-        """Per joint: least, mean and largest retained fraction over its angles, and the worst angle."""
+        """Per joint: least, mean and largest retained fraction over its angles; the worst angle."""
         out = []
         for joint in self.joints:
             locks = [lk for lk in self.locks if lk.lock.joint == joint]
@@ -464,27 +464,21 @@ def _locked_results(
         "skip_unreached": skip is not None,
     }
     run_store = RunStore(lock_folder(store, lock), params) if store is not None else None
-    done: dict[int, SampleResults] = {}
-    if run_store is not None:
-        run_store.read_manifest()
-        if resume:
-            done = run_store.load_chunks()
-        run_store.open({})
-    if progress is not None:
-        progress(sum(len(c) for s, c in done.items() if s < options.samples))
-
-    def on_chunk(start: int, chunk: SampleResults) -> None:
-        if run_store is not None:
-            run_store.save_chunk(start, chunk)
-        if progress is not None:
-            progress(len(chunk))
-
+    manifest = run_store.read_manifest() if run_store is not None else None
     wrist = None
     if options.wrist_test:
-        wrist = wrist_reach(
-            engine, max(reach_samples // 10, min(reach_samples, 20_000)), options.seed
-        )
-    return run_volumes(engine, pre.r_max, options, done=done, on_chunk=on_chunk, wrist=wrist)
+        wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), options.seed)
+    return stored_volumes(
+        engine,
+        pre.r_max,
+        options,
+        run_store,
+        manifest=manifest,
+        manifest_extra={},
+        resume=resume,
+        progress=progress,
+        wrist=wrist,
+    )
 
 
 def failure_analysis(
