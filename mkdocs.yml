@@ -30,6 +30,7 @@ nav:
   - Permutation sweep: sweep.md
   - Comparing arms: compare.md
   - PA-10-like arm: pa10.md
+  - After a failure: failure.md
   - Self-motion: self_motion.md
   - API reference: api.md
 
