@@ -10,7 +10,9 @@ interface), the reference set of issue 10:
 ``--record`` writes their JSON, with timing fields removed, to
 ``benchmarks/numbers/``; without it the same runs are compared against those
 files, value for value (floats compared exactly), and every difference is
-printed. Exit status 0 when everything is identical, 1 otherwise.
+printed. Keys that exist only after the change (a new measure) are listed but
+are not differences: what is checked is that every stored number is still
+there with the same value. Exit status 0 when everything is identical, 1 otherwise.
 
     python benchmarks/numbers_unchanged.py --record   # before a change
     python benchmarks/numbers_unchanged.py            # after it
@@ -78,11 +80,26 @@ def scrub(value: Any) -> Any:
     return value
 
 
+def added(old: Any, new: Any, where: str = "") -> list[str]:
+    """The keys of ``new`` that ``old`` does not have."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = [f"{where}/{k}" for k in sorted(new.keys() - old.keys())]
+        for k in old.keys() & new.keys():
+            out += added(old[k], new[k], f"{where}/{k}")
+        return out
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        return [
+            x
+            for i, (a, b) in enumerate(zip(old, new, strict=True))
+            for x in added(a, b, f"{where}[{i}]")
+        ]
+    return []
+
+
 def differences(old: Any, new: Any, where: str = "") -> list[str]:
-    """Every place where ``old`` and ``new`` differ (floats exactly)."""
+    """Every place where ``old`` and ``new`` differ (floats exactly; new keys aside)."""
     if isinstance(old, dict) and isinstance(new, dict):
         out = [f"{where}/{k}: only before" for k in old.keys() - new.keys()]
-        out += [f"{where}/{k}: only after" for k in new.keys() - old.keys()]
         for k in old.keys() & new.keys():
             out += differences(old[k], new[k], f"{where}/{k}")
         return out
@@ -129,8 +146,12 @@ def cli(argv: list[str] | None = None) -> int:
     bad = 0
     for name, data in results.items():
         old = json.loads((STORED / f"{name}.json").read_text())
-        diff = differences(old, json.loads(json.dumps(data)))
+        new = json.loads(json.dumps(data))
+        diff = differences(old, new)
         print(f"{name}: {'identical' if not diff else f'{len(diff)} differences'}")
+        extra = added(old, new)
+        if extra:
+            print(f"  new keys (not compared): {', '.join(sorted(set(extra))[:8])}")
         for line in diff[:20]:
             print(f"  {line}")
         bad += bool(diff)

@@ -20,7 +20,9 @@ def add_parser(sub: Any) -> None:
             "For each robot: R_max, V_r, V_6d and V_FT per threshold (Eq. 11-13, in % of the "
             "R_max sphere with 95% intervals), the distribution of K, K at its best "
             "configuration (also with lengths scaled so that R_max = 1) and the critical "
-            "joint. With pa10 among the robots, also the tool-offset trend."
+            "joint; after a locked-joint failure (same samples, every joint at --failure-angles "
+            "angles): the worst joint, the least retained fraction of the workspace and the "
+            "guaranteed workspace. With pa10 among the robots, also the tool-offset trend."
         ),
     )
     p.add_argument("robots", nargs="+", metavar="ROBOT", help="bundled robot names or URDF paths")
@@ -46,6 +48,14 @@ def add_parser(sub: Any) -> None:
         type=positive_int,
         default=2000,
         help="uniform samples per tool offset (default 2000)",
+    )
+    p.add_argument(
+        "--failure-angles",
+        type=int,
+        default=4,
+        metavar="N",
+        help="lock angles per joint for the post-failure columns, plus the design angle "
+        "(default 4; 0: no post-failure columns)",
     )
     add_options(
         p,
@@ -90,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
             options,
             reach_samples=args.reach_samples,
             joint_samples=args.joint_samples,
+            failure_angles=args.failure_angles,
             on_robot=on_robot,
             on_checked=lambda: _compile(arms[0], options),
         )

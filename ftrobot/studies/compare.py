@@ -64,6 +64,8 @@ class Comparison:
                 for p in profs
             ]
             rows.append((label, cells))
+        if any(p.failure is not None for p in profs):
+            rows += _failure_rows(profs)
         return rows
 
     def table(self) -> str:
@@ -87,6 +89,32 @@ class Comparison:
     def to_json(self) -> list[dict[str, Any]]:
         """One object per robot (:meth:`RobotProfile.to_json`)."""
         return [p.to_json() for p in self.profiles]
+
+
+def _failure_rows(profs: Sequence[RobotProfile]) -> list[tuple[str, list[str]]]:
+    """Worst joint, least retained fraction and guaranteed workspace after one failure."""
+    rows: list[tuple[str, list[str]]] = []
+    for task, key, dim in (("position", "r", "3-D"), ("pose", "6d", "6-D")):
+        worst, least, kept = [], [], []
+        for p in profs:
+            f = p.failure
+            if f is None or task not in f.tasks:
+                worst.append("-")
+                least.append("-")
+                kept.append("-")
+                continue
+            low = f.least_retained(task)
+            lo, hi = low.ci95()
+            volume, _ = f.guaranteed(task)
+            worst.append(str(f.worst_joint(task)))
+            least.append(f"{low.fraction:.3f} [{lo:.3f},{hi:.3f}]")
+            kept.append(_cell(*percent_interval(volume)))
+        rows += [
+            (f"worst failed joint {dim}", worst),
+            (f"least retained {dim}", least),
+            (f"guaranteed V_{key} [%]", kept),
+        ]
+    return rows
 
 
 def compare(

@@ -39,6 +39,13 @@ from ftrobot.studies.best_k import BestK, best_k
 from ftrobot.studies.k_histogram import KHistogram
 from ftrobot.workspace.analysis import Analysis, analyze
 from ftrobot.workspace.classify import POSE_ANY
+from ftrobot.workspace.failure import (
+    TASK_KEY,
+    TASK_MEASURE,
+    FailureAnalysis,
+    FailureOptions,
+    failure_analysis,
+)
 from ftrobot.workspace.volumes import VolumeOptions
 
 
@@ -101,6 +108,7 @@ class RobotProfile:
         critical: Task -> critical-joint counts over the random configurations.
         best: K at its best configuration, in the analysis task.
         joint_samples: Number of random configurations.
+        failure: The post-failure workspaces on the same samples (``None``: not run).
     """
 
     analysis: Analysis
@@ -110,6 +118,7 @@ class RobotProfile:
     critical: dict[str, CriticalJoint]
     best: BestK
     joint_samples: int
+    failure: FailureAnalysis | None = None
 
     @property
     def robot(self) -> str:
@@ -144,9 +153,27 @@ class RobotProfile:
                 "k_best_scaled": self.best.k_scaled,
                 "k_best_scaled_q_rad": list(self.best.q_scaled),
                 "joint_samples": self.joint_samples,
+                "failure": None if self.failure is None else failure_summary(self.failure),
             }
         )
         return out
+
+
+def failure_summary(result: FailureAnalysis) -> dict[str, Any]:
+    """The post-failure keys of ``ftrobot compare --json``: per task, the worst joint, the
+    least retained fraction over every joint and lock angle, and the guaranteed workspace."""
+    out: dict[str, Any] = {
+        "angles_per_joint": result.options.angle_count,
+        "locks": len(result.locks),
+    }
+    for task in result.tasks:
+        key = TASK_KEY[task]
+        volume, share = result.guaranteed(task)
+        out[f"worst_joint_{key}"] = result.worst_joint(task)
+        out[f"least_retained_{key}"] = result.least_retained(task).to_dict()
+        out[f"guaranteed_{TASK_MEASURE[task]}"] = volume.to_dict()
+        out[f"guaranteed_retained_{key}"] = share.to_dict()
+    return out
 
 
 @dataclass(frozen=True)
@@ -159,21 +186,31 @@ class ProfileOptions:
             the critical joint and the starts of the K maximization.
         starts: Best random configurations refined by Nelder-Mead.
         maxiter: Nelder-Mead iterations per start.
+        failure_angles: Lock angles per joint for the post-failure workspaces
+            (:func:`~ftrobot.workspace.failure.lock_angles`, plus the design angle);
+            0: none.
 
     Raises:
-        InvalidOptionError: ``joint_samples``, ``starts`` or ``maxiter`` below 1.
+        InvalidOptionError: ``joint_samples``, ``starts`` or ``maxiter`` below 1, or
+            ``failure_angles`` below 0.
     """
 
     reach_samples: int = 100_000
     joint_samples: int = 20_000
     starts: int = 3
     maxiter: int = 600
+    failure_angles: int = 0
 
     def __post_init__(self) -> None:
         if self.joint_samples < 1 or self.starts < 1 or self.maxiter < 1:
             raise InvalidOptionError(
                 f"joint_samples, starts and maxiter must be >= 1, got {self.joint_samples}, "
                 f"{self.starts}, {self.maxiter}"
+            )
+        if self.failure_angles < 0:
+            raise InvalidOptionError(
+                f"failure_angles must be >= 0 (0: no post-failure workspaces), got "
+                f"{self.failure_angles}"
             )
 
 
@@ -185,6 +222,7 @@ def profile(
     joint_samples: int = ProfileOptions.joint_samples,
     starts: int = ProfileOptions.starts,
     maxiter: int = ProfileOptions.maxiter,
+    failure_angles: int = ProfileOptions.failure_angles,
     progress: Callable[[int], None] | None = None,
 ) -> RobotProfile:
     """The fault-tolerance profile of one arm (see the module docstring).
@@ -196,6 +234,7 @@ def profile(
         joint_samples: Uniform random configurations.
         starts: Best random configurations refined by Nelder-Mead.
         maxiter: Nelder-Mead iterations per start.
+        failure_angles: Lock angles per joint for the post-failure columns (0: none).
         progress: Passed to :func:`~ftrobot.workspace.analysis.analyze`.
 
     Raises:
@@ -203,7 +242,7 @@ def profile(
     """
     opts = options or VolumeOptions()
     check_arm(arm, opts.task)
-    counts = ProfileOptions(reach_samples, joint_samples, starts, maxiter)
+    counts = ProfileOptions(reach_samples, joint_samples, starts, maxiter, failure_angles)
     return run_profile(arm, opts, counts, progress)
 
 
@@ -242,4 +281,12 @@ def run_profile(
         critical=critical,
         best=best_k(engine, options.task, qs, jac, result.r_max, counts.starts, counts.maxiter),
         joint_samples=counts.joint_samples,
+        failure=None
+        if counts.failure_angles == 0
+        else failure_analysis(
+            arm,
+            failure=FailureOptions(angle_count=counts.failure_angles),
+            reach_samples=counts.reach_samples,
+            pre=result,
+        ),
     )

@@ -131,7 +131,8 @@ def lock_angles(
     design = float(arm.design_q[j - 1])
     for k, a in enumerate(grid):
         if _same_angle(a, design, bool(arm.wraps[j - 1])):
-            return tuple(grid), k
+            grid[k] = design  # the same lock, named by the design angle
+            return tuple(sorted(grid)), sorted(grid).index(design)
     angles = sorted([*grid, design])
     return tuple(angles), angles.index(design)
 
@@ -310,10 +311,18 @@ class FailureAnalysis:
         return out
 
     def worst_joint(self, task: str) -> int:
-        """The joint whose least retained fraction (over its angles) is smallest."""
-        rows = self.per_joint()
-        key = f"retained_{TASK_KEY[task]}_min"
-        return int(min(rows, key=lambda r: math.inf if r[key] is None else r[key])["joint"])
+        """The joint whose least retained fraction (over its angles) is smallest.
+
+        Ties (several joints that keep nothing at some angle) go to the joint whose
+        mean over its angles is smallest.
+        """
+        key = TASK_KEY[task]
+
+        def badness(row: dict[str, Any]) -> tuple[float, float]:
+            low, mean = row[f"retained_{key}_min"], row[f"retained_{key}_mean"]
+            return (math.inf if low is None else low, math.inf if mean is None else mean)
+
+        return int(min(self.per_joint(), key=badness)["joint"])
 
     def least_retained(self, task: str) -> Proportion:
         """The smallest retained fraction over every joint and angle."""
@@ -492,6 +501,7 @@ def failure_analysis(
     resume: bool = False,
     progress: Callable[[int], None] | None = None,
     on_lock: Callable[[JointLock], None] | None = None,
+    pre: Analysis | None = None,
 ) -> FailureAnalysis:
     """The post-failure workspaces of ``arm`` for every lock of ``failure``'s grid.
 
@@ -506,24 +516,27 @@ def failure_analysis(
         resume: Reuse the chunks already in ``store``.
         progress: Called with the number of samples finished by each chunk.
         on_lock: Called with each failure before its samples are classified.
+        pre: The analysis of ``arm`` before any failure, if already run (its
+            options then replace ``options``; ``store`` holds only the locks).
 
     Raises:
         InvalidOptionError: Bad joints, angles or tasks (see :class:`FailureOptions`).
     """
-    opts = options or VolumeOptions()
+    opts = pre.options if pre is not None else options or VolumeOptions()
     fail = failure or FailureOptions()
     ik_opts = ik or IKOptions()
     grid = fail.grid(arm)
     folder = Path(store) if store is not None else None
-    pre = analyze(
-        arm,
-        opts,
-        reach_samples=reach_samples,
-        ik=ik_opts,
-        store=folder / "pre" if folder is not None else None,
-        resume=resume,
-        progress=progress,
-    )
+    if pre is None:
+        pre = analyze(
+            arm,
+            opts,
+            reach_samples=reach_samples,
+            ik=ik_opts,
+            store=folder / "pre" if folder is not None else None,
+            resume=resume,
+            progress=progress,
+        )
     post_opts = replace(opts, track_path=False)
     t0 = time.perf_counter()
     locks = []

@@ -51,6 +51,8 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, list[d
             "0,0.5",
             "--tool-offset-samples",
             "300",
+            "--failure-angles",
+            "1",
             "--json",
             str(folder / "compare.json"),
             "--plot",
@@ -104,6 +106,26 @@ def test_pa10_critical_joint_is_the_elbow(run_dir: Any) -> None:
     assert pa10["critical_joints"]["pose"]["share"] > 0.99
     # Robot 1 has no dominant joint: none is worst at more than a third of the samples.
     assert data[0]["critical_joints"]["pose"]["share"] < 1 / 3
+
+
+def test_post_failure_columns(run_dir: Any) -> None:
+    """With the elbow locked, the PA-10-like arm's post-failure Jacobian has rank 5 at every
+    configuration (docs/pa10.md), so its reachable poses have no 6-D volume: not one sample is
+    kept, at any lock angle. Robot 1 keeps some after any failure of the grid."""
+    _, out, data = run_dir
+    robot1, pa10 = data
+    for robot in data:
+        f = robot["failure"]
+        assert 7 <= f["locks"] <= 14  # one grid angle and the design angle per joint (or one)
+        for key in ("r", "6d"):
+            least = f[f"least_retained_{key}"]
+            kept = f[f"guaranteed_retained_{key}"]
+            assert kept["count"] <= least["count"]  # the guaranteed set lies in every lock's set
+    assert pa10["failure"]["worst_joint_6d"] == 4
+    assert pa10["failure"]["least_retained_6d"]["count"] == 0
+    assert pa10["failure"]["least_retained_6d"]["of"] > 500
+    assert robot1["failure"]["least_retained_6d"]["fraction"] > 0.02
+    assert "least retained 6-D" in out and "guaranteed V_6d [%]" in out
 
 
 def test_table_trend_and_plots(run_dir: Any) -> None:
