@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "tool-offset": "tool_offset",
     "view": "view",
     "self-motion": "self_motion",
+    "optimize-jacobian": "optimize_jacobian",
 }
 
 
