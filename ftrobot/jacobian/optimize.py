@@ -27,8 +27,8 @@ and compare it with the Eq. (4) bound for columns of norm
    ``n`` of them tie there). From a seeded random start, L-BFGS-B first
    maximises the log-sum-exp soft-min
    ``-tau log sum_f exp(-^f sigma_m / tau)``, which is smooth, lies within
-   ``tau log n`` below K, and brings the start into the basin of the maximum
-   (``tau`` is :data:`SOFTMIN_TEMPERATURE` times the Eq. (4) bound).
+   ``tau log n`` below K, and makes it rarer that a start ends on a lower
+   local maximum (``tau`` is :data:`SOFTMIN_TEMPERATURE` times the Eq. (4) bound).
 3. **The epigraph.** SLSQP then solves the equivalent smooth problem
    *maximise t subject to* ``^f sigma_m(x) >= t`` *for every f*, with exact
    gradients. Each ``^f sigma_m`` is ``sqrt(lambda_min(A_f))`` with
@@ -70,7 +70,8 @@ from ftrobot.jacobian.matrix import FloatArray
 TASK_DIMENSION = 6
 #: Default number of joints.
 DEFAULT_JOINTS = 7
-#: Most joints accepted: 3 (n - 1) + 1 variables and n constraints for SLSQP.
+#: Most joints accepted. From n = 8 on the optimum meets the Eq. (4) bound
+#: (docs/design_search.md), so more joints add only variables (3 per joint).
 MAX_JOINTS = 24
 #: Default number of seeded starts.
 DEFAULT_STARTS = 8
@@ -364,13 +365,13 @@ def optimize_jacobian(
     m = TASK_DIMENSION
     n = _check_int(
         joints,
-        "joints",
+        "the number of joints",
         m + 1,
         MAX_JOINTS,
         f" (fault tolerance in the {m}-D task needs more than {m} joints)",
     )
-    count = _check_int(starts, "starts", 1, MAX_STARTS, "")
-    seed_value = _check_int(seed, "seed", 0, _MAX_SEED, "")
+    count = _check_int(starts, "the number of starts", 1, MAX_STARTS, "")
+    seed_value = _check_int(seed, "the seed", 0, _MAX_SEED, "")
     scale = check_length(length)
     problem = _Problem(n, scale)
     children = np.random.SeedSequence(seed_value).spawn(count)
@@ -384,7 +385,7 @@ def optimize_jacobian(
         k=float(sigma.min()),
         bound=eq4_bound(n, scale, m),
         sigma_after_failure=sigma,
-        sigma_gap=float(((second - sigma) / sigma).min()),
+        sigma_gap=float(((second - sigma) / np.maximum(sigma, _SIGMA_FLOOR)).min()),
         residuals=revolute_residuals(best.jacobian, scale),
         length=scale,
         seed=seed_value,

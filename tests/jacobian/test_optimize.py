@@ -220,12 +220,12 @@ def test_other_length_scale_and_more_joints() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"joints": 6}, r"joints must be in 7\.\.24 \(fault tolerance in the 6-D task"),
-        ({"joints": 10**6}, r"joints must be in 7\.\.24"),
+        ({"joints": 6}, r"number of joints must be in 7\.\.24 \(fault tolerance in the 6-D task"),
+        ({"joints": 10**6}, r"number of joints must be in 7\.\.24"),
         ({"joints": 7.5}, "whole number"),
         ({"joints": True}, "whole number"),
-        ({"starts": 0}, r"starts must be in 1\.\."),
-        ({"seed": -1}, r"seed must be in 0\.\."),
+        ({"starts": 0}, r"number of starts must be in 1\.\."),
+        ({"seed": -1}, r"the seed must be in 0\.\."),
         ({"length": 0.0}, "finite length > 0"),
         ({"length": -1.0}, "finite length > 0"),
         ({"length": math.nan}, "finite length > 0"),
