@@ -13,6 +13,7 @@ DEFAULT_JOINTS = 7
 DEFAULT_STARTS = 8
 DEFAULT_LENGTH = 1.0
 MAX_STARTS = 10_000
+MAX_JOINTS = 24
 
 #: File name of the convergence figure in ``--plot DIR``.
 PLOT_NAME = "optimize_jacobian_convergence.png"
@@ -37,7 +38,8 @@ def add_parser(sub: Any) -> None:
         type=integer_arg(),
         default=DEFAULT_JOINTS,
         metavar="N",
-        help=f"number of joints n, at least 7 for the 6-D task (default {DEFAULT_JOINTS})",
+        help=f"number of joints n, 7..{MAX_JOINTS}: the 6-D task needs more than 6 "
+        f"(default {DEFAULT_JOINTS})",
     )
     p.add_argument(
         "--starts",
@@ -152,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
     for path in (args.out, args.json):
         if path is not None and path != "-":
             check_output_file(path)
+    if args.plot:
+        check_output_file(Path(args.plot) / PLOT_NAME, make_parents=True)
     out = sys.stderr if args.json == "-" else sys.stdout
     began = time.perf_counter()
     # scipy.optimize loads its own BLAS after the CLI limited the others to one thread; the

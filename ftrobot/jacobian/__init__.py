@@ -8,6 +8,9 @@ Modules, in pipeline order:
   singular values of Eq. (2) and the bound of Eq. (4);
 * :mod:`~ftrobot.jacobian.realizability`: whether each column is a revolute
   joint's, and the nearest realizable Jacobian;
+* :mod:`~ftrobot.jacobian.columns`: revolute columns from three angles each,
+  realizable by construction;
+* :mod:`~ftrobot.jacobian.optimize`: the realizable Jacobian of largest K;
 * :mod:`~ftrobot.jacobian.files`: reading Jacobians from ``.csv`` / ``.npy``.
 
 This layer imports only :mod:`ftrobot.exceptions`, numpy and scipy.

@@ -14,7 +14,8 @@ Modules, in pipeline order:
   increasing order;
 * :mod:`~ftrobot.plots.compare`: K histograms, volumes and critical joints of
   several arms;
-* :mod:`~ftrobot.plots.tool_offset`: the PA-10-like arm against the tool offset.
+* :mod:`~ftrobot.plots.tool_offset`: the PA-10-like arm against the tool offset;
+* :mod:`~ftrobot.plots.optimize`: K against iteration of ``ftrobot optimize-jacobian``.
 
 This layer reads results of :mod:`ftrobot.workspace`, :mod:`ftrobot.sweep`
 and :mod:`ftrobot.studies`; nothing below imports it.

@@ -275,6 +275,7 @@ def test_command_defaults_are_the_library_defaults() -> None:
     assert command.DEFAULT_STARTS == params["starts"].default == optimize.DEFAULT_STARTS
     assert command.DEFAULT_LENGTH == params["length"].default == optimize.DEFAULT_LENGTH
     assert command.MAX_STARTS == optimize.MAX_STARTS
+    assert command.MAX_JOINTS == optimize.MAX_JOINTS
 
 
 def test_command_writes_csv_json_plot_and_design_reads_it(
@@ -323,6 +324,23 @@ def test_command_bad_options_exit_2_with_one_line(
     captured = capsys.readouterr()
     assert captured.out == ""
     assert len(captured.err.strip().splitlines()) == 1
+
+
+def test_command_refuses_bad_output_paths_before_optimising(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for argv in (
+        ["--plot", str(a_file)],
+        ["--out", str(tmp_path)],
+        ["--out", str(tmp_path / "missing" / "J.csv")],
+        ["--out", str(tmp_path / "J.csv"), "--json", str(tmp_path / "J.csv")],
+    ):
+        assert main(["optimize-jacobian", *argv]) == 2, argv
+        captured = capsys.readouterr()
+        assert captured.out == "" and len(captured.err.strip().splitlines()) == 1, argv
+    assert a_file.read_text() == "x"
 
 
 @pytest.mark.parametrize("shape", [(5, 7), (7, 6), (6, 6)])
