@@ -32,6 +32,7 @@ nav:
   - PA-10-like arm: pa10.md
   - After a failure: failure.md
   - Self-motion: self_motion.md
+  - Design search: design_search.md
   - API reference: api.md
 
 plugins:

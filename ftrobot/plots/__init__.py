@@ -16,7 +16,9 @@ Modules, in pipeline order:
   several arms;
 * :mod:`~ftrobot.plots.tool_offset`: the PA-10-like arm against the tool offset;
 * :mod:`~ftrobot.plots.failure`: the failure map and the survivors' slice of a
-  post-failure analysis.
+  post-failure analysis;
+* :mod:`~ftrobot.plots.self_motion`: K and the joint angles along a self-motion loop;
+* :mod:`~ftrobot.plots.optimize`: K against iteration of ``ftrobot optimize-jacobian``.
 
 This layer reads results of :mod:`ftrobot.workspace`, :mod:`ftrobot.sweep`
 and :mod:`ftrobot.studies`; nothing below imports it.
