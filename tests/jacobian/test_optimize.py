@@ -119,9 +119,13 @@ def test_sigmas_equal_numpy_svd(seed: int) -> None:
     n = int(rng.integers(7, 11))
     jac = rng.normal(size=(6, n))
     sigma, second, _ = post_failure_sigmas_with_gradient(jac)
-    np.testing.assert_allclose(sigma, post_failure_sigmas(jac), rtol=1e-9, atol=1e-12)
+    reference = post_failure_sigmas(jac)
     for f in range(n):
         sv = np.linalg.svd(np.delete(jac, f, axis=1), compute_uv=False)
+        # sigma from the eigenvalue of ^fJ ^fJ^T: an absolute error of about eps sigma_1^2 in
+        # the eigenvalue is an error of eps sigma_1^2 / (2 sigma) in sigma itself
+        tol = 64 * np.finfo(float).eps * sv[0] ** 2 / sv[-1]
+        assert abs(sigma[f] - reference[f]) <= max(tol, 1e-9 * reference[f])
         assert second[f] == pytest.approx(sv[-2], rel=1e-9)
 
 
