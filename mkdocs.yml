@@ -23,6 +23,7 @@ theme:
 nav:
   - Home: index.md
   - Concepts: concepts.md
+  - Architecture: architecture.md
   - Tutorial: tutorial.md
   - Command line: cli.md
   - Reproduction: reproduction.md
