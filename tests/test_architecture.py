@@ -100,7 +100,7 @@ def test_every_module_is_named_in_the_architecture_page() -> None:
 
 
 def test_the_checker_sees_upward_imports() -> None:
-    """The import reader is not blind: function-level, relative and flat upward imports are found."""
+    """The import reader sees function-level, relative and flat upward imports."""
     source = (
         "from ftrobot.exceptions import FtrobotError\n"
         "def f():\n"
