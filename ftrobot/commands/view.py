@@ -42,6 +42,18 @@ def add_parser(sub: Any) -> None:
     )
     add_options(p, task="task for --lock: sigma after failure and self-motion (default: pose)")
     p.add_argument(
+        "--self-motion",
+        action="store_true",
+        help="animate the self-motion loop through --q (tool fixed; 7-joint arms), coloured "
+        "by K, with the configuration of largest K on it in magenta",
+    )
+    p.add_argument(
+        "--best",
+        action="store_true",
+        help="show the configuration of largest K on the self-motion loop through --q "
+        "(same tool pose; 7-joint arms)",
+    )
+    p.add_argument(
         "--workspace", default=None, metavar="RESULT.json", help="draw a workspace result"
     )
     p.add_argument("--html", default=None, metavar="OUT.html", help="write a standalone page")
@@ -85,6 +97,35 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
     return values
 
 
+def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, Any]:
+    """``--self-motion`` and ``--best``: the loop to animate (or ``None``) and the q to show.
+
+    Raises:
+        InvalidOptionError: Both ``--self-motion`` and ``--lock``, not a 7-joint
+            arm, ``q`` outside the joint limits, or ``J`` singular at ``q``.
+    """
+    if not (args.self_motion or args.best):
+        return None, q
+    from ftrobot.kinematics.self_motion import maximize_k
+    from ftrobot.viewer.loop_animation import trace_loop
+
+    if args.self_motion and args.lock is not None:
+        raise InvalidOptionError(
+            "--self-motion moves every joint, so it cannot show a locked one; "
+            "give --self-motion or --lock, not both"
+        )
+    loop: Any = trace_loop(arm, q)
+    if args.best:
+        best = maximize_k(arm, loop.q, loop=loop)
+        print(
+            f"largest K on the self-motion loop through --q: {best.k:.4f} "
+            f"(K at --q {loop.k_start:.4f}); shown at that configuration, same tool pose"
+        )
+        q = best.q
+        loop = trace_loop(arm, q) if args.self_motion else None
+    return loop, q
+
+
 def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.robots import BUNDLED, load_robot
     from ftrobot.exceptions import ViewerError
@@ -108,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
         arm.check_joint(args.lock)
+    loop, q = self_motion_start(args, arm, q)
     workspace = None
     if args.workspace:
         workspace = load_workspace(args.workspace)
@@ -124,6 +166,8 @@ def run(args: argparse.Namespace) -> int:
         viewer.show(q)
         if workspace is not None:
             viewer.show_workspace(workspace)
+        if loop is not None:
+            print(viewer.show_self_motion(loop=loop).message)
         if args.lock is not None:
             result = viewer.lock(args.lock, task=args.task)
             print(

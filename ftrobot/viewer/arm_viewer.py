@@ -1,4 +1,4 @@
-"""The :class:`ArmViewer`: an arm in meshcat with its tool frame, a locked joint and a workspace.
+"""The :class:`ArmViewer`: an arm in meshcat with its tool frame, locked joint, loops and workspace.
 
 :class:`ArmViewer` starts meshcat's server (:mod:`ftrobot.viewer.server`) and
 drives it through Pinocchio's ``MeshcatVisualizer``. meshcat is imported when
@@ -13,7 +13,7 @@ import webbrowser
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -24,6 +24,7 @@ from ftrobot.arm.self_motion import SelfMotion, self_motion
 from ftrobot.exceptions import ViewerError
 from ftrobot.files import atomic_write_text
 from ftrobot.jacobian.matrix import FloatArray
+from ftrobot.viewer import loop_animation as la
 from ftrobot.viewer.billboards import Billboard, colorbar_png, draw_billboard, text_png
 from ftrobot.viewer.browser import screenshot_url
 from ftrobot.viewer.scene import (
@@ -39,6 +40,7 @@ from ftrobot.viewer.scene import (
     meshcat_geometry,
     phong,
     play_animation,
+    send_animation,
     stop_animation,
     visual_geometry,
 )
@@ -55,6 +57,9 @@ from ftrobot.viewer.workspace import (
     load_workspace,
     point_colors,
 )
+
+if TYPE_CHECKING:
+    from ftrobot.kinematics.self_motion import SelfMotionLoop
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,7 @@ class ArmViewer:
         port: The web port actually used.
         port_notice: One line when the port moved, else ``None``.
         locked_joint: The joint marked as locked (1-based), or ``None``.
+        self_motion: The self-motion loop shown (:meth:`show_self_motion`), or ``None``.
 
     Raises:
         ViewerError: No URDF or unloadable geometry, or the server did not start.
@@ -120,7 +126,8 @@ class ArmViewer:
         self.arm = arm
         self.q = arm.design_q.copy()
         self.locked_joint: int | None = None
-        self._animating = False
+        self.self_motion: la.LoopAnimation | None = None
+        self._animation: tuple[Any, int] | None = None
         direction = np.asarray(view_direction, dtype=float)
         self._view_dir = direction / np.linalg.norm(direction)
         self._session = MeshcatSession(first, address)
@@ -169,17 +176,26 @@ class ArmViewer:
     ) -> Path:
         """Save a PNG of the scene rendered by headless Chromium.
 
+        An animation is paused at its first frame for the picture (the
+        configuration :meth:`show` last set) and plays again afterwards.
+
         Args:
             path: Output PNG.
             width: Image width [px].
             height: Image height [px].
             static: Render :meth:`static_html` from a file instead of the live page.
         """
-        if not static:
-            return screenshot_url(self.url(), path, width, height)
-        with tempfile.TemporaryDirectory(prefix="ftrobot-html-") as tmp:
-            page = self.write_html(Path(tmp) / "scene.html")
-            return screenshot_url(page.resolve().as_uri(), path, width, height)
+        if self._animation is not None:
+            send_animation(self._vis, self._animation[0], self._animation[1], play=False)
+        try:
+            if not static:
+                return screenshot_url(self.url(), path, width, height)
+            with tempfile.TemporaryDirectory(prefix="ftrobot-html-") as tmp:
+                page = self.write_html(Path(tmp) / "scene.html")
+                return screenshot_url(page.resolve().as_uri(), path, width, height)
+        finally:
+            if self._animation is not None and self._vis is not None:
+                send_animation(self._vis, self._animation[0], self._animation[1], play=True)
 
     def close(self) -> None:
         """Stop the server (idempotent)."""
@@ -204,8 +220,10 @@ class ArmViewer:
             InvalidOptionError: Wrong length or non-finite entries.
         """
         self.q = self.arm.check_q(q).copy()
-        if self._animating:
+        if self._animation is not None:
             self._stop_animation()
+        if self.self_motion is not None:
+            self._clear_self_motion()
         self._viz.display(self.q)
         for path, transform, _ in self._extra_placements(self.q):
             self._vis[path].set_transform(transform)
@@ -331,11 +349,79 @@ class ArmViewer:
         if len(motion.trajectory) < 2:
             return motion
         frames = np.vstack([motion.trajectory, motion.trajectory[-2::-1]])
-        play_animation(self._vis, [self._placements(qi) for qi in frames], fps, repetitions)
-        self._animating = True
+        anim = play_animation(self._vis, [self._placements(qi) for qi in frames], fps, repetitions)
+        self._animation = (anim, repetitions)
         self._trajectory = motion.trajectory
         self.frame_camera()
         return motion
+
+    def show_self_motion(
+        self,
+        q: ArrayLike | None = None,
+        step: float | None = None,
+        *,
+        loop: SelfMotionLoop | None = None,
+        cmap: str = "viridis",
+        max_points: int = la.MAX_POINTS,
+        fps: int = 30,
+        repetitions: int = 1000,
+    ) -> la.LoopAnimation:
+        """Animate the self-motion loop through ``q``: the tool stays put, K changes.
+
+        The loop (:func:`~ftrobot.kinematics.self_motion.trace_self_motion`)
+        plays as a meshcat animation with one frame per traced point (at most
+        ``max_points`` of them; a longer trace is subsampled, see
+        :func:`~ftrobot.viewer.loop_animation.shown_points`), starting at
+        ``q``; it is also in :meth:`static_html`. The tool-frame triad stays
+        at ``q``'s tool pose. Drawn with it: the path of every joint origin
+        along the loop coloured by K (Eq. (3)); a sphere at the tool point whose
+        colour is the current K; a colour bar (0 to the largest K) with a black
+        pointer at the current K and a magenta one at the largest K on the
+        loop; a magenta stick figure of that configuration
+        (:func:`~ftrobot.kinematics.self_motion.maximize_k`); and a label.
+        :meth:`show` (or another animation) removes them.
+
+        Args:
+            q: A configuration of the 7-joint arm [rad] (default: the shown one).
+            step: The tracer's largest step [rad] (default 0.1).
+            loop: The loop through ``q``, if already traced (then ``q`` and
+                ``step`` are not used).
+            cmap: A matplotlib colour map name.
+            max_points: Most traced points shown (at least 4).
+            fps: Frames per second.
+            repetitions: How many times the loop plays.
+
+        Raises:
+            InvalidOptionError: Not a 7-joint arm, ``q`` malformed or outside
+                the joint limits, ``J`` singular at ``q``, an unknown colour
+                map, ``max_points`` below 4 or ``fps`` below 1.
+            ViewerError: ``loop`` is another robot's.
+        """
+        from ftrobot.kinematics.engine import BatchEngine
+        from ftrobot.kinematics.self_motion import maximize_k
+
+        engine = BatchEngine(self.arm)
+        if loop is None:
+            loop = la.trace_loop(engine, self.q if q is None else q, step)
+        elif loop.robot != self.arm.name:
+            raise ViewerError(
+                f"the self-motion loop is of robot {loop.robot!r} but the viewer shows "
+                f"{self.arm.name!r}; trace it on {self.arm.name!r}"
+            )
+        best = maximize_k(engine, loop.q, loop=loop)
+        anim = la.loop_frames(loop, best, max_points, cmap, fps)
+        self.show(loop.q, frame=False)
+        tool = self.arm.forward_kinematics(loop.q).translation
+        self._billboards.update(la.draw_loop(self._vis, self.arm, anim, tool, self._size))
+        if len(anim.point_index) > 1:
+            frames = [self._placements(qi) for qi in anim.frames]
+            keyframes = la.frame_keyframes(anim)
+            played = play_animation(self._vis, frames, fps, repetitions, keyframes)
+            self._animation = (played, repetitions)
+            self._trajectory = anim.frames
+        self.self_motion = anim
+        self.frame_camera()
+        return anim
 
     def show_workspace(
         self,
@@ -401,5 +487,12 @@ class ArmViewer:
 
     def _stop_animation(self) -> None:
         stop_animation(self._vis)
-        self._animating = False
+        self._animation = None
         self._trajectory = None
+
+    def _clear_self_motion(self) -> None:
+        """Remove what :meth:`show_self_motion` drew."""
+        self._vis[la.ROOT].delete()
+        for path in [p for p in self._billboards if p.startswith(la.ROOT + "/")]:
+            del self._billboards[path]
+        self.self_motion = None

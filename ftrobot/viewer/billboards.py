@@ -54,27 +54,65 @@ def png_figure(draw: Callable[[Any], None], size_in: tuple[float, float]) -> byt
     return buf.getvalue()
 
 
-def colorbar_png(vmax: float, cmap: str = "viridis", label: str = "K") -> bytes:
-    """A vertical colour bar from 0 to ``vmax`` as PNG bytes (1.6 x 4.8 in)."""
+#: The colour bar's axes in :func:`colorbar_png` (left, bottom, width, height), figure fractions.
+COLORBAR_AXES = (0.12, 0.14, 0.28, 0.76)
+#: Width / height of :func:`colorbar_png`'s image (1.6 x 4.8 in).
+COLORBAR_ASPECT = 1 / 3
+
+
+def colorbar_png(
+    vmax: float,
+    cmap: str = "viridis",
+    label: str = "K",
+    note: str = "grey: not\nreachable in 6-D",
+) -> bytes:
+    """A vertical colour bar from 0 to ``vmax`` as PNG bytes (1.6 x 4.8 in).
+
+    Args:
+        vmax: Value at the top of the bar.
+        cmap: A matplotlib colour map name.
+        label: Title above the bar.
+        note: Small text below the bar.
+    """
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
     def draw(fig: Any) -> None:
-        ax = fig.add_axes((0.12, 0.14, 0.28, 0.76))
+        ax = fig.add_axes(COLORBAR_AXES)
         fig.colorbar(ScalarMappable(Normalize(0.0, vmax), cmap), cax=ax)
         ax.set_title(label, fontsize=16, pad=10)
         ax.tick_params(labelsize=13)
-        fig.text(0.5, 0.015, "grey: not\nreachable in 6-D", ha="center", fontsize=10)
+        fig.text(0.5, 0.015, note, ha="center", fontsize=10)
 
     return png_figure(draw, (1.6, 4.8))
 
 
-def text_png(text: str) -> tuple[bytes, float]:
-    """A one-line label (matplotlib mathtext allowed) as PNG bytes and its width / height."""
+def colorbar_point(fraction: float, x: float = 0.0) -> FloatArray:
+    """A point on a colour-bar billboard, in the plane's frame with its width as unit.
+
+    Args:
+        fraction: Value over the bar's top value (0 at the bottom of the bar, 1 at its top).
+        x: Horizontal position as a fraction of the image width (0 left edge, 1 right edge).
+
+    Returns:
+        ``(x, y, 0)`` with the plane's centre at the origin (see :func:`draw_billboard`).
+    """
+    _, bottom, _, height = COLORBAR_AXES
+    y = (bottom + height * float(np.clip(fraction, 0.0, 1.0)) - 0.5) / COLORBAR_ASPECT
+    return np.array([x - 0.5, y, 0.0])
+
+
+def text_png(text: str, color: str = "#b00000") -> tuple[bytes, float]:
+    """A one-line label (matplotlib mathtext allowed) as PNG bytes and its width / height.
+
+    Args:
+        text: The label.
+        color: A matplotlib colour (default dark red, the locked joint's).
+    """
     size = (0.5 + 0.115 * len(text), 0.55)
 
     def draw(fig: Any) -> None:
-        fig.text(0.5, 0.5, text, ha="center", va="center", fontsize=15, color="#b00000")
+        fig.text(0.5, 0.5, text, ha="center", va="center", fontsize=15, color=color)
 
     return png_figure(draw, size), size[0] / size[1]
 
@@ -117,6 +155,11 @@ def draw_billboard(
 ) -> None:
     """Draw ``board`` at ``path``, facing the camera, beside the framed scene.
 
+    The plane is one unit wide (``1 / board.aspect`` high) and the transform
+    at ``path`` scales it to its size, so nodes under ``path`` are placed in
+    units of the plane's width, centred on it (see :func:`colorbar_point`)
+    and keep their place on it when the scene is framed again.
+
     Args:
         vis: The ``meshcat.Visualizer``.
         path: Viewer path of the plane.
@@ -133,6 +176,7 @@ def draw_billboard(
     size = board.width * radius
     texture = mg.ImageTexture(image=mg.PngImage(board.png))
     material = mg.MeshBasicMaterial(map=texture, transparent=False)
-    vis[path].set_object(mg.Mesh(PlaneGeometry(size, size / board.aspect), material))
+    vis[path].set_object(mg.Mesh(PlaneGeometry(1.0, 1.0 / board.aspect), material))
     centre = center + radius * (board.right * right_dir + board.up * up_dir)
-    vis[path].set_transform(homogeneous(np.column_stack([right_dir, up_dir, back]), centre))
+    rotation = np.column_stack([right_dir, up_dir, back])
+    vis[path].set_transform(homogeneous(size * rotation, centre))

@@ -24,9 +24,14 @@ CAMERA_FOV_DEG = 75.0
 #: so the arm's colours stand out (and tests can tell the arm from it).
 BACKGROUND = ((0.97, 0.97, 0.97), (0.80, 0.82, 0.85))
 LOCKED_RGBA = (0.9, 0.05, 0.05, 1.0)
+#: Viewer path where meshcat's server keeps the animation (see :func:`send_animation`).
+ANIMATION_NODE = "/ftrobot_animation"
 
 #: (viewer path, transform, scale or None) of a node that moves with the arm.
 Placement: TypeAlias = tuple[str, FloatArray, list[float] | None]
+#: (viewer path, property, three.js track type, value) of an animated property,
+#: such as ``("a/<object>", "material.color", "color", [r, g, b])``.
+Keyframe: TypeAlias = tuple[str, str, str, list[float]]
 
 
 def meshcat_geometry() -> Any:
@@ -172,15 +177,25 @@ def aim_camera(vis: Any, center: FloatArray, radius: float, view_dir: FloatArray
 
 
 def play_animation(
-    vis: Any, frames: Sequence[Sequence[Placement]], fps: int, repetitions: int
-) -> None:
-    """Play a meshcat animation with one frame per list of placements.
+    vis: Any,
+    frames: Sequence[Sequence[Placement]],
+    fps: int,
+    repetitions: int,
+    properties: Sequence[Sequence[Keyframe]] | None = None,
+    play: bool = True,
+) -> Any:
+    """Send a meshcat animation with one frame per list of placements.
 
     Args:
         vis: The ``meshcat.Visualizer``.
         frames: The placements of every moving node, frame by frame.
         fps: Frames per second.
         repetitions: How many times the animation plays.
+        properties: Other animated properties, frame by frame (as many as ``frames``).
+        play: Start playing; otherwise the page shows the first frame.
+
+    Returns:
+        The ``meshcat.animation.Animation`` (send it again with :func:`send_animation`).
     """
     from meshcat.animation import Animation
 
@@ -191,11 +206,48 @@ def play_animation(
                 frame[path].set_transform(transform)
                 if scale is not None:
                     frame[path].set_property("scale", "vector3", scale)
-    vis.set_animation(anim, play=True, repetitions=repetitions)
+            for path, name, jstype, value in properties[i] if properties else ():
+                frame[path].set_property(name, jstype, value)
+    send_animation(vis, anim, repetitions, play)
+    return anim
+
+
+class _AnimationAt:
+    """meshcat's ``SetAnimation`` command, kept by the server at :data:`ANIMATION_NODE`."""
+
+    def __init__(self, command: Any) -> None:
+        self.command = command
+
+    def lower(self) -> dict[str, Any]:
+        data: dict[str, Any] = self.command.lower()
+        data["path"] = ANIMATION_NODE
+        return data
+
+
+def send_animation(vis: Any, anim: Any, repetitions: int, play: bool = True) -> None:
+    """(Re)load ``anim`` in the page: playing, or paused at its first frame.
+
+    meshcat's server replays its scene tree, node by node from the root, to
+    a page that connects and into :meth:`~ftrobot.viewer.ArmViewer.static_html`.
+    An animation sent the usual way is kept at the root, so it reaches such a
+    page before the objects it animates, and a track on an object's own
+    properties (a material's colour) cannot bind to it. Kept at
+    :data:`ANIMATION_NODE`, a top-level node made after the scene's, it
+    arrives after them. The page itself ignores the command's path.
+
+    Args:
+        vis: The ``meshcat.Visualizer``.
+        anim: A ``meshcat.animation.Animation``.
+        repetitions: How many times the animation plays.
+        play: Start playing; otherwise the page shows the first frame.
+    """
+    from meshcat.commands import SetAnimation
+
+    vis.window.send(_AnimationAt(SetAnimation(anim, play=play, repetitions=repetitions)))
 
 
 def stop_animation(vis: Any) -> None:
     """Replace the playing animation with an empty one."""
     from meshcat.animation import Animation
 
-    vis.set_animation(Animation(), play=False, repetitions=1)
+    send_animation(vis, Animation(), repetitions=1, play=False)

@@ -96,6 +96,20 @@ def load_workspace(result: str | Path | Mapping[str, Any]) -> WorkspacePoints:
     return WorkspacePoints(str(result["robot"]), position, k, reach)
 
 
+def colormap(cmap: str) -> Any:
+    """The matplotlib colour map named ``cmap``.
+
+    Raises:
+        InvalidOptionError: Unknown colour map.
+    """
+    import matplotlib
+
+    try:
+        return matplotlib.colormaps[cmap]
+    except KeyError as e:
+        raise InvalidOptionError(f"unknown matplotlib colour map {cmap!r}") from e
+
+
 def point_colors(ws: WorkspacePoints, cmap: str = "viridis") -> tuple[FloatArray, float]:
     """RGB colours of the points by K (0 to the largest K), grey where not reachable in 6-D.
 
@@ -109,15 +123,10 @@ def point_colors(ws: WorkspacePoints, cmap: str = "viridis") -> tuple[FloatArray
     Raises:
         InvalidOptionError: Unknown colour map.
     """
-    import matplotlib
-
-    try:
-        colormap = matplotlib.colormaps[cmap]
-    except KeyError as e:
-        raise InvalidOptionError(f"unknown matplotlib colour map {cmap!r}") from e
     finite = np.isfinite(ws.k)
     vmax = float(ws.k[finite].max()) if finite.any() and ws.k[finite].max() > 0 else 1.0
-    colors = np.asarray(colormap(np.clip(np.where(finite, ws.k, 0.0) / vmax, 0.0, 1.0)))[:, :3]
+    scaled = np.clip(np.where(finite, ws.k, 0.0) / vmax, 0.0, 1.0)
+    colors = np.asarray(colormap(cmap)(scaled))[:, :3]
     # Grey: not reachable in 6-D, or K unknown (null: pose IK from the design point failed).
     colors[~ws.reachable_6d | ~finite] = UNREACHABLE_GREY
     return colors, vmax
