@@ -345,3 +345,29 @@ def test_cli_bad_input_exits_2_with_one_line(
         err = capsys.readouterr().err
         assert err.startswith("ftrobot: error:") and err.count("\n") == 1, err
         assert message in err, (message, err)
+
+
+def test_a_screenshot_pauses_the_animation_at_its_first_frame(
+    robot1: ArmModel, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The page a screenshot renders holds the animation paused; it plays again afterwards."""
+    import ftrobot.viewer.arm_viewer as arm_viewer
+
+    def play_option(viewer: ArmViewer) -> bool:
+        commands = page_commands(viewer.static_html())
+        return bool([c for c in commands if c["type"] == "set_animation"][-1]["options"]["play"])
+
+    seen: list[bool] = []
+
+    def fake_screenshot(url: str, path: Path, width: int, height: int) -> Path:
+        seen.append(play_option(viewer))
+        return Path(path)
+
+    monkeypatch.setattr(arm_viewer, "screenshot_url", fake_screenshot)
+    with ArmViewer(robot1) as viewer:
+        viewer.show_self_motion(max_points=20)
+        assert play_option(viewer)
+        viewer.screenshot(tmp_path / "live.png")
+        viewer.screenshot(tmp_path / "static.png", static=True)
+        assert play_option(viewer)
+    assert seen == [False, False]

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import shutil
 import socket
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -265,3 +269,129 @@ def test_workspace_values_out_of_range_are_refused(tmp_path: Path) -> None:
     binary.write_bytes(b"\x89PNG\r\n\x1a\n")
     with pytest.raises(FileFormatError, match=r"is not a JSON text file \(byte 0 is not UTF-8\)"):
         load_workspace(binary)
+
+
+# --- the self-motion loop in a browser ------------------------------------------------
+
+# Seeks the page's animation to each time and reads, at each, the K marker's colour, the
+# pointer's place on the colour bar and the world matrices of the tool triad and of a link.
+_SEEK_JS = """
+const [times, link] = arguments;
+const a = viewer.animator;
+const find = (path) => viewer.scene_tree.find(path.split('/').filter(s => s)).object;
+const marker = find('/meshcat/ftrobot/self_motion/k_marker/<object>');
+const pointer = find('/meshcat/ftrobot/self_motion/colorbar/pointer');
+const tool = find('/meshcat/ftrobot/tool_frame');
+const body = find(link);
+const out = {playing: a.playing, duration: a.duration, frames: []};
+for (const t of times) {
+    a.seek(t);
+    viewer.scene.updateMatrixWorld(true);
+    out.frames.push({
+        color: marker.material.color.toArray(),
+        pointer: pointer.position.toArray(),
+        tool: Array.from(tool.matrixWorld.elements),
+        link: Array.from(body.matrixWorld.elements),
+    });
+}
+return out;
+"""
+
+
+@contextlib.contextmanager
+def page_driver() -> Iterator[Any]:
+    """A headless Chromium under selenium (skips without selenium or chromedriver).
+
+    Its profile and temporary files go to a short-named temporary folder (Chromium's
+    singleton socket path must stay under 108 characters), removed afterwards.
+    """
+    webdriver = pytest.importorskip("selenium.webdriver")
+    from selenium.webdriver.chrome.service import Service
+
+    driver = shutil.which("chromedriver")
+    if driver is None:
+        pytest.skip("chromedriver not found: apt-get install chromium-driver")
+    real = Path("/usr/lib/chromium/chromium")
+    with tempfile.TemporaryDirectory(prefix="ftrobot-t-", dir="/tmp") as tmp:
+        env = dict(os.environ, TMPDIR=tmp, XDG_CONFIG_HOME=tmp, XDG_CACHE_HOME=tmp)
+        options = webdriver.ChromeOptions()
+        options.binary_location = str(real) if real.is_file() else (shutil.which("chromium") or "")
+        for flag in (
+            "--headless=new",
+            "--no-sandbox",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--window-size=800,600",
+            f"--user-data-dir={tmp}/profile",
+        ):
+            options.add_argument(flag)
+        browser = webdriver.Chrome(options=options, service=Service(driver, env=env))
+        try:
+            yield browser
+        finally:
+            browser.quit()
+
+
+@pytest.mark.browser
+def test_self_motion_page_replays_the_loop(
+    robot1: ArmModel, chromium: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The standalone page plays the loop: K colours, pointer, tool held still, arm moving."""
+    import time
+
+    import pinocchio as pin
+
+    from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
+    from ftrobot.viewer import loop_animation as la
+    from ftrobot.viewer.scene import visual_geometry
+
+    html = tmp_path / "loop.html"
+    assert main(["view", "robot1", "--self-motion", "--html", str(html)]) == 0
+    capsys.readouterr()
+    loop = trace_self_motion(robot1, robot1.design_q)
+    anim = la.loop_frames(loop, maximize_k(robot1, loop.q, loop=loop))
+    model, geom = visual_geometry(robot1)
+    obj = geom.geometryObjects[len(geom.geometryObjects) - 1]
+    link = f"/meshcat/arm/visuals/{obj.name}"
+    frames = [0, 1, len(anim.k) // 3, len(anim.k) // 2, len(anim.k) - 2]
+    with page_driver() as browser:
+        browser.get(html.resolve().as_uri())
+        deadline = time.monotonic() + 60
+        while not browser.execute_script(
+            "return typeof viewer !== 'undefined' && viewer.animator.actions.length > 0"
+        ):
+            assert time.monotonic() < deadline, "the page did not load its animation"
+            time.sleep(0.2)
+        got = browser.execute_script(_SEEK_JS, [i / anim.fps for i in frames], link)
+    assert got["playing"] and got["duration"] == pytest.approx(anim.duration, rel=1e-6)
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    tool0 = np.array(got["frames"][0]["tool"]).reshape(4, 4).T
+    for i, seen in zip(frames, got["frames"], strict=True):
+        # float32 key values and times in the page: 1e-6 in colour, 1e-5 m in place.
+        np.testing.assert_allclose(seen["color"], anim.frame_colors[i], atol=1e-6)
+        expected = la.pointer_position(float(anim.k[i]), anim.vmax)
+        np.testing.assert_allclose(seen["pointer"], expected, atol=1e-5)
+        tool = np.array(seen["tool"]).reshape(4, 4).T
+        np.testing.assert_allclose(tool, tool0, atol=1e-5)
+        # The link relative to the tool: the scene's shift and y-up turn cancel.
+        body = np.array(seen["link"]).reshape(4, 4).T
+        pin.forwardKinematics(model, data, anim.frames[i])
+        pin.updateGeometryPlacements(model, data, geom, gdata)
+        tool_pose = robot1.forward_kinematics(anim.frames[i])
+        relative = tool_pose.inverse() * gdata.oMg[len(geom.geometryObjects) - 1]
+        np.testing.assert_allclose(
+            (np.linalg.inv(tool) @ body)[:3, 3], relative.translation, atol=1e-5
+        )
+    png = screenshot_url(html.resolve().as_uri(), tmp_path / "loop.png")
+    assert_arm_drawn(png)
+
+
+@pytest.mark.browser
+def test_self_motion_screenshot_from_the_cli(
+    chromium: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    png = tmp_path / "still.png"
+    assert main(["view", "robot1", "--best", "--self-motion", "--screenshot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "largest K on the self-motion loop" in out and f"wrote {png}" in out
+    assert_arm_drawn(png)
