@@ -379,7 +379,8 @@ class ArmViewer:
         pointer at the current K and a magenta one at the largest K on the
         loop; a magenta stick figure of that configuration
         (:func:`~ftrobot.kinematics.self_motion.maximize_k`); and a label.
-        :meth:`show` (or another animation) removes them.
+        A locked joint is unlocked first (the loop moves every joint);
+        :meth:`show` removes what this draws.
 
         Args:
             q: A configuration of the 7-joint arm [rad] (default: the shown one).
@@ -410,6 +411,7 @@ class ArmViewer:
             )
         best = maximize_k(engine, loop.q, loop=loop)
         anim = la.loop_frames(loop, best, max_points, cmap, fps)
+        self.unlock()  # the loop moves every joint
         self.show(loop.q, frame=False)
         tool = self.arm.forward_kinematics(loop.q).translation
         self._billboards.update(la.draw_loop(self._vis, self.arm, anim, tool, self._size))

@@ -208,7 +208,9 @@ def test_the_animation_comes_after_what_it_animates(shown: Any) -> None:
 
 def test_show_removes_the_loop(robot1: ArmModel) -> None:
     with ArmViewer(robot1) as viewer:
+        viewer.lock(3, animate=False)
         viewer.show_self_motion()
+        assert viewer.locked_joint is None
         assert viewer.self_motion is not None
         viewer.show(robot1.design_q)
         assert viewer.self_motion is None
@@ -307,6 +309,8 @@ def test_cli_best_shows_the_largest_k(
     robot1: ArmModel, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     best = maximize_k(robot1, robot1.design_q)
+    assert main(["view", "robot1", "--best", "--no-serve"]) == 0
+    assert f"largest K on the self-motion loop through --q: {best.k:.4f}" in capsys.readouterr().out
     html = tmp_path / "best.html"
     assert main(["view", "robot1", "--best", "--self-motion", "--html", str(html)]) == 0
     out = capsys.readouterr().out
