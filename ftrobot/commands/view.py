@@ -54,7 +54,11 @@ def add_parser(sub: Any) -> None:
         "(same tool pose; 7-joint arms)",
     )
     p.add_argument(
-        "--workspace", default=None, metavar="RESULT.json", help="draw a workspace result"
+        "--workspace",
+        default=None,
+        metavar="RESULT.json",
+        help="draw a workspace result (--json of analyze or failure; with --lock J and a failure "
+        "result, the points still reached after joint J locks at its design angle)",
     )
     p.add_argument("--html", default=None, metavar="OUT.html", help="write a standalone page")
     p.add_argument(
@@ -152,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     loop, q = self_motion_start(args, arm, q)
     workspace = None
     if args.workspace:
-        workspace = load_workspace(args.workspace)
+        workspace = load_workspace(args.workspace, lock=args.lock)
         if workspace.robot != arm.name:
             raise ViewerError(
                 f"workspace result {args.workspace} is for robot {workspace.robot!r}, "

@@ -40,15 +40,26 @@ class WorkspacePoints:
     reachable_6d: NDArray[np.bool_]
 
 
-def load_workspace(result: str | Path | Mapping[str, Any]) -> WorkspacePoints:
+def load_workspace(
+    result: str | Path | Mapping[str, Any], lock: int | None = None
+) -> WorkspacePoints:
     """Read a workspace result (a JSON file or its parsed dict).
 
     K values above :data:`ftrobot.validate.MAX_K_THRESHOLD` (beyond any arm's
     reach) and coordinates beyond :data:`MAX_COORDINATE` are refused.
 
+    Args:
+        result: The ``--json`` of ``ftrobot analyze`` or ``ftrobot failure``.
+        lock: With a ``ftrobot failure`` result, keep only the points the arm still
+            reaches after joint ``lock`` fails at its design-point angle (6-D
+            reachable: after that failure too; K is the pre-failure K there).
+            Ignored for an ``analyze`` result.
+
     Raises:
         FileFormatError: Unreadable or binary file, missing keys, inconsistent
             lengths, or values out of range.
+        InvalidOptionError: ``lock`` is not a joint the failure result locked at
+            its design angle.
     """
     source = "workspace result"
     if isinstance(result, (str, Path)):
@@ -93,7 +104,31 @@ def load_workspace(result: str | Path | Mapping[str, Any]) -> WorkspacePoints:
         raise FileFormatError(
             f"{source}: K values must lie in 0..{MAX_K_THRESHOLD:g}, or be null where not reached"
         )
+    if lock is not None and "survives_r" in pts:
+        keep, reach = _survivors(pts, lock, len(position), reach, source)
+        position, k = position[keep], k[keep]
     return WorkspacePoints(str(result["robot"]), position, k, reach)
+
+
+def _survivors(
+    pts: Mapping[str, Any], lock: int, count: int, reach: NDArray[np.bool_], source: str
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Points kept after joint ``lock``'s design-angle failure, and their 6-D flags."""
+    joints = [int(j) for j in pts.get("design_angle_joints", [])]
+    if lock not in joints:
+        raise InvalidOptionError(
+            f"{source} holds the design-angle failures of joints {joints}, not joint {lock}; "
+            f"run ftrobot failure with joint {lock} in --joints"
+        )
+    try:
+        kept = np.array([lock in row for row in pts["survives_r"]], dtype=bool)
+        six = pts.get("survives_6d")
+        kept_6d = reach.copy() if six is None else np.array([lock in r for r in six], dtype=bool)
+    except TypeError as e:
+        raise FileFormatError(f"{source}: malformed survives lists: {e}") from e
+    if len(kept) != count or len(kept_6d) != count:
+        raise FileFormatError(f"{source}: survives lists do not match the {count} positions")
+    return kept, (kept_6d & reach)[kept]
 
 
 def colormap(cmap: str) -> Any:

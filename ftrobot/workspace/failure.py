@@ -337,14 +337,14 @@ class FailureAnalysis:
         return np.where(self.pre_reached(task), count, -1)
 
     def workspace_points(self, limit: int = 2000) -> dict[str, Any]:
-        """Pre-failure reachable sample positions and the design-angle failures each survives."""
+        """``Analysis.workspace_points`` of the pre-failure run (positions, K, 6-D flags) and,
+        per task, the joints whose design-angle failure each point survives."""
         base = self.pre.workspace_points(limit)
         count = min(len(self.pre.results), max(limit * 4, 1))
         pre_r = self.pre_reached("position")[:count]
         keep = np.flatnonzero(pre_r)[:limit]
         design = [lk for lk in self.locks if lk.is_design_angle]
-        out: dict[str, Any] = {"position": base["position"], "design_angle_joints": []}
-        out["design_angle_joints"] = [lk.lock.joint for lk in design]
+        out: dict[str, Any] = {**base, "design_angle_joints": [lk.lock.joint for lk in design]}
         for task in self.tasks:
             out[f"survives_{TASK_KEY[task]}"] = [
                 [lk.lock.joint for lk in design if lk.reached[task][i]] for i in keep

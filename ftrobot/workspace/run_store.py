@@ -22,7 +22,8 @@ from ftrobot.files import atomic_write_bytes, atomic_write_json
 from ftrobot.workspace.volumes import SampleResults
 
 MANIFEST = "manifest.json"
-FORMAT = 1
+#: Format of the store: 2 keeps K at full precision (format 1 chunks held float32).
+FORMAT = 2
 
 
 def params_digest(params: dict[str, Any]) -> str:
@@ -64,8 +65,13 @@ class RunStore:
                 f"resume file {self.manifest_path} is corrupt ({e}); delete the folder "
                 f"{self.folder} to start over"
             ) from e
-        if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        if not isinstance(manifest, dict) or "format" not in manifest:
             raise StoreError(f"{self.manifest_path} is not an ftrobot run manifest")
+        if manifest["format"] != FORMAT:
+            raise StoreError(
+                f"store {self.folder} has format {manifest['format']!r}, this ftrobot writes "
+                f"format {FORMAT} (K at full precision); use another --store folder"
+            )
         if manifest.get("params") != json.loads(json.dumps(self.params, default=str)):
             raise StoreError(
                 f"store {self.folder} was made with other parameters "

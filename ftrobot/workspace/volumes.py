@@ -159,12 +159,13 @@ class SampleResults:
         return SampleResults(*(np.concatenate([getattr(p, f) for p in parts]) for f in _FIELDS))
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """Compact arrays for storage."""
+        """Arrays for storage: flags and counts compact, K at full precision (a resumed
+        run must give the numbers of an uninterrupted one, bit for bit)."""
         return {
             "flags": self.flags.astype(np.int8),
-            "k_design": self.k_design.astype(np.float32),
-            "k_any": self.k_any.astype(np.float32),
-            "kmin_path": self.kmin_path.astype(np.float32),
+            "k_design": self.k_design.astype(np.float64),
+            "k_any": self.k_any.astype(np.float64),
+            "kmin_path": self.kmin_path.astype(np.float64),
             "crossed": self.crossed.astype(np.int8),
             "iterations": self.iterations.astype(np.int32),
         }

@@ -295,3 +295,28 @@ def test_wrist_reach_from_the_shared_sample_rule() -> None:
     no_test = VolumeOptions(samples=50, restarts=0, seed=1, wrist_test=False)
     plain = analyze(arm, no_test, reach_samples=2000)
     assert plain.wrist is None
+
+
+def test_resumed_json_is_bit_identical_at_float32_boundaries(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The whole JSON (workspace points and their K included), timing aside, and a K threshold
+    chosen between a sample's K and its float32 rounding: a store that kept float32 would count
+    that sample differently after a resume."""
+    fresh = analyze(
+        load_robot("robot1"), VolumeOptions(samples=2000, chunk=500), reach_samples=20_000
+    )
+    k = fresh.results.k_design[np.isfinite(fresh.results.k_design)]
+    k = k[k.astype(np.float32).astype(float) != k]
+    assert len(k) > 0
+    rounded = float(np.float32(k[0]))
+    threshold = float((k[0] + rounded) / 2)  # strictly between the two
+    assert min(k[0], rounded) < threshold < max(k[0], rounded)
+    argv = ["analyze", "robot1", "--samples", "2000", "--chunk", "500", "--reach-samples", "20000"]
+    argv += ["--k-min", repr(threshold), "--no-progress", "--store", str(tmp_path / "s")]
+    assert main([*argv, "--json", str(tmp_path / "a.json")]) == 0
+    for chunk in sorted((tmp_path / "s").glob("chunk_*.npz"))[1::2]:
+        chunk.unlink()  # an interrupted run: every other chunk lost
+    assert main([*argv, "--resume", "--json", str(tmp_path / "b.json")]) == 0
+    first, second = (json.loads((tmp_path / f"{n}.json").read_text()) for n in "ab")
+    for data in (first, second):
+        data.pop("seconds")
+    assert first == second

@@ -193,6 +193,23 @@ def test_cli_failure_json_and_bad_input(tmp_path, capsys) -> None:  # type: igno
     assert set(lock["retained_r"]) == {"fraction", "stderr", "ci95", "count", "of"}
     assert [r["joint"] for r in data["per_joint"]] == [1, 4]
     assert set(data["guaranteed"]) >= {"V_r", "V_6d"}
+    # the viewer draws what the locked arm still reaches
+    from ftrobot.viewer.workspace import load_workspace
+
+    points = data["workspace_points"]
+    kept = load_workspace(out, lock=4)
+    assert len(kept.position) == sum(4 in row for row in points["survives_r"]) > 0
+    assert len(kept.position) < len(points["position"])
+    assert kept.reachable_6d.sum() == sum(
+        4 in six for six, r in zip(points["survives_6d"], points["reachable_6d"], strict=True) if r
+    )
+    assert len(load_workspace(out).position) == len(points["position"])
+    with pytest.raises(InvalidOptionError, match="not joint 2"):
+        load_workspace(out, lock=2)
+    page = tmp_path / "view.html"
+    view = ["view", "robot2", "--lock", "4", "--workspace", str(out), "--html", str(page)]
+    assert main([*view, "--no-serve"]) == 0
+    assert page.stat().st_size > 1000
     # a resumed run gives the same numbers
     again = tmp_path / "g.json"
     assert main([*argv, "--json", str(again), "--no-progress", "--resume"]) == 0

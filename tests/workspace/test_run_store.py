@@ -68,7 +68,7 @@ def test_manifest_of_other_parameters_is_refused(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     "text,match",
-    [("{oops", "corrupt"), ('{"format": 99}', "not an ftrobot run manifest"), ("[1]", "not an")],
+    [("{oops", "corrupt"), ('{"format": 99}', "has format 99"), ("[1]", "not an")],
 )
 def test_corrupt_manifest(tmp_path: Path, text: str, match: str) -> None:
     (tmp_path / "manifest.json").write_text(text)
