@@ -29,7 +29,7 @@ from ftrobot import load_robot
 from ftrobot.arm.ik import solve_ik
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import analyze
-from ftrobot.workspace.volumes import VolumeOptions
+from ftrobot.workspace.options import VolumeOptions
 
 POS_TOL = 1e-4  # [m] common check of every method's successes
 ROT_TOL = 1e-4  # [rad]

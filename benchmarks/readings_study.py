@@ -4,7 +4,7 @@
 
 For each number of restarts R it prints V_r, V_6d, V_FT(K>0.2), V_FT(K>0) in percent
 of the R_max sphere under every reading (endpoint / restarts / path, see
-ftrobot.workspace.volumes.READINGS), with binomial standard errors. The samples and the design
+ftrobot.workspace.estimate.READINGS), with binomial standard errors. The samples and the design
 point are the same for every R, so differences are the IK's, not the sampling's.
 """
 
@@ -16,8 +16,10 @@ import time
 from ftrobot import load_robot
 from ftrobot.arm.model import ArmModel
 from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.estimate import Thresholds, estimate_volumes
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import max_reach
-from ftrobot.workspace.volumes import Thresholds, VolumeOptions, estimate_volumes, run_volumes
+from ftrobot.workspace.volumes import run_volumes
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ Rows:
 * ``design-point IK options`` : restarts with the design-point attempt's own IK
   options (0.5 rad steps, 12 steps without progress), no wrist test, as in
   ftrobot's first release;
-* ``restart options``         : the restarts with :data:`ftrobot.workspace.volumes.RESTART_IK`
+* ``restart options``         : the restarts with :data:`ftrobot.workspace.options.RESTART_IK`
   (1 rad steps, 6 steps without progress), no wrist test;
 * ``+ wrist test``            : the default: also skip the pose IK the wrist test
   proves useless;
@@ -30,8 +30,10 @@ from ftrobot import load_robot
 from ftrobot.arm.ik import IKOptions
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace import classify as vk
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import max_reach, wrist_reach
-from ftrobot.workspace.volumes import SampleResults, VolumeOptions, run_volumes
+from ftrobot.workspace.results import SampleResults
+from ftrobot.workspace.volumes import run_volumes
 
 
 def main() -> None:

@@ -62,8 +62,9 @@ from ftrobot.studies.tool_offset import ToolOffsetStudy, tool_offset_study
 from ftrobot.sweep.run import SweepParams, run_sweep
 from ftrobot.viewer import ArmViewer
 from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import ReachResult, max_reach
-from ftrobot.workspace.volumes import VolumeEstimate, VolumeOptions
 
 __version__ = "0.1.0"
 

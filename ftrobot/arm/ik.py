@@ -17,17 +17,41 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ftrobot.arm.model import ArmModel
+from ftrobot.arm.model import ArmModel, Task
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.jacobian.matrix import FloatArray
 
-IKMode = Literal["position", "pose"]
+
+class IKParams(NamedTuple):
+    """The IK options as the compiled solver takes them (:meth:`IKOptions.params`).
+
+    Attributes:
+        max_iter: Most steps per solve.
+        tol_pos: Position tolerance [m] (already times the length scale).
+        tol_rot: Orientation tolerance [rad].
+        max_step: Largest joint change per step [rad].
+        mu0: Initial damping factor.
+        lambda0: Damping floor.
+        stall_iters: Steps without relative progress before giving up.
+        stall_rtol: Relative decrease of ``|e|^2`` that counts as progress.
+        length_scale: Length [m] dividing the position error.
+    """
+
+    max_iter: int
+    tol_pos: float
+    tol_rot: float
+    max_step: float
+    mu0: float
+    lambda0: float
+    stall_iters: int
+    stall_rtol: float
+    length_scale: float
 
 
 @dataclass(frozen=True)
@@ -64,21 +88,22 @@ class IKOptions:
         if self.lambda0 < 0 or self.stall_iters < 1:
             raise InvalidOptionError("lambda0 must be >= 0 and stall_iters >= 1")
 
-    def params(self, length_scale: float) -> FloatArray:
-        """The parameter vector of :func:`ftrobot.kinematics.kernels.ik_solve`."""
-        return np.array(
-            [
-                self.max_iter,
-                self.tol_pos * length_scale,
-                self.tol_rot,
-                self.max_step,
-                self.mu0,
-                self.lambda0,
-                self.stall_iters,
-                self.stall_rtol,
-                length_scale,
-            ],
-            dtype=float,
+    def params(self, length_scale: float) -> IKParams:
+        """The options of :func:`ftrobot.kinematics.ik_kernel.ik_solve` for a length scale [m].
+
+        Integers stay integers and the rest become floats, so that every
+        :class:`IKParams` has the same types (one compiled solver).
+        """
+        return IKParams(
+            max_iter=int(self.max_iter),
+            tol_pos=float(self.tol_pos * length_scale),
+            tol_rot=float(self.tol_rot),
+            max_step=float(self.max_step),
+            mu0=float(self.mu0),
+            lambda0=float(self.lambda0),
+            stall_iters=int(self.stall_iters),
+            stall_rtol=float(self.stall_rtol),
+            length_scale=float(length_scale),
         )
 
 
@@ -108,7 +133,7 @@ class IKResult:
         return self.position_error + self.orientation_error
 
 
-def _target(target: pin.SE3 | ArrayLike, mode: IKMode) -> tuple[FloatArray, FloatArray]:
+def _target(target: pin.SE3 | ArrayLike, mode: Task) -> tuple[FloatArray, FloatArray]:
     if isinstance(target, pin.SE3):
         return np.array(target.translation), np.array(target.rotation)
     arr = np.asarray(target, dtype=float)
@@ -125,7 +150,7 @@ def solve_ik(
     arm: ArmModel,
     target: pin.SE3 | ArrayLike,
     q0: ArrayLike | None = None,
-    mode: IKMode = "pose",
+    mode: Task = "pose",
     options: IKOptions | None = None,
     restarts: int = 0,
     rng: np.random.Generator | None = None,
@@ -188,7 +213,7 @@ def _solve_once(
     tp: FloatArray,
     tr: FloatArray,
     q0: FloatArray,
-    mode: IKMode,
+    mode: Task,
     opts: IKOptions,
     length: float,
 ) -> IKResult:

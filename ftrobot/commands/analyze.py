@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.workspace.analysis import analyze, default_store, run_params
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     from .common import progress_bar, set_workers, write_json
 

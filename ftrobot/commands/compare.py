@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         format_tool_offset_trend,
         plot_comparison,
     )
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     from .common import progress_bar, write_json
 

@@ -4,10 +4,19 @@ Modules, in the order they build on each other:
 
 * :mod:`~ftrobot.kinematics.chain`: :class:`Chain` and :class:`ChainArrays`,
   the arrays the kernels take, extracted from an :class:`~ftrobot.arm.ArmModel`;
-* :mod:`~ftrobot.kinematics.kernels`: FK, Jacobian, K (Eq. (3)) and the
-  damped-least-squares IK, compiled with numba;
-* :mod:`~ftrobot.kinematics.engine`: :class:`BatchEngine`, the kernels over
-  many configurations on all cores.
+* :mod:`~ftrobot.kinematics.fk`: the tip pose and the 6 x n Jacobian, and the
+  orientation error ``log3``;
+* :mod:`~ftrobot.kinematics.k_kernel`: K (Eq. (3)) of a Jacobian and the
+  post-failure determinant signs, and the watch of K along an IK path;
+* :mod:`~ftrobot.kinematics.ik_kernel`: the damped-least-squares IK, its
+  target, options, outcome and buffers as named tuples;
+* :mod:`~ftrobot.kinematics.dispatch`: each kernel over many rows on all
+  cores (numba threads);
+* :mod:`~ftrobot.kinematics.engine`: :class:`BatchEngine`, the Python API of
+  the batched kernels.
+
+The kernel modules (``fk``, ``k_kernel``, ``ik_kernel``, ``dispatch``) are
+compiled with numba and allocate nothing in their inner loops.
 
 This layer imports :mod:`ftrobot.arm` (to read a model) and below. Every
 kernel is checked against Pinocchio in ``tests/kinematics``.

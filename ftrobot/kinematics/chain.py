@@ -1,6 +1,6 @@
 """A serial revolute chain as plain arrays, extracted from a Pinocchio model.
 
-The batched kernels of :mod:`ftrobot.kinematics.kernels` work on these arrays, so they
+The compiled kernels of :mod:`ftrobot.kinematics.fk` work on these arrays, so they
 serve any serial revolute URDF that :func:`ftrobot.arm.model.load_arm` accepts:
 joint ``i`` sits at ``placement_i`` in the frame of joint ``i-1`` and turns
 about its unit ``axis_i``; the tip frame sits at ``placement_{n}`` in the

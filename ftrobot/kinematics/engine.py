@@ -2,8 +2,8 @@
 
 Built from a Pinocchio model's joint placements and axes
 (:func:`ftrobot.kinematics.chain.chain_from_arm`), it runs the compiled kernels of
-:mod:`ftrobot.kinematics.kernels` on all cores (numba threads). Results agree with
-Pinocchio to round-off (``tests/test_batch.py``).
+:mod:`ftrobot.kinematics.dispatch` on all cores (numba threads). Results agree with
+Pinocchio to round-off (``tests/kinematics``).
 """
 
 from __future__ import annotations
@@ -14,17 +14,34 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ftrobot.arm.ik import IKMode, IKOptions
-from ftrobot.arm.model import ArmModel, Task
+from ftrobot.arm.ik import IKOptions
+from ftrobot.arm.model import ArmModel, Task, task_rows
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.jacobian.matrix import FloatArray
-from ftrobot.kinematics import kernels
 from ftrobot.kinematics.chain import Chain, chain_from_arm
+from ftrobot.kinematics.dispatch import (
+    FKBatch,
+    IKBatch,
+    KBatch,
+    batch_fk_jac,
+    batch_fk_position,
+    batch_ik,
+    batch_k,
+)
+from ftrobot.kinematics.ik_kernel import (
+    CONVERGED,
+    MAX_ITERATIONS,
+    POSE,
+    POSITION,
+    STAGNATED,
+    IKTarget,
+)
+from ftrobot.kinematics.k_kernel import TaskRows
 
 _REASONS = {
-    kernels.CONVERGED: "converged",
-    kernels.MAX_ITERATIONS: "max_iterations",
-    kernels.STAGNATED: "stagnated",
+    CONVERGED: "converged",
+    MAX_ITERATIONS: "max_iterations",
+    STAGNATED: "stagnated",
 }
 
 
@@ -53,13 +70,10 @@ class BatchIKResult:
         return _REASONS[int(self.status[i])]
 
 
-def task_rows_of(task: Task) -> tuple[int, int]:
-    """``(first row, number of rows)`` of a task in a ``[v; w]`` Jacobian."""
-    if task == "pose":
-        return 0, 6
-    if task == "position":
-        return 0, 3
-    raise InvalidOptionError(f"task must be 'pose' or 'position', got {task!r}")
+def task_rows_of(task: Task) -> TaskRows:
+    """The rows of a task (:func:`ftrobot.arm.model.task_rows`) as the kernels take them."""
+    rows = task_rows(task)
+    return TaskRows(rows.start, rows.stop - rows.start)
 
 
 class BatchEngine:
@@ -101,19 +115,19 @@ class BatchEngine:
     def fk_jacobian(self, qs: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Tip rotations ``k x 3 x 3``, positions ``k x 3`` [m] and Jacobians ``k x 6 x n``."""
         q = self._qs(qs)
-        c = self.chain
-        rots = np.empty((q.shape[0], 3, 3))
-        pos = np.empty((q.shape[0], 3))
-        jac = np.empty((q.shape[0], 6, self.n))
-        kernels.batch_fk_jac(q, c.rotations, c.translations, c.axes, c.kinds, rots, pos, jac)
-        return rots, pos, jac
+        out = FKBatch(
+            np.empty((q.shape[0], 3, 3)),
+            np.empty((q.shape[0], 3)),
+            np.empty((q.shape[0], 6, self.n)),
+        )
+        batch_fk_jac(q, self.chain.arrays, out)
+        return out.r, out.p, out.jac
 
     def positions(self, qs: ArrayLike) -> FloatArray:
         """Tip positions ``k x 3`` [m]."""
         q = self._qs(qs)
-        c = self.chain
         pos = np.empty((q.shape[0], 3))
-        kernels.batch_fk_position(q, c.rotations, c.translations, c.axes, c.kinds, pos)
+        batch_fk_position(q, self.chain.arrays, pos)
         return pos
 
     def fault_tolerance(
@@ -127,20 +141,18 @@ class BatchEngine:
         self, jacobians: FloatArray, task: Task = "pose"
     ) -> tuple[FloatArray, np.ndarray, FloatArray]:
         """K, worst joint (1-based) and sigmas of given ``k x 6 x n`` Jacobians."""
-        row0, rows = task_rows_of(task)
+        rows = task_rows_of(task)
         count = jacobians.shape[0]
-        k = np.empty(count)
-        worst = np.empty(count, dtype=np.int64)
-        sig = np.empty((count, self.n))
-        kernels.batch_k(np.ascontiguousarray(jacobians), row0, rows, k, worst, sig)
-        return k, worst + 1, sig
+        out = KBatch(np.empty(count), np.empty(count, dtype=np.int64), np.empty((count, self.n)))
+        batch_k(np.ascontiguousarray(jacobians), rows, out)
+        return out.k, out.worst + 1, out.sig
 
     def ik(
         self,
         targets_p: ArrayLike,
         targets_r: ArrayLike | None = None,
         q0: ArrayLike | None = None,
-        mode: IKMode = "pose",
+        mode: Task = "pose",
     ) -> BatchIKResult:
         """IK for many targets at once.
 
@@ -164,23 +176,20 @@ class BatchEngine:
             raise InvalidOptionError(f"mode must be 'pose' or 'position', got {mode!r}")
         start = self.arm.design_q if q0 is None else np.asarray(q0, dtype=float)
         starts = np.ascontiguousarray(np.broadcast_to(start, (count, self.n)), dtype=float)
-        c = self.chain
-        out_q = np.empty((count, self.n))
-        status = np.empty(count, dtype=np.int64)
-        iters = np.empty(count, dtype=np.int64)
-        pe = np.empty(count)
-        re = np.empty(count)
-        kernels.batch_ik(
-            starts,
-            1 if mode == "pose" else 0,
-            tp,
-            tr,
-            c.arrays,
-            self.options.params(self.length_scale),
-            out_q,
-            status,
-            iters,
-            pe,
-            re,
+        targets = IKTarget(tp, tr, POSE if mode == "pose" else POSITION)
+        out = IKBatch(
+            q=np.empty((count, self.n)),
+            status=np.empty(count, dtype=np.int64),
+            iterations=np.empty(count, dtype=np.int64),
+            position_error=np.empty(count),
+            orientation_error=np.empty(count),
         )
-        return BatchIKResult(out_q, status == kernels.CONVERGED, iters, pe, re, status)
+        batch_ik(starts, targets, self.chain.arrays, self.options.params(self.length_scale), out)
+        return BatchIKResult(
+            out.q,
+            out.status == CONVERGED,
+            out.iterations,
+            out.position_error,
+            out.orientation_error,
+            out.status,
+        )

@@ -51,7 +51,7 @@ from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.studies.k_search import nelder_mead_candidates
 from ftrobot.workspace.analysis import Analysis, analyze
 from ftrobot.workspace.classify import POSE_ANY
-from ftrobot.workspace.volumes import VolumeOptions
+from ftrobot.workspace.options import VolumeOptions
 
 #: Fixed histogram edges for K, in K's own units (1-2-5 steps). The first bin
 #: ``[0, 1e-6)`` is "K = 0" (the default ``k_floor``); K above the last edge is

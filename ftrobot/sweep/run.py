@@ -202,7 +202,9 @@ def evaluate_design(
 
 
 def _volumes(engine: Any, r_max: float, seed: int, params: SweepParams) -> dict[str, Any]:
-    from ftrobot.workspace.volumes import Thresholds, VolumeOptions, estimate_volumes, run_volumes
+    from ftrobot.workspace.estimate import Thresholds, estimate_volumes
+    from ftrobot.workspace.options import VolumeOptions
+    from ftrobot.workspace.volumes import run_volumes
 
     assert params.samples is not None and params.restarts is not None
     opts = VolumeOptions(

@@ -8,8 +8,13 @@ Modules, in pipeline order:
   wrist points;
 * :mod:`~ftrobot.workspace.classify`: the compiled per-sample kernel (which
   samples are reachable, K where they are reached);
-* :mod:`~ftrobot.workspace.volumes`: options, per-sample results and the
-  estimates of Eq. (11)-(13) with their binomial errors;
+* :mod:`~ftrobot.workspace.options`: :class:`VolumeOptions` and the kernel's
+  fixed settings;
+* :mod:`~ftrobot.workspace.results`: the per-sample results of a run;
+* :mod:`~ftrobot.workspace.estimate`: the estimates of Eq. (11)-(13) with
+  their binomial errors, under every reading of the counts;
+* :mod:`~ftrobot.workspace.volumes`: the driver, which runs the kernel on
+  the samples chunk by chunk;
 * :mod:`~ftrobot.workspace.run_store`: the resumable on-disk store of a run;
 * :mod:`~ftrobot.workspace.analysis`: :func:`analyze`, which ties them together;
 * :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2).
@@ -18,8 +23,9 @@ This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
 """
 
 from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
-from ftrobot.workspace.volumes import VolumeEstimate, VolumeOptions
 
 __all__ = [
     "Analysis",

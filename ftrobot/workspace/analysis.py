@@ -20,17 +20,13 @@ from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
+from ftrobot.workspace.estimate import Thresholds, VolumeReport, estimate_volumes
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, params_digest
 from ftrobot.workspace.sampling import workspace_samples
-from ftrobot.workspace.volumes import (
-    SampleResults,
-    Thresholds,
-    VolumeOptions,
-    VolumeReport,
-    estimate_volumes,
-    run_volumes,
-)
+from ftrobot.workspace.volumes import run_volumes
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
 ALGORITHM_VERSION = "2"
@@ -95,7 +91,7 @@ class Analysis:
         return "\n".join(lines)
 
     def readings_table(self) -> str:
-        """Percentages under every reading of :data:`ftrobot.workspace.volumes.READINGS`."""
+        """Percentages under every reading of :data:`ftrobot.workspace.estimate.READINGS`."""
         names = list(self.report.readings["endpoint"])
         lines = [f"{'reading':<10} " + " ".join(f"{n:>16}" for n in names)]
         for reading, table in self.report.readings.items():

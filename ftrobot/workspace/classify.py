@@ -1,7 +1,7 @@
 """The compiled per-sample kernel of the workspace volume estimate (Section III-D).
 
 For each sample (a target position and orientation) it decides, with the
-damped-least-squares IK of :func:`ftrobot.kinematics.kernels.ik_solve`:
+damped-least-squares IK of :func:`ftrobot.kinematics.ik_kernel.ik_solve`:
 
 * whether the position is reachable (position IK from the design point,
   then from ``R`` random restarts),
@@ -15,31 +15,52 @@ Before any pose IK, :func:`wrist_unreachable` checks two necessary conditions
 of pose reachability (the wrist test); a sample that fails them is not
 reachable in 6-D and no pose IK is run for it.
 
-The design-point attempts use ``params``; the restarts use ``params_restart``
-(by default longer steps and a quicker stagnation test, see
-:data:`ftrobot.workspace.volumes.RESTART_IK`). The restarts decide only V_r and V_6d,
-never which configuration the design-point IK reaches, so V_FT (in its
-default reading) does not depend on them.
+The design-point attempts use :attr:`Plan.design_ik`; the restarts use
+:attr:`Plan.restart_ik` (by default longer steps and a quicker stagnation
+test, see :data:`ftrobot.workspace.options.RESTART_IK`). The restarts decide
+only V_r and V_6d, never which configuration the design-point IK reaches, so
+V_FT (in its default reading) does not depend on them.
+
+The kernel's inputs and outputs travel in named tuples: the samples
+(:class:`Samples`), the distances that decide a sample without IK
+(:class:`Cuts`), how the attempts run (:class:`Plan`) and the per-sample
+outputs (:class:`SampleArrays`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-from ftrobot.kinematics.kernels import (
+from ftrobot.arm.ik import IKParams
+from ftrobot.kinematics.chain import ChainArrays
+from ftrobot.kinematics.dispatch import task_bounds, task_count
+from ftrobot.kinematics.fk import fk_jac
+from ftrobot.kinematics.ik_kernel import (
     CONVERGED,
-    TASK,
+    POSE,
+    POSITION,
+    TRACK_FROM_START,
+    TRACK_OFF,
+    IKBuffers,
+    IKTarget,
+    PathWatch,
     ik_solve,
-    k_measure,
     new_ik_buffers,
-    new_track_buffers,
     project_limits,
+)
+from ftrobot.kinematics.k_kernel import (
+    TaskRows,
+    TrackBuffers,
+    k_measure,
+    new_track_buffers,
     track_start,
 )
 
+#: Bit flags of :attr:`SampleArrays.flags`.
 INSIDE = 1
 POS_DESIGN = 2
 POS_ANY = 4
@@ -48,19 +69,92 @@ POSE_ANY = 16
 WRIST_CUT = 32  # pose proven unreachable by the wrist test; no pose IK was run
 
 
+class Samples(NamedTuple):
+    """A block of workspace samples as the kernel takes it.
+
+    Attributes:
+        positions: ``k x 3`` target positions [m].
+        rotations: ``k x 3 x 3`` target rotations.
+        restarts: ``k x R x n`` random restart configurations [rad].
+    """
+
+    positions: np.ndarray
+    rotations: np.ndarray
+    restarts: np.ndarray
+
+
+class Cuts(NamedTuple):
+    """Distances from the base [m] beyond which a sample is decided without IK.
+
+    Attributes:
+        reach: Targets farther than this are outside R_max (flags 0).
+        wrist_last: Reach of the last joint's origin (:func:`wrist_unreachable`; ``inf``: no test).
+        wrist_second: Reach of the second-last joint's origin (``inf``: no second test).
+    """
+
+    reach: float
+    wrist_last: float
+    wrist_second: float
+
+
+class Plan(NamedTuple):
+    """How the kernel runs the IK attempts of every sample.
+
+    Attributes:
+        chain: The arm (:class:`~ftrobot.kinematics.chain.ChainArrays`).
+        q_design: The design point [rad], the first start of every sample.
+        design_ik: IK options of the design-point attempts.
+        restart_ik: IK options of every other attempt.
+        task: The rows of K (:class:`~ftrobot.kinematics.k_kernel.TaskRows`).
+        track: Watch K along the design-point pose IK path (1) or not (0).
+    """
+
+    chain: ChainArrays
+    q_design: np.ndarray
+    design_ik: IKParams
+    restart_ik: IKParams
+    task: TaskRows
+    track: int
+
+
+class SampleArrays(NamedTuple):
+    """The kernel's per-sample outputs, one entry per sample.
+
+    :class:`ftrobot.workspace.results.SampleResults` holds the same arrays
+    for the Python side and documents them.
+    """
+
+    flags: np.ndarray
+    k_design: np.ndarray
+    k_any: np.ndarray
+    kmin_path: np.ndarray
+    crossed: np.ndarray
+    iterations: np.ndarray
+
+
+class _Work(NamedTuple):
+    """Scratch of one thread: IK and path-watch buffers, the current and the position-IK ``q``."""
+
+    ik: IKBuffers
+    track: TrackBuffers
+    q: np.ndarray
+    q_pos: np.ndarray
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def wrist_unreachable(tp, tr, chain, cut_last, cut_second):
+def wrist_unreachable(tp, tr, chain, cuts):
     """True when no configuration reaches the tip pose ``(tp, tr)``: the wrist test.
 
     The origin ``O_n`` of the last joint lies on that joint's axis, so it does
     not move with the last joint: a pose puts it at ``O_n = p - Q t_tip`` with
-    ``Q = R rot_tip^T``. Beyond ``cut_last`` (the reach of ``O_n``) the pose is
-    unreachable. The origin of joint n - 1 then lies on a circle about the last
-    axis ``Q k`` through ``O_n`` (the last joint's angle is free); if even its
-    point nearest the base is beyond ``cut_second`` (the reach of that origin),
-    the pose is unreachable too. Both are necessary conditions, so a pose
-    reachable by IK always passes (``tests/test_volumes.py`` checks that the
-    flags are the same with the test on and off).
+    ``Q = R rot_tip^T``. Beyond ``cuts.wrist_last`` (the reach of ``O_n``) the
+    pose is unreachable. The origin of joint n - 1 then lies on a circle about
+    the last axis ``Q k`` through ``O_n`` (the last joint's angle is free); if
+    even its point nearest the base is beyond ``cuts.wrist_second`` (the reach
+    of that origin), the pose is unreachable too. Both are necessary
+    conditions, so a pose reachable by IK always passes
+    (``tests/workspace/test_classify.py`` checks that the flags are the same
+    with the test on and off).
     """
     rot, trans, axes = chain.rot, chain.trans, chain.axes
     n = axes.shape[0]
@@ -80,6 +174,7 @@ def wrist_unreachable(tp, tr, chain, cut_last, cut_second):
         a0 += q0j * k[j]
         a1 += q1j * k[j]
         a2 += q2j * k[j]
+    cut_last, cut_second = cuts.wrist_last, cuts.wrist_second
     if o0 * o0 + o1 * o1 + o2 * o2 > cut_last * cut_last:
         return True
     if not math.isfinite(cut_second) or n < 3:
@@ -99,162 +194,122 @@ def wrist_unreachable(tp, tr, chain, cut_last, cut_second):
     return d2_min > cut_second * cut_second
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _set_start(q, attempt, restarts, q_design, q_pos, mode):
+    """Copy an attempt's start into ``q``: design point, position solution (pose), restarts."""
+    if attempt == 0:
+        start = q_design
+    elif mode != POSE:
+        start = restarts[attempt - 1]
+    elif attempt == 1:
+        start = q_pos
+    else:
+        start = restarts[attempt - 2]
+    for k in range(q.shape[0]):
+        q[k] = start[k]
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _volume_range(
-    lo,
-    hi,
-    positions,
-    rotations,
-    restarts,
-    q_design,
-    r_cut,
-    wrist_cut,
-    chain,
-    params,
-    params_restart,
-    k_row0,
-    k_rows,
-    track,
-    out_flags,
-    out_k_design,
-    out_k_any,
-    out_kmin_path,
-    out_crossed,
-    out_iters,
-):
-    n = chain.axes.shape[0]
-    n_restarts = restarts.shape[1]
-    buffers = new_ik_buffers(n)
-    q = np.empty(n)
-    q_pos = np.empty(n)
-    kb = new_track_buffers(n)
-    if track:
-        for k in range(n):
-            q[k] = q_design[k]
-        project_limits(q, chain.lower, chain.upper, chain.wraps)
-        track_start(q, chain, k_row0, k_rows, buffers, kb)
-    for s in range(lo, hi):
-        out_k_design[s] = np.nan
-        out_k_any[s] = np.nan
-        out_kmin_path[s] = np.nan
-        out_crossed[s] = -1
-        out_iters[s] = 0
-        tp = positions[s]
-        if math.sqrt(tp[0] * tp[0] + tp[1] * tp[1] + tp[2] * tp[2]) > r_cut:
-            out_flags[s] = 0
-            continue
-        flags = INSIDE
-        tr = rotations[s]
-        iters = 0
-        # 3-D reachability: design point, then random restarts.
-        for attempt in range(n_restarts + 1):
-            for k in range(n):
-                q[k] = q_design[k] if attempt == 0 else restarts[s, attempt - 1, k]
-            st, it, _pe, _re, _km, _cr = ik_solve(
-                q,
-                0,
-                tp,
-                tr,
-                chain,
-                params if attempt == 0 else params_restart,
-                buffers,
-                0,
-                k_row0,
-                k_rows,
-                kb,
-            )
-            iters += it
-            if st == CONVERGED:
-                flags |= POS_ANY
-                if attempt == 0:
-                    flags |= POS_DESIGN
-                for k in range(n):
-                    q_pos[k] = q[k]
-                break
-        if flags & POS_ANY and wrist_unreachable(tp, tr, chain, wrist_cut[0], wrist_cut[1]):
+def _attempts(s, mode, samples, plan, work):
+    """IK attempts of sample ``s`` in ``mode`` until one converges.
+
+    The design-point attempt (the only one whose path is watched, for a pose)
+    runs with :attr:`Plan.design_ik`, the others with :attr:`Plan.restart_ik`.
+    Returns ``(attempt that converged or -1, IK steps of all attempts, least K
+    along its path, crossed)``; the last two as in
+    :class:`~ftrobot.kinematics.ik_kernel.IKOutcome`.
+    """
+    target = IKTarget(samples.positions[s], samples.rotations[s], mode)
+    restarts = samples.restarts[s]
+    steps = 0
+    for attempt in range(restarts.shape[0] + 1):
+        _set_start(work.q, attempt, restarts, plan.q_design, work.q_pos, mode)
+        tracked = mode == POSE and plan.track != 0 and attempt == 0
+        watch = PathWatch(TRACK_FROM_START if tracked else TRACK_OFF, plan.task, work.track)
+        params = plan.design_ik if attempt == 0 else plan.restart_ik
+        res = ik_solve(work.q, target, plan.chain, params, work.ik, watch)
+        steps += res.iterations
+        if res.status == CONVERGED:
+            return attempt, steps, res.kmin_path, res.crossed
+    return -1, steps, np.nan, -1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _classify(s, samples, cuts, plan, work, out):
+    """Flags, K and IK steps of sample ``s`` into ``out`` (:class:`SampleArrays`)."""
+    out.k_design[s] = np.nan
+    out.k_any[s] = np.nan
+    out.kmin_path[s] = np.nan
+    out.crossed[s] = -1
+    out.iterations[s] = 0
+    tp = samples.positions[s]
+    if math.sqrt(tp[0] * tp[0] + tp[1] * tp[1] + tp[2] * tp[2]) > cuts.reach:
+        out.flags[s] = 0
+        return
+    flags = INSIDE
+    # 3-D reachability: design point, then random restarts.
+    attempt, iters, _kmin, _crossed = _attempts(s, POSITION, samples, plan, work)
+    if attempt >= 0:
+        flags |= POS_ANY | (POS_DESIGN if attempt == 0 else 0)
+        work.q_pos[:] = work.q
+        if wrist_unreachable(tp, samples.rotations[s], plan.chain, cuts):
             flags |= WRIST_CUT
-        elif flags & POS_ANY:
+        else:
             # 6-D reachability: design point (path watched), then the
             # position solution, then random restarts.
-            for attempt in range(n_restarts + 1):
-                for k in range(n):
-                    if attempt == 0:
-                        q[k] = q_design[k]
-                    elif attempt == 1:
-                        q[k] = q_pos[k]
-                    else:
-                        q[k] = restarts[s, attempt - 2, k]
-                st, it, _pe, _re, kmin, crossed = ik_solve(
-                    q,
-                    1,
-                    tp,
-                    tr,
-                    chain,
-                    params if attempt == 0 else params_restart,
-                    buffers,
-                    2 if (track and attempt == 0) else 0,
-                    k_row0,
-                    k_rows,
-                    kb,
-                )
-                iters += it
-                if st == CONVERGED:
-                    kq, _w = k_measure(buffers.jac, k_row0, k_rows, kb.a, kb.w, kb.u, kb.bt, kb.sig)
-                    flags |= POSE_ANY
-                    out_k_any[s] = kq
-                    if attempt == 0:
-                        flags |= POSE_DESIGN
-                        out_k_design[s] = kq
-                        out_kmin_path[s] = kmin
-                        out_crossed[s] = crossed
-                    break
-        out_flags[s] = flags
-        out_iters[s] = iters
+            attempt, steps, kmin, crossed = _attempts(s, POSE, samples, plan, work)
+            iters += steps
+            if attempt >= 0:
+                kq, _w = k_measure(work.ik.jac, plan.task, work.track.k)
+                flags |= POSE_ANY
+                out.k_any[s] = kq
+                if attempt == 0:
+                    flags |= POSE_DESIGN
+                    out.k_design[s] = kq
+                    out.kmin_path[s] = kmin
+                    out.crossed[s] = crossed
+    out.flags[s] = flags
+    out.iterations[s] = iters
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _volume_task(t, samples, cuts, plan, out):
+    """Classify the samples of task ``t``, with one set of buffers."""
+    lo, hi = task_bounds(t, samples.positions.shape[0])
+    n = plan.chain.axes.shape[0]
+    work = _Work(new_ik_buffers(n), new_track_buffers(n), np.empty(n), np.empty(n))
+    if plan.track:
+        work.q[:] = plan.q_design
+        project_limits(work.q, plan.chain)
+        fk_jac(work.q, plan.chain, work.ik.r, work.ik.p, work.ik.jac)
+        track_start(work.ik.jac, plan.task, work.track)
+    for s in range(lo, hi):
+        _classify(s, samples, cuts, plan, work, out)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def volume_samples(samples, cuts, plan, out):
+    """Classify every sample of ``samples`` (see the module docstring) into ``out``, on all cores.
+
+    Args:
+        samples: A :class:`Samples` block.
+        cuts: The :class:`Cuts`.
+        plan: The :class:`Plan` of the IK attempts.
+        out: A :class:`SampleArrays` of the block's length, written.
+    """
+    chain, q_design, design_ik, restart_ik, task, track = plan
+    _volume_parallel(samples, cuts, out, chain, q_design, design_ik, restart_ik, task, track)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def volume_samples(
-    positions,
-    rotations,
-    restarts,
-    q_design,
-    r_cut,
-    wrist_cut,
-    chain,
-    params,
-    params_restart,
-    k_row0,
-    k_rows,
-    track,
-    out_flags,
-    out_k_design,
-    out_k_any,
-    out_kmin_path,
-    out_crossed,
-    out_iters,
-):
-    """Classify every sample; see the module docstring. Writes the ``out_*`` arrays."""
-    count = positions.shape[0]
-    for t in nb.prange((count + TASK - 1) // TASK):
-        _volume_range(
-            t * TASK,
-            min(count, (t + 1) * TASK),
-            positions,
-            rotations,
-            restarts,
-            q_design,
-            r_cut,
-            wrist_cut,
-            chain,
-            params,
-            params_restart,
-            k_row0,
-            k_rows,
-            track,
-            out_flags,
-            out_k_design,
-            out_k_any,
-            out_kmin_path,
-            out_crossed,
-            out_iters,
-        )
+def _volume_parallel(samples, cuts, out, chain, q_design, design_ik, restart_ik, task, track):
+    """:func:`volume_samples` with the plan taken apart into its fields.
+
+    numba hands a named tuple to a ``prange`` body field by field, one level
+    deep, and only one that is an argument of the parallel function: the
+    plan, whose fields are tuples, crosses as its fields and is rebuilt in
+    the body.
+    """
+    for t in nb.prange(task_count(samples.positions.shape[0])):
+        plan = Plan(chain, q_design, design_ik, restart_ik, task, track)
+        _volume_task(t, samples, cuts, plan, out)

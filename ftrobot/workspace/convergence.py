@@ -9,12 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ftrobot.workspace.volumes import (
-    SampleResults,
-    Thresholds,
-    VolumeOptions,
-    estimate_volumes,
-)
+from ftrobot.workspace.estimate import Thresholds, estimate_volumes
+from ftrobot.workspace.options import VolumeOptions
+from ftrobot.workspace.results import SampleResults
 
 
 @dataclass(frozen=True)

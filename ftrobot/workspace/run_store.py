@@ -19,7 +19,7 @@ import numpy as np
 
 from ftrobot.exceptions import StoreError
 from ftrobot.files import atomic_write_bytes, atomic_write_json
-from ftrobot.workspace.volumes import SampleResults
+from ftrobot.workspace.results import SampleResults
 
 MANIFEST = "manifest.json"
 FORMAT = 1

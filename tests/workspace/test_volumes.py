@@ -1,4 +1,8 @@
-"""Monte Carlo volumes against an arm whose workspace is known in closed form."""
+"""The volume driver: closed-form volumes, chunks and threads, readings, the tracked path.
+
+The kernel and its wrist test are checked in ``test_classify.py``, the
+estimates in ``test_estimate.py``.
+"""
 
 from __future__ import annotations
 
@@ -10,15 +14,11 @@ import pytest
 from ftrobot import DHTable, dh_to_urdf, load_arm
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace import classify as vk
-from ftrobot.workspace.reach import max_reach
-from ftrobot.workspace.volumes import (
-    SampleResults,
-    Thresholds,
-    VolumeEstimate,
-    VolumeOptions,
-    estimate_volumes,
-    run_volumes,
-)
+from ftrobot.workspace.estimate import Thresholds, estimate_volumes
+from ftrobot.workspace.options import VolumeOptions
+from ftrobot.workspace.reach import max_reach, wrist_reach
+from ftrobot.workspace.results import SampleResults
+from ftrobot.workspace.volumes import classify_samples, run_volumes
 
 D1, D3, D5 = 0.317, 0.45, 0.48
 
@@ -67,19 +67,6 @@ def test_volumes_match_closed_form(spherical_arm) -> None:  # type: ignore[no-un
         p = truth / est.v_max
         se = math.sqrt(p * (1 - p) / est.samples) * est.v_max
         assert abs(est.value - truth) < 4 * se, (name, est.value, truth, se)
-
-
-def test_estimate_arithmetic() -> None:
-    est = VolumeEstimate("V", count=250, samples=1000, v_max=8.0, unit="m^3", percent_scale=133.1)
-    assert est.value == pytest.approx(2.0)
-    assert est.stderr == pytest.approx(math.sqrt(0.25 * 0.75 / 1000) * 8.0)
-    assert est.percent == pytest.approx(0.25 * 133.1)
-    lo, hi = est.interval()
-    assert lo < 0.25 < hi and hi - lo == pytest.approx(
-        2 * 1.96 * math.sqrt(0.25 * 0.75 / 1000), rel=0.05
-    )
-    zero = VolumeEstimate("V", count=0, samples=1000, v_max=1.0, unit="m^3", percent_scale=100)
-    assert zero.interval()[0] == 0.0 and 0 < zero.interval()[1] < 0.004
 
 
 def test_results_do_not_depend_on_chunks_or_threads(robot1) -> None:  # type: ignore[no-untyped-def]
@@ -169,58 +156,26 @@ def test_restart_options_leave_the_design_point_results(robot1) -> None:  # type
     assert np.count_nonzero(a.flags & vk.POSE_ANY) > np.count_nonzero(b.flags & vk.POSE_ANY)
 
 
-@pytest.mark.parametrize("name", ["robot1", "robot2", "pa10", "panda", "xarm7"])
-def test_wrist_test_is_a_necessary_condition(name: str) -> None:
-    """Poses of random configurations pass the wrist test, with the exact wrist reach.
-
-    Pinocchio's joint origins check the geometry: joint n's origin is where the
-    tip pose puts it, and joint n - 1's lies on the circle the test uses.
-    """
-    import pinocchio as pin
-
-    from ftrobot import load_robot
-    from ftrobot.workspace.reach import wrist_reach
-
-    arm = load_robot(name)
-    engine = BatchEngine(arm)
-    w = wrist_reach(engine, samples=20_000)
-    qs = arm.random_configurations(300, np.random.default_rng(6))
-    rots, pos, _ = engine.fk_jacobian(qs)
-    c = engine.chain
-    n = c.n
-    for i in range(300):
-        pin.forwardKinematics(arm.model, arm.data, arm.clip_to_limits(qs[i]))
-        o_last = arm.data.oMi[n].translation
-        o_second = arm.data.oMi[n - 1].translation
-        q_frame = rots[i] @ c.rotations[n].T
-        np.testing.assert_allclose(o_last, pos[i] - q_frame @ c.translations[n], atol=1e-9)
-        assert np.linalg.norm(o_last) <= w.last * (1 + 1e-9)
-        assert np.linalg.norm(o_second) <= w.second_last * (1 + 1e-9)
-        # the circle of joint n - 1's origin comes no farther than the origin itself
-        assert not vk.wrist_unreachable(
-            pos[i], rots[i], c.arrays, np.inf, np.linalg.norm(o_second) * (1 + 1e-9) + 1e-12
-        )
-        # the exact reaches as cuts: a reached pose is never cut
-        assert not vk.wrist_unreachable(
-            pos[i], rots[i], c.arrays, w.last * (1 + 1e-9), w.second_last * (1 + 1e-9)
-        )
-    # and the test does cut: a pose whose wrist is beyond reach
-    far = pos[0] / np.linalg.norm(pos[0]) * (w.last + 2 * np.linalg.norm(c.translations[n]) + 1)
-    assert vk.wrist_unreachable(far, rots[0], c.arrays, w.last, w.second_last)
-
-
-@pytest.mark.parametrize("name", ["robot1", "robot2", "panda"])
-def test_wrist_test_changes_no_number(name: str) -> None:
-    """Same flags with and without the test, also with joint limits (panda)."""
-    from ftrobot import load_robot
-
-    engine = BatchEngine(load_robot(name))
-    r_max = {"robot1": 9.4075, "robot2": 7.9224, "panda": 1.2799}[name]
-    on = run_volumes(engine, r_max, VolumeOptions(samples=2500, seed=8))
-    off = run_volumes(engine, r_max, VolumeOptions(samples=2500, seed=8, wrist_test=False))
-    cut = (on.flags & vk.WRIST_CUT) != 0
-    assert np.count_nonzero(cut) > 50  # it does skip work
-    np.testing.assert_array_equal(on.flags & ~vk.WRIST_CUT, off.flags)
-    for field in ("k_design", "k_any", "kmin_path", "crossed"):
-        np.testing.assert_array_equal(getattr(on, field), getattr(off, field))
-    assert on.iterations.sum() < off.iterations.sum()
+def test_chunks_are_the_samples_they_name(robot1) -> None:  # type: ignore[no-untyped-def]
+    """Resuming: chunks already done are kept as given, the others computed."""
+    engine = BatchEngine(robot1)
+    options = VolumeOptions(samples=900, seed=3, chunk=400, track_path=False)
+    wrist = wrist_reach(engine, seed=3)
+    whole = run_volumes(engine, 9.4, options, wrist=wrist)
+    middle = classify_samples(engine, 9.4, options, 400, 800, wrist)
+    for field in vk.SampleArrays._fields:
+        np.testing.assert_array_equal(getattr(middle, field), getattr(whole, field)[400:800])
+    seen: list[int] = []
+    marked = SampleResults.empty(400)
+    marked.iterations[:] = -7  # not what the kernel would write
+    resumed = run_volumes(
+        engine,
+        9.4,
+        options,
+        done={400: marked},
+        on_chunk=lambda start, _: seen.append(start),
+        wrist=wrist,
+    )
+    assert seen == [0, 800]
+    assert np.all(resumed.iterations[400:800] == -7)
+    np.testing.assert_array_equal(resumed.flags[:400], whole.flags[:400])
