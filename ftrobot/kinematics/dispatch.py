@@ -151,7 +151,8 @@ def _ik_task(t, starts, targets, chain, params, out):
     watch = PathWatch(TRACK_OFF, TaskRows(0, 6), new_track_buffers(n))
     for s in range(lo, hi):
         q = out.q[s]
-        q[:] = starts[s]
+        for k in range(n):
+            q[k] = starts[s, k]
         res = ik_solve(
             q, IKTarget(targets.p[s], targets.r[s], targets.mode), chain, params, buffers, watch
         )

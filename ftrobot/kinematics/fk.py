@@ -155,18 +155,18 @@ def fk_jac(q, chain, out_r, out_p, jac):
     of the Jacobian is ``[w_i x (p - o_i); w_i]`` with ``w_i`` joint ``i``'s
     axis and ``o_i`` its origin in the base frame; no allocation.
     """
-    axes, kinds = chain.axes, chain.kinds
+    rot, trans, axes, kinds = chain.rot, chain.trans, chain.axes, chain.kinds
     n = axes.shape[0]
     r, p = _IDENTITY, _ORIGIN
     for i in range(n):
-        r, p = _placement(r, p, chain.rot[i], chain.trans[i])
+        r, p = _placement(r, p, rot[i], trans[i])
         kx, ky, kz = axes[i, 0], axes[i, 1], axes[i, 2]
         jac[3, i] = r[0] * kx + r[1] * ky + r[2] * kz  # world axis, joint origin for now
         jac[4, i] = r[3] * kx + r[4] * ky + r[5] * kz
         jac[5, i] = r[6] * kx + r[7] * ky + r[8] * kz
         jac[0, i], jac[1, i], jac[2, i] = p
         r = _joint(r, kinds[i], axes[i], q[i])
-    r, p = _placement(r, p, chain.rot[n], chain.trans[n])
+    r, p = _placement(r, p, rot[n], trans[n])
     _store_pose(r, p, out_r, out_p)
     px, py, pz = p
     for i in range(n):
@@ -180,12 +180,13 @@ def fk_jac(q, chain, out_r, out_p, jac):
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def fk_position(q, chain, out_p):
     """Tip position ``out_p`` [m] at ``q`` [rad] only (no rotation, no Jacobian)."""
-    n = chain.axes.shape[0]
+    rot, trans, axes, kinds = chain.rot, chain.trans, chain.axes, chain.kinds
+    n = axes.shape[0]
     r, p = _IDENTITY, _ORIGIN
     for i in range(n):
-        r, p = _placement(r, p, chain.rot[i], chain.trans[i])
-        r = _joint(r, chain.kinds[i], chain.axes[i], q[i])
-    t = chain.trans[n]
+        r, p = _placement(r, p, rot[i], trans[i])
+        r = _joint(r, kinds[i], axes[i], q[i])
+    t = trans[n]
     out_p[0] = p[0] + r[0] * t[0] + r[1] * t[1] + r[2] * t[2]
     out_p[1] = p[1] + r[3] * t[0] + r[4] * t[1] + r[5] * t[2]
     out_p[2] = p[2] + r[6] * t[0] + r[7] * t[1] + r[8] * t[2]

@@ -171,23 +171,16 @@ def project_limits(q, chain):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _error(target, p, r, inv_len, e):
+def _error(mode, tp, tr, p, r, inv_len, e):
     """The error ``e`` at the tip pose ``(p, r)``; returns ``(|e|^2, |e_pos|, angle [rad])``."""
-    tp = target.p
     e[0] = (tp[0] - p[0]) * inv_len
     e[1] = (tp[1] - p[1]) * inv_len
     e[2] = (tp[2] - p[2]) * inv_len
     pos2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
-    if target.mode != POSE:
+    if mode != POSE:
         return pos2, math.sqrt(pos2), 0.0
-    theta = log3_error(target.r, r, e, 3)
+    theta = log3_error(tr, r, e, 3)
     return pos2 + theta * theta, math.sqrt(pos2), theta
-
-
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _converged(pos_err, rot_err, params):
-    """Both errors within the tolerances (``pos_err`` is divided by the length scale)."""
-    return pos_err * params.length_scale <= params.tol_pos and rot_err <= params.tol_rot
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -209,14 +202,20 @@ def _damped_normal_matrix(jac, m, inv_len, lam, a):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _cholesky(a, m):
-    """Lower Cholesky factor of ``a[:m, :m]`` in place; False if it is not positive definite."""
+def _cholesky_solve(a, m, e, y):
+    """``y = A^-1 e`` for the symmetric ``A = a[:m, :m]`` by Cholesky, ``A = L L^T``.
+
+    ``L`` overwrites the lower triangle of ``a``. Returns False (and leaves
+    ``y``) when ``A`` is not positive definite.
+    """
+    ok = True
     for j in range(m):
         s = a[j, j]
         for k in range(j):
             s -= a[j, k] * a[j, k]
         if s <= 0.0:
-            return False
+            ok = False
+            break
         d = math.sqrt(s)
         a[j, j] = d
         for i in range(j + 1, m):
@@ -224,22 +223,18 @@ def _cholesky(a, m):
             for k in range(j):
                 s -= a[i, k] * a[j, k]
             a[i, j] = s / d
-    return True
-
-
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _cholesky_solve(a, m, e, y):
-    """``y = (L L^T)^-1 e`` with the factor ``L`` of :func:`_cholesky` in ``a``."""
-    for i in range(m):
-        s = e[i]
-        for k in range(i):
-            s -= a[i, k] * y[k]
-        y[i] = s / a[i, i]
-    for i in range(m - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, m):
-            s -= a[k, i] * y[k]
-        y[i] = s / a[i, i]
+    if ok:
+        for i in range(m):
+            s = e[i]
+            for k in range(i):
+                s -= a[i, k] * y[k]
+            y[i] = s / a[i, i]
+        for i in range(m - 1, -1, -1):
+            s = y[i]
+            for k in range(i + 1, m):
+                s -= a[k, i] * y[k]
+            y[i] = s / a[i, i]
+    return ok
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -257,37 +252,12 @@ def _joint_step(jac, m, inv_len, y, dq):
     return big
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _accept(q, b):
-    """Make the trial step of the buffers ``b`` the current point (``q`` included)."""
-    n = q.shape[0]
-    for k in range(n):
-        q[k] = b.q2[k]
-    for i in range(3):
-        b.p[i] = b.p2[i]
-        for j in range(3):
-            b.r[i, j] = b.r2[i, j]
-    for i in range(6):
-        b.e[i] = b.e2[i]
-        for k in range(n):
-            b.jac[i, k] = b.jac2[i, k]
-
-
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _watch_start(jac, watch):
-    """``(least K so far, crossed)`` at the start of a path under ``watch``."""
-    if watch.mode == TRACK_OFF:
-        return np.nan, -1
-    if watch.mode == TRACK_ON:
-        track_start(jac, watch.task, watch.buffers)
-    return watch.buffers.k0[0], 0 if is_square(jac, watch.task) else -1
-
-
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def ik_solve(q, target, chain, params, buffers, watch):
     """Damped-least-squares IK from ``q`` [rad] (modified in place) to ``target``.
 
-    Each step solves the damped system of the module docstring by Cholesky,
+    Each step solves the damped system of the module docstring by Cholesky
+    (:func:`_damped_normal_matrix`, :func:`_cholesky_solve`, :func:`_joint_step`),
     clamps ``max |dq_i|`` to ``max_step`` and projects onto the joint limits;
     the step is accepted if it lowers ``|e|^2`` (then ``mu`` is divided by 3,
     else multiplied by 8). The solve stops on convergence, after ``max_iter``
@@ -311,54 +281,70 @@ def ik_solve(q, target, chain, params, buffers, watch):
     Returns:
         An :class:`IKOutcome`.
     """
-    b = buffers
-    length = params.length_scale
+    # Every tuple is unpacked once: the loop reads locals, not tuple fields.
+    tp, tr, mode = target
+    p, r, jac, p2, r2, jac2, q2, e, e2, a, y, dq = buffers
+    watch_mode, task, tb = watch
+    max_iter, tol_pos, tol_rot, max_step, mu, lam0, stall_iters, stall_rtol, length = params
+    n = q.shape[0]
     inv_len = 1.0 / length
-    m = 6 if target.mode == POSE else 3
+    m = 6 if mode == POSE else 3
     project_limits(q, chain)
-    fk_jac(q, chain, b.r, b.p, b.jac)
-    err2, pos_err, rot_err = _error(target, b.p, b.r, inv_len, b.e)
-    kmin, crossed = _watch_start(b.jac, watch)
-    mu = params.mu0
+    fk_jac(q, chain, r, p, jac)
+    err2, pos_err, rot_err = _error(mode, tp, tr, p, r, inv_len, e)
+    kmin, crossed = np.nan, -1  # least K on the path, determinant sign change
+    if watch_mode != TRACK_OFF:
+        if watch_mode == TRACK_ON:
+            track_start(jac, task, tb)
+        kmin = tb.k0[0]
+        crossed = 0 if is_square(jac, task) else -1
     stall = 0
     status = MAX_ITERATIONS
     it = 0
-    while it < params.max_iter:
-        if _converged(pos_err, rot_err, params):
+    while it < max_iter:
+        if pos_err * length <= tol_pos and rot_err <= tol_rot:
             status = CONVERGED
             break
         it += 1
-        _damped_normal_matrix(b.jac, m, inv_len, mu * err2 + params.lambda0, b.a)
-        if not _cholesky(b.a, m):
+        _damped_normal_matrix(jac, m, inv_len, mu * err2 + lam0, a)
+        if not _cholesky_solve(a, m, e, y):
             status = STAGNATED
             break
-        _cholesky_solve(b.a, m, b.e, b.y)
-        big = _joint_step(b.jac, m, inv_len, b.y, b.dq)
-        scale = params.max_step / big if big > params.max_step else 1.0
-        for k in range(q.shape[0]):
-            b.q2[k] = q[k] + scale * b.dq[k]
-        project_limits(b.q2, chain)
-        fk_jac(b.q2, chain, b.r2, b.p2, b.jac2)
-        err2n, pos_n, rot_n = _error(target, b.p2, b.r2, inv_len, b.e2)
-        if err2n < err2:
-            if err2 - err2n < params.stall_rtol * err2:
+        big = _joint_step(jac, m, inv_len, y, dq)
+        scale = max_step / big if big > max_step else 1.0
+        for k in range(n):
+            q2[k] = q[k] + scale * dq[k]
+        project_limits(q2, chain)
+        fk_jac(q2, chain, r2, p2, jac2)
+        err2n, pos_n, rot_n = _error(mode, tp, tr, p2, r2, inv_len, e2)
+        if err2n < err2:  # accepted: the trial point becomes the current one
+            if err2 - err2n < stall_rtol * err2:
                 stall += 1
             else:
                 stall = 0
-            _accept(q, b)
+            for k in range(n):
+                q[k] = q2[k]
+            for i in range(3):
+                p[i] = p2[i]
+                for j in range(3):
+                    r[i, j] = r2[i, j]
+            for i in range(6):
+                e[i] = e2[i]
+                for k in range(n):
+                    jac[i, k] = jac2[i, k]
             err2, pos_err, rot_err = err2n, pos_n, rot_n
             mu = max(mu / 3.0, 1e-9)
-            if watch.mode != TRACK_OFF:
-                kmin, crossed = track_step(b.jac, watch.task, watch.buffers, kmin, crossed)
+            if watch_mode != TRACK_OFF and crossed != 1:
+                kmin, crossed = track_step(jac, task, tb, kmin, crossed)
         else:
             mu *= 8.0
             stall += 1
             if mu > _MU_MAX:
                 status = STAGNATED
                 break
-        if stall >= params.stall_iters:
+        if stall >= stall_iters:
             status = STAGNATED
             break
-    if status != CONVERGED and _converged(pos_err, rot_err, params):
+    if status != CONVERGED and pos_err * length <= tol_pos and rot_err <= tol_rot:
         status = CONVERGED
     return IKOutcome(status, it, pos_err * length, rot_err, kmin, crossed)

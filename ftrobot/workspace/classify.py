@@ -133,12 +133,18 @@ class SampleArrays(NamedTuple):
 
 
 class _Work(NamedTuple):
-    """Scratch of one thread: IK and path-watch buffers, the current and the position-IK ``q``."""
+    """Scratch of one task: IK and K buffers, the current and the position-IK ``q``, the watches.
+
+    ``watch_design`` watches the design-point pose IK (when the plan tracks the
+    path), ``watch_off`` every other attempt.
+    """
 
     ik: IKBuffers
     track: TrackBuffers
     q: np.ndarray
     q_pos: np.ndarray
+    watch_off: PathWatch
+    watch_design: PathWatch
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -224,8 +230,7 @@ def _attempts(s, mode, samples, plan, work):
     steps = 0
     for attempt in range(restarts.shape[0] + 1):
         _set_start(work.q, attempt, restarts, plan.q_design, work.q_pos, mode)
-        tracked = mode == POSE and plan.track != 0 and attempt == 0
-        watch = PathWatch(TRACK_FROM_START if tracked else TRACK_OFF, plan.task, work.track)
+        watch = work.watch_design if mode == POSE and attempt == 0 else work.watch_off
         params = plan.design_ik if attempt == 0 else plan.restart_ik
         res = ik_solve(work.q, target, plan.chain, params, work.ik, watch)
         steps += res.iterations
@@ -277,7 +282,16 @@ def _volume_task(t, samples, cuts, plan, out):
     """Classify the samples of task ``t``, with one set of buffers."""
     lo, hi = task_bounds(t, samples.positions.shape[0])
     n = plan.chain.axes.shape[0]
-    work = _Work(new_ik_buffers(n), new_track_buffers(n), np.empty(n), np.empty(n))
+    track = new_track_buffers(n)
+    design_watch = TRACK_FROM_START if plan.track else TRACK_OFF
+    work = _Work(
+        new_ik_buffers(n),
+        track,
+        np.empty(n),
+        np.empty(n),
+        PathWatch(TRACK_OFF, plan.task, track),
+        PathWatch(design_watch, plan.task, track),
+    )
     if plan.track:
         work.q[:] = plan.q_design
         project_limits(work.q, plan.chain)

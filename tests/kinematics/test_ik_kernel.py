@@ -24,7 +24,6 @@ from ftrobot.kinematics.ik_kernel import (
     TRACK_ON,
     IKTarget,
     PathWatch,
-    _cholesky,
     _cholesky_solve,
     _damped_normal_matrix,
     _joint_step,
@@ -84,8 +83,7 @@ def test_params_keep_integers_and_scale_the_position_tolerance() -> None:
 @nb.njit(cache=False)
 def _damped_step(jac, m, inv_len, lam, e, a, y, dq):  # type: ignore[no-untyped-def]
     _damped_normal_matrix(jac, m, inv_len, lam, a)
-    ok = _cholesky(a, m)
-    _cholesky_solve(a, m, e, y)
+    ok = _cholesky_solve(a, m, e, y)
     return ok, _joint_step(jac, m, inv_len, y, dq)
 
 
@@ -111,11 +109,14 @@ def test_damped_step_matches_numpy(m: int) -> None:
 
 def test_cholesky_refuses_an_indefinite_matrix() -> None:
     @nb.njit(cache=False)
-    def factor(a, m):  # type: ignore[no-untyped-def]
-        return _cholesky(a, m)
+    def solve(a, m, e, y):  # type: ignore[no-untyped-def]
+        return _cholesky_solve(a, m, e, y)
 
-    assert not factor(np.diag([1.0, -1.0, 2.0, 0, 0, 0]), 3)
-    assert factor(np.diag([1.0, 1e-12, 2.0, 0, 0, 0]), 3)
+    e, y = np.ones(6), np.zeros(6)
+    assert not solve(np.diag([1.0, -1.0, 2.0, 0, 0, 0]), 3, e, y)
+    assert np.all(y == 0.0)  # left as it was
+    assert solve(np.diag([1.0, 1e-12, 2.0, 0, 0, 0]), 3, e, y)
+    np.testing.assert_allclose(y[:3], [1.0, 1e12, 0.5], rtol=1e-12)
 
 
 @pytest.mark.parametrize("mode", ["position", "pose"])
