@@ -265,13 +265,14 @@ def ik_solve(q, target, chain, params, buffers, watch):
     relative progress (stagnation).
 
     Args:
-        q: Start configuration [rad], overwritten with the last accepted one.
-        target: An :class:`IKTarget` (one position and rotation).
-        chain: A :class:`~ftrobot.kinematics.chain.ChainArrays`.
-        params: An :class:`ftrobot.arm.ik.IKParams`.
-        buffers: An :class:`IKBuffers`; on return its ``p``, ``r`` and ``jac``
+        q (np.ndarray): Start configuration [rad], overwritten with the last
+            accepted one.
+        target (IKTarget): One position [m] and rotation, and the mode.
+        chain (ChainArrays): The arm (:class:`~ftrobot.kinematics.chain.ChainArrays`).
+        params (IKParams): The options (:class:`ftrobot.arm.ik.IKParams`).
+        buffers (IKBuffers): Scratch; on return its ``p``, ``r`` and ``jac``
             hold the tip pose and Jacobian at ``q``.
-        watch: A :class:`PathWatch`. Watched, K (Eq. (3)) is evaluated at the
+        watch (PathWatch): What to watch along the path. Watched, K (Eq. (3)) is evaluated at the
             start and after every accepted step, and, for a square post-failure
             Jacobian, the post-failure determinant signs (see
             :func:`~ftrobot.kinematics.k_kernel.track_step`). With
@@ -279,7 +280,7 @@ def ik_solve(q, target, chain, params, buffers, watch):
             watch's buffers (for a start already within the limits).
 
     Returns:
-        An :class:`IKOutcome`.
+        outcome (IKOutcome): Status, steps, final errors and what the watch saw.
     """
     # Every tuple is unpacked once: the loop reads locals, not tuple fields.
     tp, tr, mode = target

@@ -306,10 +306,10 @@ def volume_samples(samples, cuts, plan, out):
     """Classify every sample of ``samples`` (see the module docstring) into ``out``, on all cores.
 
     Args:
-        samples: A :class:`Samples` block.
-        cuts: The :class:`Cuts`.
-        plan: The :class:`Plan` of the IK attempts.
-        out: A :class:`SampleArrays` of the block's length, written.
+        samples (Samples): A block of samples.
+        cuts (Cuts): The distances that decide a sample without IK [m].
+        plan (Plan): How the IK attempts run.
+        out (SampleArrays): Per-sample outputs of the block's length, written.
     """
     chain, q_design, design_ik, restart_ik, task, track = plan
     _volume_parallel(samples, cuts, out, chain, q_design, design_ik, restart_ik, task, track)
