@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.workspace.analysis import analyze, warm_up
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     from .common import compile_kernels, progress_bar, set_workers, with_k_min, write_json
 

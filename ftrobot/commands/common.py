@@ -10,9 +10,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.validate import seed_arg
 
 if TYPE_CHECKING:
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
 
 def positive_int(text: str) -> int:
@@ -60,7 +61,7 @@ SHARED_OPTIONS: dict[str, dict[str, Any]] = {
         "help": "K in the 6-D task (default) or the 3-D positioning task",
     },
     "restarts": {"type": int},
-    "seed": {"type": int, "default": 0},
+    "seed": {"type": seed_arg(), "default": 0},
     "store": {},
     "json": {"default": None, "metavar": "OUT"},
     "plot": {"default": None, "metavar": "DIR"},

@@ -8,7 +8,7 @@ from typing import Any
 
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import positive_int
+from .common import add_options, positive_int
 
 
 def add_parser(sub: Any) -> None:
@@ -49,36 +49,28 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--task",
+        dest="failure_task",
         choices=("position", "pose", "both"),
         default="both",
         help="V_r (position), V_6d (pose) or both (default)",
     )
-    p.add_argument(
-        "--samples", type=positive_int, default=20_000, help="workspace samples N (default 20000)"
+    add_options(
+        p,
+        samples=(20_000, "workspace samples N (default 20000)"),
+        reach_samples=(1_000_000, "random joint vectors for R_max (default 1000000)"),
+        restarts=(10, "extra IK attempts after the design point (default 10)"),
+        seed="base seed (default 0), as for analyze",
     )
-    p.add_argument(
-        "--reach-samples",
-        type=positive_int,
-        default=1_000_000,
-        help="random joint vectors for R_max (default 1000000)",
-    )
-    p.add_argument(
-        "--restarts", type=int, default=10, help="extra IK attempts after the design point (10)"
-    )
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0), as for analyze")
     p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
-    p.add_argument(
-        "--store",
-        default=None,
-        help="folder for saved chunks (default results/failure/<robot>-<hash>)",
-    )
+    add_options(p, store="folder for saved chunks (default results/failure/<robot>-<hash>)")
     p.add_argument("--resume", action="store_true", help="continue from saved chunks")
-    p.add_argument("--json", default=None, metavar="OUT", help="write results as JSON")
-    p.add_argument(
-        "--plot", default=None, metavar="DIR", help="write the failure map and slice (PNG) here"
+    add_options(
+        p,
+        json="write results as JSON",
+        plot="write the failure map and slice (PNG) here",
+        no_progress="no progress bar",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
 
@@ -112,8 +104,8 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.robots import load_robot
     from ftrobot.workspace.analysis import run_params
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
+    from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
-    from ftrobot.workspace.volumes import VolumeOptions
 
     from .common import progress_bar, set_workers, write_json
 
@@ -121,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
     set_workers(args.workers)
     arm = load_robot(args.robot)
-    tasks: tuple[Any, ...] = ("position", "pose") if args.task == "both" else (args.task,)
+    both = args.failure_task == "both"
+    tasks: tuple[Any, ...] = ("position", "pose") if both else (args.failure_task,)
     failure = FailureOptions(
         joints=parse_joints(args.joints, arm.n),
         angle_count=args.angles if args.angles is not None else 12,

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ftrobot.validate import count_arg, float_arg, integer_arg, seed_arg
+from ftrobot.validate import count_arg, float_arg, integer_arg
+
+from .common import add_options
 
 #: Defaults of :func:`ftrobot.jacobian.optimize.optimize_jacobian`, for the help; a test
 #: checks that they are its defaults (not imported here: that module loads scipy.optimize).
@@ -48,7 +50,7 @@ def add_parser(sub: Any) -> None:
         metavar="N",
         help=f"seeded random starts (default {DEFAULT_STARTS})",
     )
-    p.add_argument("--seed", type=seed_arg(), default=0, help="seed of the starts (default 0)")
+    add_options(p, seed="seed of the starts (default 0)")
     p.add_argument(
         "--length",
         type=float_arg(),

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.jacobian.matrix import FloatArray
-from ftrobot.kinematics import kernels
+from ftrobot.kinematics import k_kernel
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
 
@@ -269,7 +269,7 @@ def trace_self_motion(
     n = engine.n
     params = opts.params(engine.length_scale)
     tb = tk.new_trace_buffers(n)
-    kb = kernels.new_track_buffers(n)
+    kb = k_kernel.new_track_buffers(n)
     pts = tk.new_trace_points(opts.max_steps + 1, n)
     summary = np.zeros(tk.SUMMARY_SIZE)
     count = tk.trace_loop(q0, engine.chain.arrays, params, tb, kb, pts, summary)
@@ -367,7 +367,7 @@ def maximize_k(
     params = opts.params(engine.length_scale)
     chain = engine.chain.arrays
     tb = tk.new_trace_buffers(n)
-    kb = kernels.new_track_buffers(n)
+    kb = k_kernel.new_track_buffers(n)
     tk.set_target(loop.q, chain, tb)
 
     def k_at(h: float) -> float:

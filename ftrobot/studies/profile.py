@@ -46,7 +46,7 @@ from ftrobot.workspace.failure import (
     FailureOptions,
     failure_analysis,
 )
-from ftrobot.workspace.volumes import VolumeOptions
+from ftrobot.workspace.options import VolumeOptions
 
 
 def min_joints(task: Task) -> int:

@@ -46,9 +46,11 @@ from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import Analysis, analyze, run_params, stored_volumes
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
+from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore
-from ftrobot.workspace.volumes import SampleResults, VolumeEstimate, VolumeOptions
 
 #: The failure tasks, with the per-sample flag that says "reached" and the measure's name.
 TASK_FLAG: dict[str, int] = {"position": POS_ANY, "pose": POSE_ANY}

@@ -13,7 +13,7 @@ from ftrobot.arm.robots import load_robot
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.studies.compare import compare
 from ftrobot.studies.profile import ProfileOptions, check_arm, min_joints, profile
-from ftrobot.workspace.volumes import VolumeOptions
+from ftrobot.workspace.options import VolumeOptions
 
 from conftest import table_i_urdf
 

@@ -16,8 +16,8 @@ import pytest
 from ftrobot import IKOptions, StoreError, load_robot
 from ftrobot.cli import main
 from ftrobot.workspace.analysis import analyze
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.run_store import params_digest
-from ftrobot.workspace.volumes import VolumeOptions
 
 from conftest import REPO
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from ftrobot.exceptions import StoreError
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import FORMAT, RunStore, params_digest
-from ftrobot.workspace.volumes import SampleResults
 
 PARAMS = {"robot": "robot1", "seed": 3, "ik": {"tol_pos": 1e-6}, "k": [0.2, 0.0]}
 
