@@ -264,6 +264,7 @@ def stored_volumes(
     resume: bool,
     progress: Callable[[int], None] | None,
     wrist: WristReach | None,
+    asks: np.ndarray | None = None,
 ) -> SampleResults:
     """:func:`~ftrobot.workspace.volumes.run_volumes` with every chunk saved in ``run_store``.
 
@@ -278,6 +279,7 @@ def stored_volumes(
         resume: Reuse the chunks already in the store.
         progress: Called with the number of samples finished by each chunk.
         wrist: Reach of the wrist points for the wrist test.
+        asks: What to find out about each sample (default: everything).
     """
     done: dict[int, SampleResults] = {}
     if run_store is not None:
@@ -296,7 +298,7 @@ def stored_volumes(
         if progress is not None:
             progress(len(chunk))
 
-    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist)
+    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist, asks=asks)
 
 
 def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:

@@ -68,6 +68,11 @@ POSE_DESIGN = 8
 POSE_ANY = 16
 WRIST_CUT = 32  # pose proven unreachable by the wrist test; no pose IK was run
 
+#: What the kernel is asked about a sample (:attr:`Samples.asks`): its position, its pose.
+ASK_POSITION = 1
+ASK_POSE = 2
+ASK_ALL = ASK_POSITION | ASK_POSE
+
 
 class Samples(NamedTuple):
     """A block of workspace samples as the kernel takes it.
@@ -76,11 +81,16 @@ class Samples(NamedTuple):
         positions: ``k x 3`` target positions [m].
         rotations: ``k x 3 x 3`` target rotations.
         restarts: ``k x R x n`` random restart configurations [rad].
+        asks: ``k`` bits of :data:`ASK_POSITION` and :data:`ASK_POSE`: a sample
+            without :data:`ASK_POSITION` gets flags 0 and no IK; one without
+            :data:`ASK_POSE` gets no pose IK (the post-failure workspaces ask the
+            locked arm only what the unlocked arm reached).
     """
 
     positions: np.ndarray
     rotations: np.ndarray
     restarts: np.ndarray
+    asks: np.ndarray
 
 
 class Cuts(NamedTuple):
@@ -248,7 +258,11 @@ def _classify(s, samples, cuts, plan, work, out):
     out.crossed[s] = -1
     out.iterations[s] = 0
     tp = samples.positions[s]
-    if math.sqrt(tp[0] * tp[0] + tp[1] * tp[1] + tp[2] * tp[2]) > cuts.reach:
+    asks = samples.asks[s]
+    if (
+        not asks & ASK_POSITION
+        or math.sqrt(tp[0] * tp[0] + tp[1] * tp[1] + tp[2] * tp[2]) > cuts.reach
+    ):
         out.flags[s] = 0
         return
     flags = INSIDE
@@ -257,7 +271,9 @@ def _classify(s, samples, cuts, plan, work, out):
     if attempt >= 0:
         flags |= POS_ANY | (POS_DESIGN if attempt == 0 else 0)
         work.q_pos[:] = work.q
-        if wrist_unreachable(tp, samples.rotations[s], plan.chain, cuts):
+        if not asks & ASK_POSE:
+            pass
+        elif wrist_unreachable(tp, samples.rotations[s], plan.chain, cuts):
             flags |= WRIST_CUT
         else:
             # 6-D reachability: design point (path watched), then the

@@ -45,12 +45,12 @@ from ftrobot.arm.model import ArmModel, JointLock, Task
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import Analysis, analyze, run_params, stored_volumes
-from ftrobot.workspace.classify import POS_ANY, POSE_ANY
+from ftrobot.workspace.classify import ASK_POSE, ASK_POSITION, POS_ANY, POSE_ANY
 from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
 from ftrobot.workspace.results import SampleResults
-from ftrobot.workspace.run_store import RunStore
+from ftrobot.workspace.run_store import RunStore, params_digest
 
 #: The failure tasks, with the per-sample flag that says "reached" and the measure's name.
 TASK_FLAG: dict[str, int] = {"position": POS_ANY, "pose": POSE_ANY}
@@ -463,7 +463,7 @@ def _locked_results(
     reach_samples: int,
     store: Path | None,
     resume: bool,
-    skip: np.ndarray | None,
+    asks: np.ndarray | None,
     progress: Callable[[int], None] | None,
 ) -> SampleResults:
     locked = arm.locked(lock.joint, lock.angle)
@@ -472,7 +472,7 @@ def _locked_results(
         **run_params(locked, options, ik, reach_samples),
         "lock": {"joint": lock.joint, "angle_rad": lock.angle},
         "r_max": pre.r_max,
-        "skip_unreached": skip is not None,
+        "asks": None if asks is None else params_digest({"asks": asks.tolist()}),
     }
     run_store = RunStore(lock_folder(store, lock), params) if store is not None else None
     manifest = run_store.read_manifest() if run_store is not None else None
@@ -489,7 +489,25 @@ def _locked_results(
         resume=resume,
         progress=progress,
         wrist=wrist,
+        asks=asks,
     )
+
+
+def failure_asks(pre: Analysis, tasks: Sequence[str]) -> np.ndarray:
+    """What the locked arm is asked about each sample: only what the unlocked arm reached.
+
+    A sample reached before the failure in position is asked its position; one
+    reached in pose, its pose too (:data:`~ftrobot.workspace.classify.ASK_POSE`;
+    the pose IK starts from the position solution as well, so a pose asks both).
+    With the position task alone no pose is asked.
+    """
+    flags = pre.results.flags
+    asks = np.zeros(len(flags), dtype=np.int8)
+    if "position" in tasks:
+        asks[(flags & POS_ANY) != 0] |= ASK_POSITION
+    if "pose" in tasks:
+        asks[(flags & POSE_ANY) != 0] |= ASK_POSITION | ASK_POSE
+    return asks
 
 
 def failure_analysis(
@@ -540,6 +558,7 @@ def failure_analysis(
             progress=progress,
         )
     post_opts = replace(opts, track_path=False)
+    asks = failure_asks(pre, fail.tasks) if fail.prefilter else None
     t0 = time.perf_counter()
     locks = []
     for lock, is_design in grid:
@@ -555,7 +574,7 @@ def failure_analysis(
             reach_samples,
             folder,
             resume,
-            None,
+            asks,
             progress,
         )
         reached: dict[str, np.ndarray] = {}

@@ -14,8 +14,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine, task_rows_of
-from ftrobot.workspace.classify import Cuts, Plan, Samples, volume_samples
+from ftrobot.workspace.classify import ASK_ALL, Cuts, Plan, Samples, volume_samples
 from ftrobot.workspace.options import WRIST_MARGIN, VolumeOptions
 from ftrobot.workspace.reach import WristReach, wrist_reach
 from ftrobot.workspace.results import SampleResults
@@ -36,10 +37,14 @@ def classify_samples(
     start: int,
     stop: int,
     wrist: WristReach | None = None,
+    asks: np.ndarray | None = None,
 ) -> SampleResults:
     """Run the kernel on samples ``start <= i < stop`` (same result for any split).
 
-    ``wrist`` (from :func:`ftrobot.workspace.reach.wrist_reach`) enables the wrist test.
+    ``wrist`` (from :func:`ftrobot.workspace.reach.wrist_reach`) enables the
+    wrist test; ``asks`` (``stop - start`` bits of
+    :data:`~ftrobot.workspace.classify.ASK_POSITION` and ``ASK_POSE``; default:
+    both for every sample) says what to find out about each sample.
     """
     c = engine.chain
     radius = options.radius_factor * r_max
@@ -55,9 +60,13 @@ def classify_samples(
     )
     # Targets beyond R_max (plus a relative margin for round-off) cannot be reached.
     cuts = Cuts(r_max * (1.0 + 1e-9), *wrist_cuts(wrist))
-    volume_samples(
-        Samples(block.positions, block.rotations, block.restarts), cuts, plan, out.arrays
-    )
+    if asks is None:
+        asks = np.full(stop - start, ASK_ALL, dtype=np.int8)
+    asks = np.ascontiguousarray(asks, dtype=np.int8)
+    if asks.shape != (stop - start,):
+        raise InvalidOptionError(f"asks must hold {stop - start} entries, got {asks.shape}")
+    samples = Samples(block.positions, block.rotations, block.restarts, asks)
+    volume_samples(samples, cuts, plan, out.arrays)
     return out
 
 
@@ -68,6 +77,7 @@ def run_volumes(
     done: dict[int, SampleResults] | None = None,
     on_chunk: Callable[[int, SampleResults], None] | None = None,
     wrist: WristReach | None = None,
+    asks: np.ndarray | None = None,
 ) -> SampleResults:
     """Classify all samples chunk by chunk, skipping chunks already in ``done``.
 
@@ -79,6 +89,8 @@ def run_volumes(
         on_chunk: Called with ``(start, results)`` after each new chunk (saving, progress).
         wrist: Reach of the wrist points for the wrist test (computed here when
             ``options.wrist_test`` is set and it is not given).
+        asks: What to find out about each of the ``options.samples`` samples
+            (:func:`classify_samples`; default: position and pose of all).
     """
     parts: list[SampleResults] = []
     have = done or {}
@@ -91,7 +103,8 @@ def run_volumes(
         if start in have and len(have[start]) == stop - start:
             parts.append(have[start])
             continue
-        chunk = classify_samples(engine, r_max, options, start, stop, wrist)
+        part = None if asks is None else asks[start:stop]
+        chunk = classify_samples(engine, r_max, options, start, stop, wrist, part)
         if on_chunk is not None:
             on_chunk(start, chunk)
         parts.append(chunk)

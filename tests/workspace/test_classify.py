@@ -33,7 +33,12 @@ def test_kernel_decides_what_it_can_without_ik(robot1) -> None:  # type: ignore[
     block = workspace_samples(1, 0, 400, 10.0, c.lower, c.upper, options.restarts)
     out = SampleResults.empty(400)
     reach = 6.0
-    samples = vk.Samples(block.positions, block.rotations, block.restarts)
+    samples = vk.Samples(
+        block.positions,
+        block.rotations,
+        block.restarts,
+        np.full(len(block.positions), vk.ASK_ALL, np.int8),
+    )
     vk.volume_samples(samples, vk.Cuts(reach, np.inf, np.inf), _plan(engine, options), out.arrays)
     beyond = np.linalg.norm(block.positions, axis=1) > reach
     assert 0 < beyond.sum() < 400
@@ -57,7 +62,12 @@ def test_driver_runs_the_same_kernel(robot1) -> None:  # type: ignore[no-untyped
     r_max = 9.4075
     block = workspace_samples(2, 0, 300, 1.1 * r_max, c.lower, c.upper, options.restarts)
     out = SampleResults.empty(300)
-    samples = vk.Samples(block.positions, block.rotations, block.restarts)
+    samples = vk.Samples(
+        block.positions,
+        block.rotations,
+        block.restarts,
+        np.full(len(block.positions), vk.ASK_ALL, np.int8),
+    )
     cuts = vk.Cuts(r_max * (1 + 1e-9), *wrist_cuts(None))
     vk.volume_samples(samples, cuts, _plan(engine, options), out.arrays)
     ref = classify_samples(engine, r_max, options, 0, 300)

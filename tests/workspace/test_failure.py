@@ -11,6 +11,7 @@ import pytest
 from ftrobot import DHTable, InvalidOptionError, VolumeOptions, dh_to_urdf, load_arm
 from ftrobot.arm.model import ArmModel
 from ftrobot.cli import main
+from ftrobot.workspace.classify import POS_ANY
 from ftrobot.workspace.failure import (
     FailureOptions,
     Proportion,
@@ -136,6 +137,10 @@ def test_post_failure_reached_implies_pre_failure_reached(robot1: ArmModel) -> N
             assert not np.any(after & ~before)
             assert lk.retained[task].of == int(before.sum())
             assert lk.retained[task].count == int(after.sum())
+        # the locked arm is asked nothing about samples the unlocked arm missed
+        missed = (result.pre.results.flags & POS_ANY) == 0
+        assert np.all(lk.iterations[missed] == 0)
+        assert np.all(lk.iterations[~missed] > 0)
 
 
 def test_a_wrist_joint_cannot_matter_for_the_wrist_centre(spherical_wrist: ArmModel) -> None:
