@@ -1,16 +1,27 @@
 """ftrobot: design redundant arms that survive a locked joint, and measure them.
 
-Built on Pinocchio. The pipeline reads like the package: Jacobian
-(:mod:`~ftrobot.jacobian.matrix`) -> local measures (:mod:`~ftrobot.jacobian.fault_tolerance`)
--> synthesis (:mod:`~ftrobot.design.synthesis`) -> DH table (:mod:`~ftrobot.design.dh`)
--> URDF (:mod:`~ftrobot.design.urdf_export`) -> Pinocchio model (:mod:`~ftrobot.arm.model`).
+Built on Pinocchio. The sub-packages follow the pipeline (``docs/architecture.md``):
+
+* :mod:`ftrobot.jacobian`: K (Eq. 3), its bound (Eq. 4), Eq. (5)-(6), realizability,
+  the K-optimal realizable Jacobian;
+* :mod:`ftrobot.design`: synthesis, DH tables (Table I), URDF export;
+* :mod:`ftrobot.arm`: the Pinocchio model, the bundled robots, the reference IK,
+  the arm after a locked-joint failure;
+* :mod:`ftrobot.kinematics`: the compiled FK, K and IK kernels, self-motion tracing;
+* :mod:`ftrobot.workspace`: R_max and the Monte Carlo volumes (Tables II, III, Fig. 2),
+  post-failure workspaces;
+* :mod:`ftrobot.studies`, :mod:`ftrobot.sweep`: comparisons, the tool-offset study,
+  the 5040 designs on Dask (Fig. 3);
+* :mod:`ftrobot.plots`, :mod:`ftrobot.viewer`: figures and the meshcat viewer.
+
+This module is the flat public API (:data:`__all__`).
 """
 
 from __future__ import annotations
 
 from ftrobot._version import __version__
 from ftrobot.arm.ik import IKOptions, IKResult, solve_ik
-from ftrobot.arm.model import ArmModel, load_arm
+from ftrobot.arm.model import ArmModel, JointLock, load_arm
 from ftrobot.arm.pa10 import load_pa10, pa10_dh
 from ftrobot.arm.robots import bundled_names, load_robot
 from ftrobot.design.dh import DHRow, DHTable, dh_forward_kinematics, dh_jacobian
@@ -25,6 +36,8 @@ from ftrobot.exceptions import (
     InvalidOptionError,
     InvalidOrderError,
     NotRealizableError,
+    OptionValueError,
+    OutputPathError,
     SchedulerError,
     StoreError,
     UnknownRobotError,
@@ -38,6 +51,7 @@ from ftrobot.jacobian.fault_tolerance import (
     is_optimally_fault_tolerant,
     optimal_k,
     post_failure_sigmas,
+    stacked_fault_tolerance,
 )
 from ftrobot.jacobian.files import load_jacobian
 from ftrobot.jacobian.matrix import (
@@ -51,6 +65,7 @@ from ftrobot.jacobian.matrix import (
     parse_order,
     permute_columns,
 )
+from ftrobot.jacobian.optimize import JacobianOptimization, optimize_jacobian
 from ftrobot.jacobian.realizability import (
     Realizability,
     check_realizable,
@@ -58,12 +73,14 @@ from ftrobot.jacobian.realizability import (
     realizability,
 )
 from ftrobot.kinematics.engine import BatchEngine, BatchIKResult
+from ftrobot.kinematics.self_motion import SelfMotionLoop, maximize_k, trace_self_motion
 from ftrobot.studies.compare import Comparison, compare
 from ftrobot.studies.tool_offset import ToolOffsetStudy, tool_offset_study
 from ftrobot.sweep.run import SweepParams, run_sweep
 from ftrobot.viewer import ArmViewer
 from ftrobot.workspace.analysis import Analysis, analyze
 from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.failure import FailureAnalysis, FailureOptions, failure_analysis
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import ReachResult, max_reach
 
@@ -79,6 +96,8 @@ __all__ = [
     "Comparison",
     "DHRow",
     "DHTable",
+    "FailureAnalysis",
+    "FailureOptions",
     "FaultTolerance",
     "FileFormatError",
     "FrameNotFoundError",
@@ -89,10 +108,15 @@ __all__ = [
     "InvalidJacobianError",
     "InvalidOptionError",
     "InvalidOrderError",
+    "JacobianOptimization",
+    "JointLock",
     "NotRealizableError",
+    "OptionValueError",
+    "OutputPathError",
     "ReachResult",
     "Realizability",
     "SchedulerError",
+    "SelfMotionLoop",
     "StoreError",
     "SweepParams",
     "Synthesis",
@@ -113,6 +137,7 @@ __all__ = [
     "dh_forward_kinematics",
     "dh_jacobian",
     "dh_to_urdf",
+    "failure_analysis",
     "fault_tolerance",
     "fault_tolerance_measure",
     "format_order",
@@ -123,7 +148,9 @@ __all__ = [
     "load_pa10",
     "load_robot",
     "max_reach",
+    "maximize_k",
     "optimal_k",
+    "optimize_jacobian",
     "pa10_dh",
     "parse_order",
     "permute_columns",
@@ -132,7 +159,9 @@ __all__ = [
     "realizability",
     "run_sweep",
     "solve_ik",
+    "stacked_fault_tolerance",
     "synthesize",
     "tool_offset_study",
+    "trace_self_motion",
     "write_urdf",
 ]

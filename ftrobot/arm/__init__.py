@@ -14,23 +14,7 @@ Modules, in the order they build on each other:
 
 This layer imports :mod:`ftrobot.design`, :mod:`ftrobot.jacobian` and
 Pinocchio, never the compiled kinematics or anything above.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.arm.ik import IKOptions, IKResult, solve_ik
-from ftrobot.arm.model import ArmModel, Task, load_arm, task_rows
-from ftrobot.arm.pa10 import load_pa10, pa10_dh
-from ftrobot.arm.robots import bundled_names, load_robot
-
-__all__ = [
-    "ArmModel",
-    "IKOptions",
-    "IKResult",
-    "Task",
-    "bundled_names",
-    "load_arm",
-    "load_pa10",
-    "load_robot",
-    "pa10_dh",
-    "solve_ik",
-    "task_rows",
-]

@@ -8,20 +8,7 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.design.urdf_export`: a DH table to a URDF that Pinocchio loads.
 
 This layer imports :mod:`ftrobot.jacobian` and :mod:`ftrobot.exceptions` only.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.design.dh import DHRow, DHTable, dh_forward_kinematics, dh_jacobian
-from ftrobot.design.synthesis import Synthesis, joint_axes, synthesize
-from ftrobot.design.urdf_export import dh_to_urdf, write_urdf
-
-__all__ = [
-    "DHRow",
-    "DHTable",
-    "Synthesis",
-    "dh_forward_kinematics",
-    "dh_jacobian",
-    "dh_to_urdf",
-    "joint_axes",
-    "synthesize",
-    "write_urdf",
-]

@@ -14,56 +14,7 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.jacobian.files`: reading Jacobians from ``.csv`` / ``.npy``.
 
 This layer imports only :mod:`ftrobot.exceptions`, numpy and scipy.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.jacobian.fault_tolerance import (
-    FaultTolerance,
-    fault_tolerance,
-    fault_tolerance_measure,
-    is_optimally_fault_tolerant,
-    optimal_k,
-    post_failure_sigmas,
-)
-from ftrobot.jacobian.files import load_jacobian
-from ftrobot.jacobian.matrix import (
-    PAPER_JACOBIAN,
-    ROBOT1_ORDER,
-    ROBOT2_ORDER,
-    FloatArray,
-    all_orders,
-    as_jacobian,
-    canonical_jacobian,
-    format_order,
-    parse_order,
-    permute_columns,
-)
-from ftrobot.jacobian.realizability import (
-    Realizability,
-    check_realizable,
-    project_realizable,
-    realizability,
-)
-
-__all__ = [
-    "PAPER_JACOBIAN",
-    "ROBOT1_ORDER",
-    "ROBOT2_ORDER",
-    "FaultTolerance",
-    "FloatArray",
-    "Realizability",
-    "all_orders",
-    "as_jacobian",
-    "canonical_jacobian",
-    "check_realizable",
-    "fault_tolerance",
-    "fault_tolerance_measure",
-    "format_order",
-    "is_optimally_fault_tolerant",
-    "load_jacobian",
-    "optimal_k",
-    "parse_order",
-    "permute_columns",
-    "post_failure_sigmas",
-    "project_realizable",
-    "realizability",
-]

@@ -54,7 +54,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.jacobian.columns import (
@@ -275,6 +274,8 @@ def _random_angles(rng: np.random.Generator, count: int) -> FloatArray:
 
 
 def _run_start(problem: _Problem, index: int, rng: np.random.Generator) -> StartResult:
+    from scipy.optimize import minimize
+
     z0 = _random_angles(rng, problem.joints - 1)
     history = [problem.k(z0)]
     tau = SOFTMIN_TEMPERATURE * eq4_bound(problem.joints, problem.length)

@@ -20,9 +20,7 @@ compiled with numba and allocate nothing in their inner loops.
 
 This layer imports :mod:`ftrobot.arm` (to read a model) and below. Every
 kernel is checked against Pinocchio in ``tests/kinematics``.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.kinematics.chain import Chain, ChainArrays, chain_from_arm
-from ftrobot.kinematics.engine import BatchEngine, BatchIKResult
-
-__all__ = ["BatchEngine", "BatchIKResult", "Chain", "ChainArrays", "chain_from_arm"]

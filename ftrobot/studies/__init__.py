@@ -17,9 +17,7 @@ Modules, in the order they build on each other:
 
 The figures of the studies are in :mod:`ftrobot.plots`. This layer imports
 :mod:`ftrobot.workspace` and below.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.studies.compare import Comparison, compare
-from ftrobot.studies.tool_offset import ToolOffsetStudy, tool_offset_study
-
-__all__ = ["Comparison", "ToolOffsetStudy", "compare", "tool_offset_study"]

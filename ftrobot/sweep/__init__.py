@@ -10,8 +10,7 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.sweep.report`: rankings, CSV and the Fig. 3 plot of a store.
 
 This layer imports :mod:`ftrobot.workspace`, :mod:`ftrobot.design` and below.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.sweep.run import SweepParams, run_sweep
-
-__all__ = ["SweepParams", "run_sweep"]

@@ -20,20 +20,7 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2).
 
 This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.workspace.analysis import Analysis, analyze
-from ftrobot.workspace.estimate import VolumeEstimate
-from ftrobot.workspace.options import VolumeOptions
-from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
-
-__all__ = [
-    "Analysis",
-    "ReachResult",
-    "VolumeEstimate",
-    "VolumeOptions",
-    "WristReach",
-    "analyze",
-    "max_reach",
-    "wrist_reach",
-]
