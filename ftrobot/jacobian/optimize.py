@@ -376,9 +376,16 @@ def optimize_jacobian(
     scale = check_length(length)
     problem = _Problem(n, scale)
     children = np.random.SeedSequence(seed_value).spawn(count)
-    results = tuple(
-        _run_start(problem, i, np.random.default_rng(child)) for i, child in enumerate(children)
-    )
+    # scipy's optimisers bring a BLAS of their own: import them first, then run every
+    # start on one BLAS thread (6 x 6 matrices; and the last digits then do not depend
+    # on the thread count), whatever the caller's limits.
+    import scipy.optimize  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        results = tuple(
+            _run_start(problem, i, np.random.default_rng(child)) for i, child in enumerate(children)
+        )
     best = max(results, key=lambda r: r.k)  # the first of equal K
     sigma, second, _ = post_failure_sigmas_with_gradient(best.jacobian)
     return JacobianOptimization(
