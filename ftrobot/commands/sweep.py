@@ -7,9 +7,19 @@ from typing import Any
 
 from .common import add_options, positive_int
 
+#: Screen defaults (used only with --screen-samples).
+DEFAULT_SCREEN_ANGLES = 4
+DEFAULT_ALPHA = 0.05
+
 
 def add_parser(sub: Any) -> None:
-    from ftrobot.sweep.run import DEFAULT_ASCENT_STARTS, DEFAULT_BATCH, DEFAULT_REACH_SAMPLES
+    from ftrobot.sweep.run import (
+        DEFAULT_ASCENT_STARTS,
+        DEFAULT_BATCH,
+        DEFAULT_REACH_SAMPLES,
+        DEFAULT_ROUND,
+    )
+    from ftrobot.workspace.failure import DEFAULT_ANGLE_COUNT
 
     p = sub.add_parser(
         "sweep",
@@ -17,9 +27,13 @@ def add_parser(sub: Any) -> None:
         description=(
             "Synthesize a robot for each column order of the Jacobian (7! = 5040 for Eq. (6)) "
             "and record its DH table, K at the design point and R_max (with --measures full "
-            "also V_r, V_6d and V_FT) in a SQLite store, one committed row per design. "
-            "Runs on a local Dask cluster or an existing scheduler; rerun the same command "
-            "to resume. With --report STORE, summarize an existing store instead."
+            "also V_r, V_6d, V_FT and the post-failure workspaces: least retained fraction and "
+            "guaranteed workspace, as `ftrobot analyze` and `ftrobot failure` give them) in a "
+            "SQLite store, one committed row per design. With --screen-samples, every design "
+            "is first screened at few samples and only those the screen cannot prove off the "
+            "Pareto front get the full measures. Runs on a local Dask cluster or an existing "
+            "scheduler; rerun the same command to resume. With --report STORE, summarize an "
+            "existing store instead (--pareto: its Pareto front)."
         ),
     )
     add_options(p, jacobian="'paper' (Eq. (6)), a .csv or .npy file")
@@ -27,7 +41,46 @@ def add_parser(sub: Any) -> None:
         "--measures",
         choices=("rmax", "full"),
         default="rmax",
-        help="rmax: DH, K, R_max (default); full: also the Monte Carlo volumes",
+        help="rmax: DH, K, R_max (default); full: also the Monte Carlo volumes and the "
+        "post-failure workspaces",
+    )
+    p.add_argument(
+        "--failure-angles",
+        type=positive_int,
+        default=DEFAULT_ANGLE_COUNT,
+        metavar="N",
+        help="lock angles per joint for --measures full, as `ftrobot failure --angles` "
+        f"(default {DEFAULT_ANGLE_COUNT}, plus the design angle)",
+    )
+    p.add_argument(
+        "--screen-samples",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="screen every design at N samples first; full measures only for the designs "
+        "the screen cannot prove off the Pareto front (default: no screen)",
+    )
+    p.add_argument(
+        "--screen-angles",
+        type=int,
+        default=None,
+        metavar="N",
+        help="grid angles per joint the screen locks besides the design angle "
+        f"(default {DEFAULT_SCREEN_ANGLES})",
+    )
+    p.add_argument(
+        "--alpha",
+        type=float,
+        default=None,
+        help="the screen's family-wise error: the probability that it drops a design of the "
+        f"true Pareto front is at most this (default {DEFAULT_ALPHA})",
+    )
+    p.add_argument(
+        "--round",
+        type=positive_int,
+        default=DEFAULT_ROUND,
+        metavar="N",
+        help=f"designs measured per round after the screen (default {DEFAULT_ROUND})",
     )
     add_options(
         p,
@@ -73,6 +126,12 @@ def add_parser(sub: Any) -> None:
         csv="write the ranking table as CSV",
     )
     p.add_argument("--top", type=positive_int, default=5, help="designs shown per ranking")
+    p.add_argument(
+        "--pareto",
+        action="store_true",
+        help="print the Pareto front of the designs with full measures (with --plot: draw it; "
+        "with --json: mark pareto true on each front design)",
+    )
     add_options(p, no_progress="no progress bar, no dashboard link")
     p.set_defaults(run=run)
 
@@ -80,9 +139,12 @@ def add_parser(sub: Any) -> None:
 def _params(args: argparse.Namespace, jacobian: Any) -> Any:
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.sweep.run import SweepParams, jacobian_digest
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace import VolumeOptions
 
     full = args.measures == "full"
+    screened = args.screen_samples is not None
+    if not screened and (args.screen_angles is not None or args.alpha is not None):
+        raise InvalidOptionError("--screen-angles and --alpha need --screen-samples")
     k_min = tuple(args.k_min) if args.k_min is not None else VolumeOptions.k_min
     if any(not (k >= 0) for k in k_min):
         raise InvalidOptionError(f"--k-min thresholds must be >= 0, got {list(k_min)}")
@@ -97,6 +159,14 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
         samples=args.samples if full else None,
         k_min=k_min if full else (),
         restarts=args.restarts if full else None,
+        failure_angles=args.failure_angles if full else None,
+        screen_samples=args.screen_samples,
+        screen_angles=(
+            (DEFAULT_SCREEN_ANGLES if args.screen_angles is None else args.screen_angles)
+            if screened
+            else None
+        ),
+        alpha=(DEFAULT_ALPHA if args.alpha is None else args.alpha) if screened else None,
     )
 
 
@@ -143,7 +213,14 @@ def run(args: argparse.Namespace) -> int:
                         batch_size=args.batch_size,
                         progress=bar.update,
                     )
+                if params.screened and not errors:
+                    measured, errors = _full_stage(args, jacobian, params, store, client)
+                    computed += measured
             print(f"computed {computed} designs in {time.perf_counter() - t0:.1f} s")
+        elif params.screened:
+            with sweep_client(args.scheduler, args.workers, quiet=args.no_progress) as client:
+                computed, errors = _full_stage(args, jacobian, params, store, client)
+            print(f"measured {computed} designs in {time.perf_counter() - t0:.1f} s")
         else:
             print(f"all {len(orders)} designs already in {args.store}")
         print(f"store {args.store}: {store.count()} designs")
@@ -156,21 +233,58 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _full_stage(
+    args: argparse.Namespace, jacobian: Any, params: Any, store: Any, client: Any
+) -> tuple[int, list[str]]:
+    """The full measures of the designs the screen keeps, with a progress bar."""
+    from ftrobot.sweep.run import run_full_stage
+
+    from .common import progress_bar
+
+    with progress_bar(0, "full designs", disable=args.no_progress) as bar:
+
+        def on_round(state: Any) -> None:
+            bar.total = bar.n + len(state.pending)
+            c = state.counts()
+            bar.set_description(f"{c['dropped']} dropped, {c['pending']} pending")
+            bar.refresh()
+
+        return run_full_stage(
+            jacobian,
+            params,
+            store,
+            client,
+            batch_size=args.batch_size,
+            round_size=args.round,
+            progress=bar.update,
+            on_round=on_round,
+        )
+
+
 def _outputs(args: argparse.Namespace, store: Any) -> None:
     import sys
     from pathlib import Path
 
     from ftrobot.files import atomic_write_text
     from ftrobot.plots.sweep import plot_fig3
-    from ftrobot.sweep.report import ranking_csv, summary
+    from ftrobot.sweep.report import annotated, ranking_csv, summary
 
     from .common import write_json
 
     designs = store.designs()
     to_stdout = args.json == "-"  # the JSON goes to stdout, the summary to stderr
-    print(summary(designs, store.meta, top=args.top), file=sys.stderr if to_stdout else sys.stdout)
+    text = sys.stderr if to_stdout else sys.stdout
+    front = None
+    if args.pareto:
+        from ftrobot.sweep.pareto import front_table
+
+        front = front_table(designs, str(store.path))  # no full measures: StoreError, exit 2
+    print(summary(designs, store.meta, top=args.top), file=text)
+    if front is not None:
+        print("", file=text)
+        print(front, file=text)
     if args.json:
-        write_json(args.json, designs)
+        write_json(args.json, annotated(designs, store.meta, pareto=args.pareto))
         if not to_stdout:
             print(f"wrote {args.json}")
     if args.csv:
@@ -178,4 +292,8 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
         print(f"wrote {args.csv}")
     if args.plot and designs:
         png = plot_fig3(designs, Path(args.plot) / "sweep_rmax.png")
-        print(f"wrote {png}")
+        print(f"wrote {png}", file=text)
+        if args.pareto:
+            from ftrobot.plots.pareto import plot_pareto
+
+            print(f"wrote {plot_pareto(designs, Path(args.plot) / 'sweep_pareto.png')}", file=text)

@@ -1,6 +1,12 @@
-"""Reports of a sweep store: summary and ranking table (text and CSV).
+"""Reports of a sweep store: summary, ranking table (text and CSV), the JSON export.
 
-Fig. 3 of a store is drawn by :func:`ftrobot.plots.sweep.plot_fig3`.
+Fig. 3 of a store is drawn by :func:`ftrobot.plots.sweep.plot_fig3`, the Pareto
+front by :func:`ftrobot.plots.pareto.plot_pareto`.
+
+Measures ranked: ``r_max_m`` [m], every volume of the full measures (``V_r``,
+``V_6d``, ``V_FT(K>t)``, ``V_FT_best(K>t)``: % of the R_max sphere) and the
+post-failure ones (:data:`FAILURE_MEASURES`): the least retained fractions [%
+of the pre-failure workspace] and the guaranteed workspaces [% of the R_max sphere].
 """
 
 from __future__ import annotations
@@ -19,27 +25,72 @@ from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER, format_order
 NAMED = {format_order(ROBOT1_ORDER): "Robot 1", format_order(ROBOT2_ORDER): "Robot 2"}
 
 
+#: Post-failure measures: name -> (key in ``measures["failure"]``, scale to percent).
+FAILURE_MEASURES: dict[str, tuple[str, float]] = {
+    "least_retained_r": ("least_retained_r", 100.0),
+    "least_retained_6d": ("least_retained_6d", 100.0),
+    "guaranteed_V_r": ("guaranteed_V_r", 1.0),
+    "guaranteed_V_6d": ("guaranteed_V_6d", 1.0),
+}
+#: Keys of the full measures that are not volumes.
+_NOT_VOLUMES = ("failure", "cost")
+
+
 def measure_names(designs: Sequence[dict[str, Any]]) -> list[str]:
-    """``r_max_m`` then every volume measure present (``V_r``, ``V_6d``, ``V_FT(...)``)."""
+    """``r_max_m``, every volume measure present (``V_r``, ``V_6d``, ``V_FT(...)``,
+    ``V_FT_best(...)``, even while null), then the post-failure measures if any."""
     names = ["r_max_m"]
+    failure = False
     for d in designs:
-        for name in d.get("measures") or {}:
-            if name not in names:
+        measures = d.get("measures") or {}
+        failure = failure or bool(measures.get("failure"))
+        for name in measures:
+            if name not in names and name not in _NOT_VOLUMES:
                 names.append(name)
-    return names
+    return names + (list(FAILURE_MEASURES) if failure else [])
+
+
+def _entry(design: dict[str, Any], name: str) -> tuple[dict[str, Any] | None, float]:
+    measures = design.get("measures") or {}
+    if name in FAILURE_MEASURES:
+        key, scale = FAILURE_MEASURES[name]
+        return (measures.get("failure") or {}).get(key), scale
+    return measures.get(name), 1.0
 
 
 def value_of(design: dict[str, Any], name: str) -> float:
-    """R_max [m] or a volume measure in percent of the R_max sphere (NaN if absent)."""
+    """R_max [m], or a measure in percent (NaN if absent or null): see the module docstring."""
     if name == "r_max_m":
         return float(design["r_max_m"])
-    m = (design.get("measures") or {}).get(name)
-    return math.nan if m is None else float(m["percent"])
+    m, scale = _entry(design, name)
+    if m is None:
+        return math.nan
+    value = m.get("percent", m.get("fraction"))
+    return math.nan if value is None else scale * float(value)
+
+
+def stderr_of(design: dict[str, Any], name: str) -> float:
+    """Standard error of :func:`value_of` (0 for R_max, NaN if absent)."""
+    if name == "r_max_m":
+        return 0.0
+    m, scale = _entry(design, name)
+    if m is None:
+        return math.nan
+    value = m.get("percent_stderr", m.get("stderr"))
+    return math.nan if value is None else scale * float(value)
 
 
 def ascending(designs: Sequence[dict[str, Any]], name: str) -> list[dict[str, Any]]:
-    """Designs sorted by a measure, smallest first (ties by order): Fig. 3's x axis."""
-    return sorted(designs, key=lambda d: (value_of(d, name), d["order"]))
+    """Designs sorted by a measure, smallest first (ties by order): Fig. 3's x axis.
+
+    Designs without the measure come first (they rank last).
+    """
+
+    def key(d: dict[str, Any]) -> tuple[float, str]:
+        v = value_of(d, name)
+        return (-math.inf if math.isnan(v) else v, d["order"])
+
+    return sorted(designs, key=key)
 
 
 def rank_of(designs: Sequence[dict[str, Any]], order: str, name: str = "r_max_m") -> int | None:
@@ -51,7 +102,11 @@ def rank_of(designs: Sequence[dict[str, Any]], order: str, name: str = "r_max_m"
 
 
 def _label(name: str) -> str:
-    return "R_max [m]" if name == "r_max_m" else f"{name} [%]"
+    if name == "r_max_m":
+        return "R_max [m]"
+    if name.startswith("least_retained"):
+        return f"{name} [% of the pre-failure workspace]"
+    return f"{name} [% of the R_max sphere]" if name in FAILURE_MEASURES else f"{name} [%]"
 
 
 def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 5) -> str:
@@ -79,8 +134,13 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
                 f"{label} ({order}): R_max {d['r_max_m']:.4f} m, index {pos} of {len(designs)} "
                 f"in increasing order (rank {len(designs) - pos + 1} from the top)"
             )
+    if params.get("screen_samples") is not None:
+        lines += screen_lines(designs, meta)
     for name in measure_names(designs):
-        ranked = ascending(designs, name)[::-1]
+        ranked = [d for d in ascending(designs, name)[::-1] if not math.isnan(value_of(d, name))]
+        if not ranked:
+            lines += ["", f"{_label(name)}: not measured (null in every design)"]
+            continue
         lines.append("")
         lines.append(f"Best and worst by {_label(name)}:")
         n = len(ranked)
@@ -96,8 +156,64 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
     return "\n".join(lines)
 
 
+def screen_lines(designs: Sequence[dict[str, Any]], meta: dict[str, Any]) -> list[str]:
+    """The screen's state (full, dropped, pending) and the CPU cost of each stage."""
+    from ftrobot.sweep.screen import screen_state
+
+    params = meta.get("params", {})
+    lines = [
+        f"screen: {params.get('screen_samples')} samples, {params.get('screen_angles')} lock "
+        f"angles per joint besides the design angle; family-wise error alpha {params.get('alpha')}"
+    ]
+    if any(d.get("screen") for d in designs):
+        n = len(designs[0]["dh"])
+        state = screen_state(designs, float(params["alpha"]), n)
+        c = state.counts()
+        lines.append(
+            f"designs: {c['full']} with full measures, {c['dropped']} dropped by the screen, "
+            f"{c['pending']} pending (each bound at error {state.error:.3g})"
+        )
+    for stage, key in (("screen", "screen"), ("full", "measures")):
+        cpu = [
+            float(d[key]["cost"]["cpu_seconds"]) for d in designs if (d.get(key) or {}).get("cost")
+        ]
+        if cpu:
+            lines.append(
+                f"{stage} stage: {len(cpu)} designs, CPU {np.mean(cpu):.2f} s per design "
+                f"(median {np.median(cpu):.2f} s, total {sum(cpu):.0f} s)"
+            )
+    return lines
+
+
+def annotated(
+    designs: Sequence[dict[str, Any]], meta: dict[str, Any], pareto: bool = False
+) -> list[dict[str, Any]]:
+    """The JSON export: each design, with ``status`` and ``dropped_by`` in a screened
+    sweep (``"full"``, ``"dropped"``, ``"pending"``) and ``pareto`` with ``pareto=True``
+    (``true`` on each front design, ``false`` elsewhere)."""
+    out = [dict(d) for d in designs]
+    params = meta.get("params", {})
+    if params.get("screen_samples") is not None and any(d.get("screen") for d in designs):
+        from ftrobot.sweep.screen import screen_state
+
+        state = screen_state(designs, float(params["alpha"]), len(designs[0]["dh"]))
+        for d in out:
+            d["status"] = state.status.get(d["order"], "pending")
+            d["dropped_by"] = state.dropped_by.get(d["order"])
+    if pareto:
+        from ftrobot.sweep.pareto import front_orders
+
+        front = set(front_orders(designs))
+        for d in out:
+            d["pareto"] = d["order"] in front
+    return out
+
+
 def ranking_csv(designs: Sequence[dict[str, Any]]) -> str:
-    """CSV, best R_max first: order, K, each measure and its rank (1 = largest)."""
+    """CSV, best R_max first: order, K, each measure and its rank (1 = largest).
+
+    Empty cells: a measure the design does not have (or that is null).
+    """
     names = measure_names(designs)
     ranks = {
         name: {d["order"]: i for i, d in enumerate(ascending(designs, name)[::-1], start=1)}
@@ -114,9 +230,13 @@ def ranking_csv(designs: Sequence[dict[str, Any]]) -> str:
     for d in ascending(designs, "r_max_m")[::-1]:
         row: list[Any] = [d["order"], NAMED.get(d["order"], ""), f"{d['k_design']:.6f}"]
         for name in names:
-            row += [f"{value_of(d, name):.6f}", ranks[name][d["order"]]]
+            value = value_of(d, name)
+            row += [_cell(value), ranks[name][d["order"]] if not math.isnan(value) else ""]
             if name != "r_max_m":
-                m = (d.get("measures") or {}).get(name, {})
-                row.append(f"{float(m.get('percent_stderr', math.nan)):.6f}")
+                row.append(_cell(stderr_of(d, name)))
         writer.writerow(row)
     return buf.getvalue()
+
+
+def _cell(x: float) -> str:
+    return "" if math.isnan(x) else f"{x:.6f}"

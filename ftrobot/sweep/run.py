@@ -4,7 +4,15 @@ Each of the ``n!`` column orders of a Jacobian (``7! = 5040`` for Eq. (6))
 is synthesized into a different arm with the same local optimum. For each
 order the sweep records the DH table, K (Eq. (3)) of the realizable Jacobian
 actually built, the maximum reach R_max (Section III-D) and, with
-``measures="full"``, the Monte Carlo volumes V_r, V_6d and V_FT (Eq. (11)-(13)).
+``measures="full"``, the global measures of :mod:`ftrobot.sweep.measures`:
+the Monte Carlo volumes V_r, V_6d and V_FT (Eq. (11)-(13)) and the
+post-failure workspaces (least retained fraction, guaranteed workspace), the
+numbers ``ftrobot analyze`` and ``ftrobot failure`` give for the design's URDF.
+
+With a screen (``screen_samples``), every order first gets the cheap screen
+measures, and only the designs that the rule of :mod:`ftrobot.sweep.screen`
+cannot prove off the Pareto front get the full ones, in rounds
+(:func:`run_full_stage`).
 
 Work runs on Dask distributed (:mod:`ftrobot.sweep.cluster`) in batches of
 orders, and every finished design is committed to a SQLite store
@@ -24,7 +32,12 @@ list, one object per design in lexicographic order, with
 * ``measures`` (full sweeps only, else absent): ``V_r``, ``V_6d`` and
   ``V_FT(K>t)`` per threshold, each as ``ftrobot analyze --json`` has them
   (``value``, ``unit``, ``stderr``, ``percent``, ``percent_stderr``,
-  ``ci95_percent``, ``count``, ``samples``, ...).
+  ``ci95_percent``, ``count``, ``samples``, ...), ``V_FT_best(K>t)`` (null
+  until the volume kernel measures it), ``failure`` and ``cost``
+  (:mod:`ftrobot.sweep.measures`);
+* ``screen`` (screened sweeps only): the screen measures, same layout;
+* ``status``, ``dropped_by`` (screened sweeps) and ``pareto`` (with
+  ``--pareto``): see :mod:`ftrobot.sweep.report`.
 """
 
 from __future__ import annotations
@@ -51,6 +64,17 @@ DEFAULT_REACH_SAMPLES = 20_000
 DEFAULT_ASCENT_STARTS = 8
 #: Default orders per Dask task.
 DEFAULT_BATCH = 24
+#: Default designs per round of the full stage of a screened sweep.
+DEFAULT_ROUND = 48
+
+
+def analysis_ascent_starts() -> int:
+    """R_max ascents of :func:`~ftrobot.workspace.analysis.analyze` (``max_reach``'s default)."""
+    import inspect
+
+    from ftrobot.workspace import max_reach
+
+    return int(inspect.signature(max_reach).parameters["ascent_starts"].default)
 
 
 @dataclass(frozen=True)
@@ -66,6 +90,12 @@ class SweepParams:
         samples: Workspace samples for the volumes (``None`` for ``rmax``).
         k_min: Absolute K thresholds of V_FT (``()`` for ``rmax``).
         restarts: Extra IK attempts per volume sample (``None`` for ``rmax``).
+        failure_angles: Lock angles per joint of the failure grid, as
+            ``ftrobot failure --angles`` (``None`` for ``rmax``).
+        screen_samples: Samples of the screen stage (``None``: no screen).
+        screen_angles: Grid angles per joint the screen locks, besides the design angle.
+        alpha: The screen's family-wise error: the probability that it drops
+            any design of the true Pareto front is at most ``alpha``.
     """
 
     jacobian_sha256: str
@@ -76,19 +106,62 @@ class SweepParams:
     samples: int | None = None
     k_min: tuple[float, ...] = ()
     restarts: int | None = None
+    failure_angles: int | None = None
+    screen_samples: int | None = None
+    screen_angles: int | None = None
+    alpha: float | None = None
 
     def __post_init__(self) -> None:
         if self.measures not in ("rmax", "full"):
             raise InvalidOptionError(f"measures must be 'rmax' or 'full', got {self.measures!r}")
         if self.reach_samples < 1 or self.ascent_starts < 1:
             raise InvalidOptionError("reach samples and ascent starts must be >= 1")
-        if self.measures == "full" and (self.samples is None or self.samples < 1):
+        screened = (self.screen_samples, self.screen_angles, self.alpha)
+        if self.measures == "rmax":
+            if self.failure_angles is not None or any(x is not None for x in screened):
+                raise InvalidOptionError("a screen and a failure grid need --measures full")
+            return
+        if self.samples is None or self.samples < 1:
             raise InvalidOptionError("a full sweep needs samples >= 1")
+        if not self.k_min:
+            raise InvalidOptionError("a full sweep needs at least one --k-min threshold")
+        if self.failure_angles is None or self.failure_angles < 1:
+            raise InvalidOptionError("a full sweep needs lock angles per joint >= 1")
+        if self.ascent_starts != analysis_ascent_starts():
+            raise InvalidOptionError(
+                f"--measures full measures each design as `ftrobot analyze` does, whose R_max "
+                f"ascends the {analysis_ascent_starts()} farthest samples; drop --ascent-starts "
+                f"(or give {analysis_ascent_starts()})"
+            )
+        if any(x is None for x in screened) and any(x is not None for x in screened):
+            raise InvalidOptionError("a screen needs its samples, lock angles and alpha")
+        if self.screen_samples is not None:
+            if not 1 <= self.screen_samples < self.samples:
+                raise InvalidOptionError(
+                    f"--screen-samples must be >= 1 and below --samples ({self.samples}), "
+                    f"got {self.screen_samples}"
+                )
+            if self.screen_angles is None or self.screen_angles < 0:
+                raise InvalidOptionError("--screen-angles must be >= 0")
+            if self.alpha is None or not 0.0 < self.alpha < 1.0:
+                raise InvalidOptionError(f"--alpha must lie in (0, 1), got {self.alpha}")
+
+    @property
+    def screened(self) -> bool:
+        """Whether the sweep screens its designs before the full measures."""
+        return self.screen_samples is not None
 
     def to_json(self) -> dict[str, Any]:
-        """JSON form, compared key by key when a store is reopened."""
+        """JSON form, compared key by key when a store is reopened.
+
+        Parameters added with the failure measures and the screen appear only
+        when set, so that the parameters of an R_max sweep read as they always did.
+        """
         out = asdict(self)
         out["k_min"] = list(self.k_min)
+        for key in ("failure_angles", "screen_samples", "screen_angles", "alpha"):
+            if out[key] is None:
+                del out[key]
         return out
 
 
@@ -158,22 +231,36 @@ def parse_orders(spec: str, n: int) -> list[tuple[int, ...]]:
     return out
 
 
+Stage = Literal["design", "screen", "full"]
+
+
 def evaluate_design(
-    jacobian: FloatArray, order: Sequence[int], params: SweepParams, workdir: str | Path
+    jacobian: FloatArray,
+    order: Sequence[int],
+    params: SweepParams,
+    workdir: str | Path,
+    stage: Stage = "design",
 ) -> dict[str, Any]:
-    """DH table, K, R_max (and the volumes) of one order, as a store row.
+    """DH table, K, R_max (and the measures) of one order, as a store row.
 
     Args:
         jacobian: The 6 x n Jacobian (columns in their original order).
         order: The column order.
         params: Sweep parameters.
         workdir: Folder for the design's temporary URDF.
+        stage: ``"design"``: the row of an unscreened sweep (R_max, and the
+            full measures for ``measures="full"``); ``"screen"``: the row with
+            the screen measures (:func:`~ftrobot.sweep.measures.screen_measures`);
+            ``"full"``: the full measures of a screened design
+            (:func:`~ftrobot.sweep.measures.full_measures`), for
+            :meth:`~ftrobot.sweep.store.SweepStore.set_measures`.
     """
     from ftrobot.arm.model import load_arm
     from ftrobot.design.synthesis import synthesize
     from ftrobot.design.urdf_export import dh_to_urdf
     from ftrobot.jacobian.fault_tolerance import fault_tolerance
     from ftrobot.kinematics.engine import BatchEngine
+    from ftrobot.sweep.measures import full_measures, screen_measures
     from ftrobot.workspace.reach import max_reach
 
     t0 = time.perf_counter()
@@ -182,9 +269,22 @@ def evaluate_design(
     urdf = Path(workdir) / f"{name}.urdf"
     urdf.write_text(dh_to_urdf(syn.dh, name), encoding="utf-8")
     arm = load_arm(urdf, "tool", name=name)
-    engine = BatchEngine(arm)
     seed = design_seed(params.base_seed, syn.order)
-    reach = max_reach(engine, params.reach_samples, seed, params.ascent_starts)
+    measures: dict[str, Any] | None = None
+    screen: dict[str, Any] | None = None
+    if stage == "full" or (stage == "design" and params.measures == "full"):
+        reach, measures = full_measures(arm, seed, params)
+    elif stage == "screen":
+        reach, screen = screen_measures(arm, seed, params)
+    else:
+        reach = max_reach(BatchEngine(arm), params.reach_samples, seed, params.ascent_starts)
+    if stage == "full":
+        return {
+            "order": syn.order_string,
+            "r_max_m": reach.r_max,
+            "measures": measures,
+            "seconds": time.perf_counter() - t0,
+        }
     row: dict[str, Any] = {
         "order": syn.order_string,
         "seed": seed,
@@ -192,49 +292,37 @@ def evaluate_design(
         "r_max_m": reach.r_max,
         "r_best_sample_m": reach.r_best_sample,
         "dh": syn.dh.to_json_rows(),
-        "measures": None,
+        "measures": measures,
     }
-    if params.measures == "full":
-        row["measures"] = _volumes(engine, reach.r_max, seed, params)
+    if screen is not None:
+        row["screen"] = screen
     row["seconds"] = time.perf_counter() - t0
     return row
-
-
-def _volumes(engine: Any, r_max: float, seed: int, params: SweepParams) -> dict[str, Any]:
-    from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
-    from ftrobot.workspace.volumes import Thresholds, VolumeOptions, estimate_volumes, run_volumes
-
-    assert params.samples is not None and params.restarts is not None
-    opts = VolumeOptions(
-        samples=params.samples, seed=seed, restarts=params.restarts, k_min=params.k_min
-    )
-    # The wrist reach from a fixed count, not from params.reach_samples.
-    wrist = wrist_reach(engine, wrist_reach_samples(None), seed)
-    results = run_volumes(engine, r_max, opts, wrist=wrist)
-    k_design = engine.arm.k(engine.arm.design_q, opts.task)
-    report = estimate_volumes(results, r_max, opts, Thresholds.resolve(opts, k_design))
-    return {name: est.to_dict() for name, est in report.measures.items()}
 
 
 def warm_up(jacobian: FloatArray, order: Sequence[int], params: SweepParams) -> None:
     """Compile the kernels of :func:`evaluate_design`, or load them from numba's cache.
 
     One design at the smallest counts (one reach sample and ascent, one volume
-    sample): the kernels see the argument types of the sweep, so that workers
-    sharing this machine's numba cache find them compiled. Nothing is stored.
+    sample, one lock angle per joint): the kernels see the argument types of
+    the sweep, so that workers sharing this machine's numba cache find them
+    compiled. Nothing is stored.
     """
+    full = params.measures == "full"
     tiny = replace(
         params,
         reach_samples=1,
-        ascent_starts=1,
-        samples=1 if params.measures == "full" else None,
+        ascent_starts=1 if not full else params.ascent_starts,
+        samples=2 if full else None,
+        failure_angles=1 if full else None,
+        screen_samples=1 if params.screened else None,
     )
     with tempfile.TemporaryDirectory(prefix="ftrobot-warm-up-") as tmp:
-        evaluate_design(jacobian, order, tiny, tmp)
+        evaluate_design(jacobian, order, tiny, tmp, "screen" if params.screened else "design")
 
 
 def evaluate_batch(
-    jacobian: list[list[float]], orders: list[str], params: dict[str, Any]
+    jacobian: list[list[float]], orders: list[str], params: dict[str, Any], stage: Stage = "design"
 ) -> list[dict[str, Any]]:
     """The Dask task: :func:`evaluate_design` for each order of a batch.
 
@@ -250,18 +338,10 @@ def evaluate_batch(
     with tempfile.TemporaryDirectory(prefix="ftrobot-sweep-") as tmp:
         rows = []
         for text in orders:
-            row = evaluate_design(j, parse_order(text, j.shape[1]), p, tmp)
+            row = evaluate_design(j, parse_order(text, j.shape[1]), p, tmp, stage)
             row["worker"] = worker
             rows.append(row)
     return rows
-
-
-def batches(orders: Sequence[tuple[int, ...]], size: int) -> list[list[str]]:
-    """Orders as strings, ``size`` per batch."""
-    if size < 1:
-        raise InvalidOptionError(f"batch size must be >= 1, got {size}")
-    texts = [format_order(o) for o in orders]
-    return [texts[i : i + size] for i in range(0, len(texts), size)]
 
 
 def run_sweep(
@@ -277,7 +357,8 @@ def run_sweep(
     """Compute the orders missing from ``store`` on a Dask ``client``.
 
     Each finished design is committed as its batch arrives
-    (``distributed.as_completed``).
+    (``distributed.as_completed``). In a screened sweep this is the screen
+    stage (the rows get their screen measures); :func:`run_full_stage` follows.
 
     Args:
         jacobian: The Jacobian.
@@ -291,15 +372,89 @@ def run_sweep(
     Returns:
         ``(designs computed, error messages of failed batches)``.
     """
+    have = store.orders()
+    missing = [format_order(o) for o in orders if format_order(o) not in have]
+    stage: Stage = "screen" if params.screened else "design"
+    return _compute(jacobian, missing, params, store, client, stage, batch_size, progress)
+
+
+def run_full_stage(
+    jacobian: FloatArray,
+    params: SweepParams,
+    store: Any,
+    client: Any,
+    *,
+    batch_size: int = DEFAULT_BATCH,
+    round_size: int = DEFAULT_ROUND,
+    progress: Callable[[int], None] | None = None,
+    on_round: Callable[[Any], None] | None = None,
+) -> tuple[int, list[str]]:
+    """The full measures of the screened designs the screen cannot drop, in rounds.
+
+    Each round applies the rule of :mod:`ftrobot.sweep.screen` to the store,
+    takes the ``round_size`` most promising pending designs and measures them;
+    the designs measured so far may then drop more. It ends when nothing is
+    pending (or a batch fails: rerun to go on). The designs measured depend on
+    ``round_size`` but not on the workers or the scheduling; no design's
+    numbers depend on either.
+
+    Args:
+        jacobian: The Jacobian.
+        params: Sweep parameters of a screened sweep.
+        store: The open store, holding the screen rows.
+        client: A ``distributed.Client``.
+        batch_size: Orders per task.
+        round_size: Designs measured per round.
+        progress: Called with the number of designs each batch measured.
+        on_round: Called with the :class:`~ftrobot.sweep.screen.ScreenState`
+            before each round (and once at the end).
+
+    Returns:
+        ``(designs measured, error messages of failed batches)``.
+    """
+    from ftrobot.sweep.screen import screen_state
+
+    if not params.screened or params.alpha is None:
+        raise InvalidOptionError("run_full_stage needs a screened sweep (screen_samples set)")
+    if round_size < 1:
+        raise InvalidOptionError(f"round size must be >= 1, got {round_size}")
+    n = np.asarray(jacobian).shape[1]
+    computed = 0
+    while True:
+        designs = store.designs()
+        if not designs:
+            return computed, []
+        state = screen_state(designs, params.alpha, n)
+        if on_round is not None:
+            on_round(state)
+        if not state.pending:
+            return computed, []
+        todo = state.pending[:round_size]
+        done, errors = _compute(jacobian, todo, params, store, client, "full", batch_size, progress)
+        computed += done
+        if errors:
+            return computed, errors
+
+
+def _compute(
+    jacobian: FloatArray,
+    orders: list[str],
+    params: SweepParams,
+    store: Any,
+    client: Any,
+    stage: Stage,
+    batch_size: int,
+    progress: Callable[[int], None] | None,
+) -> tuple[int, list[str]]:
     from distributed import as_completed
 
-    have = store.orders()
-    missing = [o for o in orders if format_order(o) not in have]
     jac = np.asarray(jacobian, dtype=float).tolist()
     pj = params.to_json()
-    futures = [
-        client.submit(evaluate_batch, jac, b, pj, pure=False) for b in batches(missing, batch_size)
-    ]
+    if batch_size < 1:
+        raise InvalidOptionError(f"batch size must be >= 1, got {batch_size}")
+    chunks = [orders[i : i + batch_size] for i in range(0, len(orders), batch_size)]
+    futures = [client.submit(evaluate_batch, jac, b, pj, stage, pure=False) for b in chunks]
+    screened = {d["order"]: d["r_max_m"] for d in store.designs()} if stage == "full" else {}
     computed = 0
     errors: list[str] = []
     try:
@@ -310,7 +465,15 @@ def run_sweep(
                 errors.append(f"{type(e).__name__}: {e}".splitlines()[0])
                 continue
             for row in rows:
-                computed += store.add(row)
+                if stage != "full":
+                    computed += store.add(row)
+                elif row["r_max_m"] != screened.get(row["order"]):
+                    errors.append(
+                        f"StoreError: design {row['order']}: R_max {row['r_max_m']!r} in the "
+                        f"full stage, {screened.get(row['order'])!r} in the screen"
+                    )
+                else:
+                    computed += store.set_measures(row)
             if progress is not None:
                 progress(len(rows))
     finally:

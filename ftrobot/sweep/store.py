@@ -1,6 +1,6 @@
 """The SQLite result store of a sweep: one row per design, committed as it arrives.
 
-Schema (``FORMAT`` 1)::
+Schema (``FORMAT`` 2)::
 
     meta(key TEXT PRIMARY KEY, value TEXT)        -- JSON values
         format        1
@@ -10,14 +10,20 @@ Schema (``FORMAT`` 1)::
     designs(order TEXT PRIMARY KEY,               -- "7642315"
             seed INTEGER, k_design REAL, r_max_m REAL, r_best_sample_m REAL,
             dh TEXT,                              -- JSON DH rows
-            measures TEXT,                        -- JSON, NULL for rmax sweeps
-            seconds REAL, worker TEXT, finished_at REAL)
+            measures TEXT,                        -- JSON, NULL for rmax sweeps and
+                                                  -- for screened designs not (yet) measured
+            seconds REAL, worker TEXT, finished_at REAL,
+            screen TEXT)                          -- JSON screen measures, NULL without a screen
 
 The database is in WAL mode and every design is its own transaction, so a
-killed client or worker loses at most the designs still in flight. A store is
+killed client or worker loses at most the designs still in flight. A screened
+design is added with its screen measures and later gets its full measures in
+the same row (:meth:`SweepStore.set_measures`, again one transaction). A store is
 checked before anything is written to it: one made with other parameters or
 another code version is refused with :class:`~ftrobot.exceptions.StoreError`
-and left byte for byte as it was.
+and left byte for byte as it was. A store of format 1 (no ``screen`` column)
+is read as it is; reopened with the same parameters to be resumed, it gains
+the column.
 """
 
 from __future__ import annotations
@@ -30,7 +36,10 @@ from typing import Any
 
 from ftrobot.exceptions import StoreError
 
-FORMAT = 1
+FORMAT = 2
+
+#: Formats this code reads (1: before the screen column).
+READABLE_FORMATS = (1, 2)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -44,11 +53,12 @@ CREATE TABLE IF NOT EXISTS designs (
     measures TEXT,
     seconds REAL,
     worker TEXT,
-    finished_at REAL
+    finished_at REAL,
+    screen TEXT
 );
 """
 
-_COLUMNS = ("order", "seed", "k_design", "r_max_m", "r_best_sample_m", "dh", "measures")
+_COLUMNS = ("order", "seed", "k_design", "r_max_m", "r_best_sample_m", "dh", "measures", "screen")
 
 
 def code_version() -> dict[str, str]:
@@ -80,9 +90,27 @@ def _read_meta(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
         raise StoreError(f"{path} is not a readable SQLite sweep store ({e})") from e
     except json.JSONDecodeError as e:
         raise StoreError(f"sweep store {path} has a corrupt meta table ({e})") from e
-    if meta.get("format") != FORMAT:
-        raise StoreError(f"sweep store {path} has format {meta.get('format')!r}, not {FORMAT}")
+    if meta.get("format") not in READABLE_FORMATS:
+        raise StoreError(
+            f"sweep store {path} has format {meta.get('format')!r}, not one of "
+            f"{', '.join(map(str, READABLE_FORMATS))}; use another --store path"
+        )
     return meta
+
+
+def _upgrade(conn: sqlite3.Connection, path: Path, meta: dict[str, Any]) -> dict[str, Any]:
+    """Give a format-1 store the ``screen`` column (one transaction); the new meta."""
+    if meta.get("format") == FORMAT:
+        return meta
+    try:
+        conn.execute("BEGIN IMMEDIATE")
+        conn.execute("ALTER TABLE designs ADD COLUMN screen TEXT")
+        conn.execute("UPDATE meta SET value = ? WHERE key = 'format'", (json.dumps(FORMAT),))
+        conn.execute("COMMIT")
+    except sqlite3.Error as e:
+        conn.execute("ROLLBACK")
+        raise StoreError(f"cannot upgrade sweep store {path} to format {FORMAT}: {e}") from e
+    return {**meta, "format": FORMAT}
 
 
 class SweepStore:
@@ -119,6 +147,7 @@ class SweepStore:
                             f"({diff}); use another --store path or the same options"
                         )
                 conn.execute("PRAGMA journal_mode=WAL")
+                meta = _upgrade(conn, p, meta)
             except BaseException:
                 conn.close()
                 raise
@@ -192,35 +221,93 @@ class SweepStore:
             float(row["r_max_m"]),
             float(row["r_best_sample_m"]),
             json.dumps(row["dh"]),
-            None if row.get("measures") is None else json.dumps(row["measures"]),
+            _json_or_null(row.get("measures")),
             row.get("seconds"),
             row.get("worker"),
             time.time(),
         )
+        columns = '"order", seed, k_design, r_max_m, r_best_sample_m, dh, measures, '
+        columns += "seconds, worker, finished_at"
+        if row.get("screen") is not None:
+            self._require_screen_column()
+            values += (json.dumps(row["screen"]),)
+            columns += ", screen"
+        marks = ", ".join("?" * len(values))
         try:  # one statement in autocommit mode: its own transaction
             cur = self._conn.execute(
-                'INSERT OR IGNORE INTO designs ("order", seed, k_design, r_max_m, '
-                "r_best_sample_m, dh, measures, seconds, worker, finished_at) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                values,
+                f"INSERT OR IGNORE INTO designs ({columns}) VALUES ({marks})", values
             )
         except sqlite3.Error as e:
             raise StoreError(f"cannot write to sweep store {self.path}: {e}") from e
         return int(cur.rowcount)
 
+    def set_measures(self, row: dict[str, Any]) -> int:
+        """Commit the full measures of a design already in the store (one transaction).
+
+        Args:
+            row: ``order``, ``measures`` and ``seconds`` (added to the row's), ``worker``.
+
+        Returns:
+            1 if the row got its measures, 0 if it had them already or is absent.
+        """
+        try:
+            cur = self._conn.execute(
+                "UPDATE designs SET measures = ?, seconds = COALESCE(seconds, 0) + ?, "
+                'worker = ?, finished_at = ? WHERE "order" = ? AND measures IS NULL',
+                (
+                    json.dumps(row["measures"]),
+                    float(row.get("seconds") or 0.0),
+                    row.get("worker"),
+                    time.time(),
+                    row["order"],
+                ),
+            )
+        except sqlite3.Error as e:
+            raise StoreError(f"cannot write to sweep store {self.path}: {e}") from e
+        return int(cur.rowcount)
+
+    def _has_screen_column(self) -> bool:
+        return any(r[1] == "screen" for r in self._conn.execute("PRAGMA table_info(designs)"))
+
+    def _require_screen_column(self) -> None:
+        if not self._has_screen_column():
+            raise StoreError(
+                f"sweep store {self.path} has format 1 (no screen column); "
+                "open it with SweepStore.open to upgrade it"
+            )
+
     def designs(self) -> list[dict[str, Any]]:
-        """Every design in lexicographic order, in the stable JSON form."""
-        cols = ", ".join(f'"{c}"' for c in _COLUMNS)
+        """Every design in lexicographic order, in the stable JSON form.
+
+        ``measures`` and ``screen`` are present only where the row has them.
+        """
+        names = _COLUMNS if self._has_screen_column() else _COLUMNS[:-1]
+        cols = ", ".join(f'"{c}"' for c in names)
         out = []
         for r in self._conn.execute(f'SELECT {cols} FROM designs ORDER BY "order"'):
-            item: dict[str, Any] = dict(zip(_COLUMNS, r, strict=True))
+            item: dict[str, Any] = dict(zip(names, r, strict=True))
             item["dh"] = json.loads(item["dh"])
-            if item["measures"] is None:
-                del item["measures"]
-            else:
-                item["measures"] = json.loads(item["measures"])
+            for key in ("measures", "screen"):
+                if item.get(key) is None:
+                    item.pop(key, None)
+                else:
+                    item[key] = json.loads(item[key])
             out.append(item)
         return out
+
+    def costs(self) -> dict[str, list[float]]:
+        """Per stage (``design``, ``screen``, ``full``), the CPU seconds of each design."""
+        out: dict[str, list[float]] = {"design": [], "screen": [], "full": []}
+        for d in self.designs():
+            for stage, key in (("screen", "screen"), ("full", "measures")):
+                cost = (d.get(key) or {}).get("cost")
+                if cost is not None:
+                    out[stage].append(float(cost["cpu_seconds"]))
+        return out
+
+
+def _json_or_null(value: Any) -> str | None:
+    return None if value is None else json.dumps(value)
 
 
 def _differences(have: dict[str, Any], want: dict[str, Any]) -> str:

@@ -1,0 +1,79 @@
+"""The Pareto front of a sweep: every pair of the four objectives, front designs marked.
+
+:func:`plot_pareto` draws, for the designs of a store with full measures
+(:func:`ftrobot.sweep.pareto.pareto_front`), the six pairs of R_max, V_6d,
+the fault-tolerant volume and the least retained fraction: every design in
+grey, the front designs in colour with one-standard-error bars, the
+recommended arm as a star, and Robot 1 and Robot 2 where the store has them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from itertools import combinations
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftrobot.plots.figure import pyplot, save
+from ftrobot.sweep.pareto import pareto_front, recommended_index
+from ftrobot.sweep.report import NAMED, stderr_of
+
+
+def plot_pareto(
+    designs: Sequence[Mapping[str, Any]], path: str | Path, title: str | None = None
+) -> Path:
+    """Six panels, one per pair of objectives; the front in colour, the recommended arm starred.
+
+    Args:
+        designs: Records of a sweep store (:meth:`ftrobot.sweep.store.SweepStore.designs`).
+        path: Output image (``.png``, ``.pdf``, ``.svg``).
+        title: Figure title (default: how many designs and front designs).
+
+    Raises:
+        StoreError: No design has full measures.
+    """
+    objectives, done, values, mask = pareto_front(designs)
+    orders = [d["order"] for d in done]
+    best = recommended_index(values, mask, orders)
+    # The report's measure behind each objective (R_max has no standard error).
+    names = ("r_max_m", "V_6d", objectives.ft, "least_retained_6d")
+    errors = np.array([[stderr_of(dict(d), n) for n in names] for d in done])
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.5))
+    front = np.flatnonzero(mask)
+    for ax, (i, j) in zip(axes.ravel(), combinations(range(4), 2), strict=True):
+        ax.scatter(values[:, i], values[:, j], s=8, color="0.75", label="measured designs")
+        ax.errorbar(
+            values[front, i],
+            values[front, j],
+            xerr=errors[front, i],
+            yerr=errors[front, j],
+            fmt="o",
+            ms=4,
+            color="tab:blue",
+            ecolor="tab:blue",
+            elinewidth=0.6,
+            label="Pareto front (± 1 s.e.)",
+        )
+        ax.plot(values[best, i], values[best, j], "*", ms=14, color="tab:red", label="recommended")
+        for k, order in enumerate(orders):
+            if order in NAMED:
+                ax.plot(values[k, i], values[k, j], "s", ms=7, mfc="none", color="k")
+                ax.annotate(
+                    NAMED[order], (values[k, i], values[k, j]), xytext=(4, 4),
+                    textcoords="offset points", fontsize=8,
+                )  # fmt: skip
+        ax.set_xlabel(objectives.labels[i])
+        ax.set_ylabel(objectives.labels[j])
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="best")
+    note = "" if objectives.ft.startswith("V_FT_best") else f" ({objectives.ft} for V_FT_best)"
+    fig.suptitle(
+        title
+        or f"Pareto front: {front.size} of {len(done)} designs with full measures "
+        f"(recommended {orders[best]}){note}"
+    )
+    fig.tight_layout()
+    return save(fig, path)

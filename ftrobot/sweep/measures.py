@@ -1,0 +1,190 @@
+"""The global measures of one design: the full set, and the cheap set of the screen.
+
+**Full measures** (``ftrobot sweep --measures full``) are those of
+``ftrobot analyze`` and ``ftrobot failure`` of the design's URDF with the same
+samples, seed, restarts, reach samples and lock grid: :func:`full_measures`
+calls :func:`~ftrobot.workspace.analysis.analyze` and then
+:func:`~ftrobot.workspace.failure.failure_analysis` on the same samples, and
+keeps
+
+* ``V_r``, ``V_6d`` and ``V_FT(K>t)`` per threshold (Eq. (11)-(13)), as
+  ``ftrobot analyze --json`` has them;
+* ``V_FT_best(K>t)``: the fault-tolerant volume with the best K on each pose's
+  self-motion loop, a place held for the volume kernel's measure (``None``
+  until :func:`~ftrobot.workspace.analysis.analyze` reports it);
+* ``failure``: per task the least retained fraction over every joint and lock
+  angle of the grid (with the lock where it is least), the worst joint, the
+  guaranteed workspace, and every lock's retained counts (for the screen's
+  bounds, :mod:`ftrobot.sweep.screen`).
+
+**Screen measures** (:func:`screen_measures`) are the same quantities at fewer
+samples, with the retained fractions of a subset of the lock grid only
+(:func:`screen_angles`): each joint's design angle and a few grid angles
+evenly spread. Their estimands are the full measures' (same R_max, restarts,
+IK and sample stream, the screen's samples being the first of the full
+stage's), except the least retained fraction: the least over a subset of the
+grid is at least the least over the whole grid, which is the direction the
+screen's upper bounds need.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ftrobot.arm.model import ArmModel
+    from ftrobot.sweep.run import SweepParams
+    from ftrobot.workspace.analysis import Analysis
+    from ftrobot.workspace.failure import FailureAnalysis
+
+#: Failure tasks and the key of each in the measures.
+TASK_KEYS = {"position": "r", "pose": "6d"}
+
+
+def best_name(label: str) -> str:
+    """Name of the self-motion-best fault-tolerant volume at a threshold: ``V_FT_best(K>0.2)``."""
+    return f"V_FT_best({label})"
+
+
+def _volume_options(params: SweepParams, seed: int, samples: int, screen: bool) -> Any:
+    from ftrobot.workspace import VolumeOptions
+
+    assert params.restarts is not None
+    # The path is not watched (as `ftrobot analyze` by default); the screen also skips
+    # the wrist test (a proof of unreachability: the same numbers, cheaper at few samples).
+    return VolumeOptions(
+        samples=samples,
+        seed=seed,
+        restarts=params.restarts,
+        k_min=params.k_min,
+        track_path=False,
+        wrist_test=not screen,
+    )
+
+
+def volume_measures(pre: Analysis) -> dict[str, Any]:
+    """The volumes of an analysis in ``ftrobot analyze --json``'s form, plus the best-K places."""
+    out: dict[str, Any] = {name: est.to_dict() for name, est in pre.report.measures.items()}
+    for label in pre.thresholds.labels:
+        out.setdefault(best_name(label), None)
+    return out
+
+
+def lock_counts(failure: FailureAnalysis) -> list[list[float]]:
+    """Per lock ``[joint, angle_rad, count_r, of_r, count_6d, of_6d]`` (retained fractions)."""
+    rows = []
+    for lk in failure.locks:
+        r, p = lk.retained["position"], lk.retained["pose"]
+        rows.append([lk.lock.joint, lk.lock.angle, r.count, r.of, p.count, p.of])
+    return rows
+
+
+def failure_summary(failure: FailureAnalysis) -> dict[str, Any]:
+    """The post-failure keys of ``ftrobot compare --json``, the least locks and per-lock counts.
+
+    :func:`ftrobot.studies.profile.failure_summary` (worst joints, least retained
+    fractions, guaranteed workspace), plus ``least_retained_r_lock`` and
+    ``least_retained_6d_lock`` (``joint``, ``angle_rad``: where the fraction is
+    least, the first such lock) and ``retained``: every lock's
+    ``[joint, angle_rad, count_r, of_r, count_6d, of_6d]``.
+    """
+    from ftrobot.studies.profile import failure_summary as compare_summary
+
+    out = compare_summary(failure)
+    for task, key in TASK_KEYS.items():
+        least = min(failure.locks, key=lambda lk: lk.retained[task].fraction)
+        out[f"least_retained_{key}_lock"] = {
+            "joint": least.lock.joint,
+            "angle_rad": least.lock.angle,
+        }
+    out["retained"] = lock_counts(failure)
+    return out
+
+
+def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, dict[str, Any]]:
+    """``(reach, measures)`` of one design: ``analyze`` then ``failure_analysis``.
+
+    Args:
+        arm: The design's arm (loaded from its URDF).
+        seed: The design's seed (:func:`~ftrobot.sweep.run.design_seed`).
+        params: Sweep parameters (samples, restarts, thresholds, reach samples, grid).
+    """
+    from ftrobot.workspace import analyze
+    from ftrobot.workspace.failure import FailureOptions, failure_analysis
+
+    assert params.samples is not None and params.failure_angles is not None
+    t0, c0 = time.perf_counter(), time.process_time()
+    options = _volume_options(params, seed, params.samples, screen=False)
+    pre = analyze(arm, options, reach_samples=params.reach_samples)
+    failure = failure_analysis(
+        arm,
+        failure=FailureOptions(angle_count=params.failure_angles),
+        pre=pre,
+        reach_samples=params.reach_samples,
+    )
+    out = volume_measures(pre)
+    out["failure"] = failure_summary(failure)
+    out["cost"] = _cost(t0, c0)
+    return pre.reach, out
+
+
+def screen_angles(grid: Sequence[float], design_index: int, count: int) -> tuple[float, ...]:
+    """The screen's lock angles of one joint: a subset of its full grid.
+
+    The design angle ``grid[design_index]`` and ``count`` of the other grid
+    angles, evenly spread over them (all of them if there are no more than
+    ``count``), in increasing order. Every angle returned is an element of
+    ``grid``, so the least retained fraction over them is at least the least
+    over ``grid``.
+
+    Args:
+        grid: The joint's full lock grid [rad], increasing
+            (:func:`ftrobot.workspace.failure.lock_angles`).
+        design_index: Position of the design angle in ``grid``.
+        count: Grid angles to keep besides the design angle (>= 0).
+    """
+    others = [a for i, a in enumerate(grid) if i != design_index]
+    if count >= len(others):
+        keep = others
+    else:
+        keep = [others[(k * len(others)) // count] for k in range(count)] if count else []
+    return tuple(sorted({*keep, grid[design_index]}))
+
+
+def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, dict[str, Any]]:
+    """``(reach, screen measures)``: the volumes and a subset of the lock grid, at few samples.
+
+    Args:
+        arm: The design's arm.
+        seed: The design's seed (the same as the full stage's).
+        params: Sweep parameters (``screen_samples`` and ``screen_angles`` set).
+    """
+    from ftrobot.workspace import analyze
+    from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
+
+    assert params.screen_samples is not None and params.screen_angles is not None
+    assert params.failure_angles is not None
+    t0, c0 = time.perf_counter(), time.process_time()
+    options = _volume_options(params, seed, params.screen_samples, screen=True)
+    pre = analyze(arm, options, reach_samples=params.reach_samples)
+    retained: list[list[float]] = []
+    for joint in range(1, arm.n + 1):
+        grid, design = lock_angles(arm, joint, params.failure_angles)
+        angles = screen_angles(grid, design, params.screen_angles)
+        failure = failure_analysis(
+            arm,
+            failure=FailureOptions(joints=(joint,), angles=angles),
+            pre=pre,
+            reach_samples=params.reach_samples,
+        )
+        retained += lock_counts(failure)
+    out = volume_measures(pre)
+    out["failure"] = {"angles_per_joint": params.screen_angles, "retained": retained}
+    out["cost"] = _cost(t0, c0)
+    return pre.reach, out
+
+
+def _cost(t0: float, c0: float) -> dict[str, float]:
+    return {"seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0}

@@ -1,0 +1,130 @@
+"""The Pareto front of a sweep's designs, and the recommended arm on it.
+
+The objectives (all maximised) are those of :class:`~ftrobot.sweep.screen.Objectives`:
+R_max [m], V_6d [% of the R_max sphere], the fault-tolerant volume
+(V_FT_best(K>t) once measured, V_FT(K>t) in its place until then) [%] and the
+least retained fraction of the pre-failure poses over every joint and lock
+angle [%]. A design is on the front when no other design with full measures is
+at least as good on every objective and better on one, comparing the
+full-stage estimates (the screen's safety is a statement about the true
+values, :mod:`ftrobot.sweep.screen`).
+
+The **recommended arm** is the front design whose worst objective, scaled to
+``[0, 1]`` by the least and largest value among the designs with full
+measures, is largest (ties: the larger sum of the scaled objectives, then the
+smaller order): the design that gives up least on any one objective.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ftrobot.exceptions import StoreError
+from ftrobot.sweep.screen import Objectives, dominance_counts
+
+
+def measured(designs: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The designs with full measures (volumes and post-failure workspaces)."""
+    return [d for d in designs if (d.get("measures") or {}).get("failure")]
+
+
+def objective_values(design: Mapping[str, Any], objectives: Objectives) -> np.ndarray:
+    """R_max [m] and the three percentages of one design with full measures."""
+    m = design["measures"]
+    return np.array(
+        [
+            float(design["r_max_m"]),
+            float(m["V_6d"]["percent"]),
+            float(m[objectives.ft]["percent"]),
+            100.0 * float(m["failure"]["least_retained_6d"]["fraction"] or 0.0),
+        ]
+    )
+
+
+def front_mask(points: np.ndarray) -> np.ndarray:
+    """Which rows are not dominated by another row (maximising every column)."""
+    return dominance_counts(np.asarray(points, dtype=float)) == 0
+
+
+def pareto_front(
+    designs: Sequence[Mapping[str, Any]], path: str = "the store"
+) -> tuple[Objectives, list[Mapping[str, Any]], np.ndarray, np.ndarray]:
+    """``(objectives, measured designs, their objective values, front mask)``.
+
+    Raises:
+        StoreError: No design has full measures (``path`` names the store).
+    """
+    done = measured(designs)
+    if not done:
+        raise StoreError(
+            f"{path} has no design with full measures (volumes and post-failure "
+            "workspaces); run `ftrobot sweep --measures full` into it first"
+        )
+    objectives = Objectives.of(done)
+    values = np.array([objective_values(d, objectives) for d in done])
+    return objectives, done, values, front_mask(values)
+
+
+def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str]) -> int:
+    """Index (into ``values``) of the recommended front design (see the module docstring)."""
+    lo, hi = values.min(axis=0), values.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    scaled = (values - lo) / span
+    candidates = np.flatnonzero(mask)
+    return int(
+        min(
+            candidates,
+            key=lambda i: (-scaled[i].min(), -scaled[i].sum(), orders[i]),
+        )
+    )
+
+
+def front_table(designs: Sequence[Mapping[str, Any]], path: str = "the store") -> str:
+    """The front as text: one line per design, largest R_max first, with standard errors."""
+    from ftrobot.sweep.report import NAMED
+
+    objectives, done, values, mask = pareto_front(designs, path)
+    orders = [d["order"] for d in done]
+    best = recommended_index(values, mask, orders)
+    note = ""
+    if objectives.ft.startswith("V_FT("):
+        note = (
+            f" ({objectives.ft} stands in for V_FT_best, which the volume kernel does not "
+            "measure yet)"
+        )
+    lines = [
+        f"Pareto front of {len(done)} designs with full measures: {int(mask.sum())} designs" + note,
+        f"{'order':>8} {'R_max [m]':>9} {'V_6d [%]':>14} {objectives.ft + ' [%]':>20} "
+        f"{'least retained 6-D [%]':>24}  worst lock",
+    ]
+    for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
+        m = done[i]["measures"]
+        least = {**m["failure"]["least_retained_6d"], **m["failure"]["least_retained_6d_lock"]}
+        tags = [NAMED[orders[i]]] if orders[i] in NAMED else []
+        if i == best:
+            tags.append("recommended")
+        lines.append(
+            f"{orders[i]:>8} {values[i, 0]:>9.3f} "
+            f"{values[i, 1]:>7.2f} ± {m['V_6d']['percent_stderr']:<4.2f} "
+            f"{values[i, 2]:>13.2f} ± {m[objectives.ft]['percent_stderr']:<4.2f} "
+            f"{values[i, 3]:>17.2f} ± {100 * (least['stderr'] or 0.0):<4.2f}  "
+            f"joint {least['joint']} at {np.degrees(least['angle_rad']):.0f} deg"
+            + (f"  ({', '.join(tags)})" if tags else "")
+        )
+    return "\n".join(lines)
+
+
+def front_orders(designs: Sequence[Mapping[str, Any]], path: str = "the store") -> list[str]:
+    """Orders of the front designs, largest R_max first."""
+    _, done, values, mask = pareto_front(designs, path)
+    idx = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], done[i]["order"]))
+    return [done[i]["order"] for i in idx]
+
+
+def recommended_order(designs: Sequence[Mapping[str, Any]], path: str = "the store") -> str:
+    """Order of the recommended front design."""
+    _, done, values, mask = pareto_front(designs, path)
+    return str(done[recommended_index(values, mask, [d["order"] for d in done])]["order"])

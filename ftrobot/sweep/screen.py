@@ -1,0 +1,303 @@
+"""The screen of a sweep: which designs provably cannot reach the Pareto front.
+
+The front (:mod:`ftrobot.sweep.pareto`) is over four objectives, all to be
+maximised: R_max, V_6d, the fault-tolerant volume (V_FT_best(K>t) once the
+volume kernel measures it, V_FT(K>t) in its place until then) and the least
+retained fraction of the pre-failure poses over every joint and lock angle of
+the grid. Every design first gets cheap **screen** measures (few samples, a
+subset of the lock grid); designs get the **full** measures in rounds, the
+most promising first; a screened design is **dropped** when some design with
+full measures beats it on every objective with a margin.
+
+**The rule.** For a screened design ``d`` let ``U_d`` be upper confidence
+bounds of its objectives from the screen, and for a design ``f`` with full
+measures let ``L_f`` be lower confidence bounds from the full stage. ``d`` is
+dropped when some ``f`` has
+
+.. math:: L_{f,i} > U_{d,i} \\quad \\text{for every objective } i .
+
+R_max is computed identically in both stages (same samples, seed and ascents),
+so it enters as its value, ``R_f > R_d``. For the volumes, ``U`` and ``L`` are
+one-sided Clopper-Pearson bounds of the binomial fraction at level
+``1 - a``. For the least retained fraction ``min_s rho_s`` over the locks
+``s``: ``L_f = min_s L_{f,s}`` over the full grid, each at level ``1 - a``
+(``min_s L_{f,s} > min_s rho_{f,s}`` needs ``L_{f,s*} > rho_{f,s*}`` at the
+least lock ``s*``, probability ``<= a``); ``U_d = min_s U_{d,s}`` over the
+screen's locks, each at level ``1 - a / S`` with ``S`` their number (a union
+bound: ``U_d < min_s rho_{d,s}`` needs some ``U_{d,s} < rho_{d,s}``). The
+screen's locks are a subset of the full grid, so its least retained fraction
+is at least the full grid's and ``U_d`` bounds the full grid's too.
+
+**What is proven.** Let ``E`` be the event that every bound of every design
+holds (three upper bounds per screened design, three lower bounds per
+design with full measures, for the ``M = n!`` possible designs). With
+``a = alpha / (6 M)``, ``P(not E) <= alpha`` by the union bound, whatever
+designs get full measures and in which order (the choice may depend on the
+data: ``E`` covers every design). On ``E`` a dropped design ``d`` is beaten
+by its ``f`` on every objective in truth, ``theta_f > U_d >= theta_d``
+componentwise, so it is strictly dominated and not on the true Pareto front
+of the ``n!`` designs. Hence, with probability at least ``1 - alpha``, the
+screen drops no design of the true front: the true front lies among the
+designs it keeps. "True" means the values the Monte Carlo estimates converge
+to with more samples, everything else fixed: the same R_max estimate,
+restarts, IK and lock grid. Not proven: that the front of the full-stage
+*estimates* of the kept designs is the true front (it is an estimate, with
+the standard errors the report prints).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ftrobot.exceptions import InvalidOptionError
+
+#: Column of the least retained fraction's counts in a lock row
+#: ``[joint, angle_rad, count_r, of_r, count_6d, of_6d]``.
+_COUNT_6D, _OF_6D = 4, 5
+#: Bounds per design and stage: V_6d, the fault-tolerant volume, the least retained fraction.
+BOUNDS_PER_DESIGN = 3
+
+
+def upper_bound(count: int, n: int, a: float) -> float:
+    """One-sided Clopper-Pearson upper bound of a binomial fraction: ``P(p > U) <= a``.
+
+    Args:
+        count: Successes.
+        n: Trials (0: no information, bound 1).
+        a: Error probability, in (0, 1).
+    """
+    from scipy.stats import beta
+
+    if n <= 0 or count >= n:
+        return 1.0
+    return float(beta.ppf(1.0 - a, count + 1, n - count))
+
+
+def lower_bound(count: int, n: int, a: float) -> float:
+    """One-sided Clopper-Pearson lower bound of a binomial fraction: ``P(p < L) <= a``.
+
+    Args:
+        count: Successes.
+        n: Trials (0: no information, bound 0).
+        a: Error probability, in (0, 1).
+    """
+    from scipy.stats import beta
+
+    if n <= 0 or count <= 0:
+        return 0.0
+    return float(beta.ppf(a, count, n - count + 1))
+
+
+def interval_error(alpha: float, designs: int) -> float:
+    """The error ``a = alpha / (6 M)`` of each one-sided bound (Bonferroni over ``M`` designs)."""
+    if not 0.0 < alpha < 1.0:
+        raise InvalidOptionError(f"alpha must lie in (0, 1), got {alpha}")
+    if designs < 1:
+        raise InvalidOptionError(f"the number of designs must be >= 1, got {designs}")
+    return alpha / (2 * BOUNDS_PER_DESIGN * designs)
+
+
+def ft_measure(designs: Sequence[Mapping[str, Any]]) -> str:
+    """The fault-tolerant objective, at the sweep's first threshold.
+
+    ``V_FT_best(K>t)`` if every design has it, else ``V_FT(K>t)``:
+    ``V_FT_best`` is held as ``None`` until the volume kernel measures it, and
+    then replaces V_FT (the best K on each pose's self-motion loop).
+
+    Raises:
+        InvalidOptionError: No design has full or screen measures.
+    """
+    blocks = [d[key] for d in designs for key in ("measures", "screen") if d.get(key)]
+    names = [n for b in blocks[:1] for n in b if n.startswith("V_FT(")]
+    if not names:
+        raise InvalidOptionError("no design has volume measures with a V_FT(K>t) threshold")
+    best = "V_FT_best(" + names[0][len("V_FT(") :]
+    if all(b.get(best) is not None for b in blocks):
+        return best
+    return names[0]
+
+
+@dataclass(frozen=True)
+class Objectives:
+    """The front objectives of a sweep: R_max, V_6d, a fault-tolerant volume, least retained.
+
+    Attributes:
+        ft: Name of the fault-tolerant volume measure (``V_FT(K>0.2)`` or ``V_FT_best(K>0.2)``).
+    """
+
+    ft: str
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Keys of the objectives."""
+        return ("r_max_m", "V_6d", self.ft, "least_retained_6d")
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Axis labels (units in brackets)."""
+        return ("R_max [m]", "V_6d [%]", f"{self.ft} [%]", "least retained 6-D [%]")
+
+    @staticmethod
+    def of(designs: Sequence[Mapping[str, Any]]) -> Objectives:
+        """The objectives of a store's designs (:func:`ft_measure`)."""
+        return Objectives(ft_measure(designs))
+
+
+def _count(block: Mapping[str, Any], name: str) -> tuple[int, int]:
+    m = block[name]
+    return int(m["count"]), int(m["samples"])
+
+
+def _locks(block: Mapping[str, Any]) -> list[tuple[int, int]]:
+    return [(int(r[_COUNT_6D]), int(r[_OF_6D])) for r in block["failure"]["retained"]]
+
+
+def upper_bounds(
+    r_max: float, screen: Mapping[str, Any], objectives: Objectives, a: float
+) -> np.ndarray:
+    """``U_d`` of a screened design: R_max and the three upper bounds (fractions).
+
+    Args:
+        r_max: The design's R_max [m].
+        screen: Its screen measures.
+        objectives: The front objectives.
+        a: Error of each bound (:func:`interval_error`).
+    """
+    locks = _locks(screen)
+    if not locks:
+        raise InvalidOptionError("a screened design needs at least one lock")
+    least = min(upper_bound(c, n, a / len(locks)) for c, n in locks)
+    return np.array(
+        [
+            r_max,
+            upper_bound(*_count(screen, "V_6d"), a),
+            upper_bound(*_count(screen, objectives.ft), a),
+            least,
+        ]
+    )
+
+
+def lower_bounds(
+    r_max: float, measures: Mapping[str, Any], objectives: Objectives, a: float
+) -> np.ndarray:
+    """``L_f`` of a design with full measures: R_max and the three lower bounds (fractions)."""
+    least = min(lower_bound(c, n, a) for c, n in _locks(measures))
+    return np.array(
+        [
+            r_max,
+            lower_bound(*_count(measures, "V_6d"), a),
+            lower_bound(*_count(measures, objectives.ft), a),
+            least,
+        ]
+    )
+
+
+def point_estimates(r_max: float, block: Mapping[str, Any], objectives: Objectives) -> np.ndarray:
+    """R_max and the three fractions as estimated (the least over the block's locks)."""
+
+    def fraction(name: str) -> float:
+        c, n = _count(block, name)
+        return c / n
+
+    fr = [c / n for c, n in _locks(block) if n > 0]
+    return np.array([r_max, fraction("V_6d"), fraction(objectives.ft), min(fr) if fr else math.nan])
+
+
+def dominated_by(upper: np.ndarray, lower: np.ndarray, chunk: int = 512) -> np.ndarray:
+    """For each row of ``upper``, the first row of ``lower`` above it in every column (-1: none).
+
+    Args:
+        upper: ``(D, k)`` upper bounds of the candidates to drop.
+        lower: ``(F, k)`` lower bounds of the designs with full measures.
+        chunk: Candidates compared at a time (memory ``chunk * F * k``).
+    """
+    out = np.full(upper.shape[0], -1, dtype=np.int64)
+    if lower.shape[0] == 0:
+        return out
+    for i in range(0, upper.shape[0], chunk):
+        beats = (lower[None, :, :] > upper[i : i + chunk, None, :]).all(axis=2)
+        has = beats.any(axis=1)
+        out[i : i + chunk] = np.where(has, beats.argmax(axis=1), -1)
+    return out
+
+
+def dominance_counts(points: np.ndarray, chunk: int = 512) -> np.ndarray:
+    """For each row, how many rows dominate it (>= in every column, > in one; NaN never wins)."""
+    p = np.where(np.isnan(points), -np.inf, points)
+    out = np.zeros(p.shape[0], dtype=np.int64)
+    for i in range(0, p.shape[0], chunk):
+        block = p[i : i + chunk, None, :]
+        geq = (p[None, :, :] >= block).all(axis=2)
+        gt = (p[None, :, :] > block).any(axis=2)
+        out[i : i + chunk] = (geq & gt).sum(axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class ScreenState:
+    """Where every design of a screened store stands.
+
+    Attributes:
+        objectives: The front objectives.
+        error: The error ``a`` of each bound.
+        status: Order -> ``"full"`` (has full measures), ``"dropped"`` or ``"pending"``.
+        dropped_by: Order of a dropped design -> the design with full measures that beats it.
+        pending: Orders still to measure, most promising first (fewest designs
+            dominating them on the screen estimates, then by order).
+    """
+
+    objectives: Objectives
+    error: float
+    status: dict[str, str]
+    dropped_by: dict[str, str]
+    pending: list[str]
+
+    def counts(self) -> dict[str, int]:
+        """How many designs are full, dropped and pending."""
+        out = {"full": 0, "dropped": 0, "pending": 0}
+        for s in self.status.values():
+            out[s] += 1
+        return out
+
+
+def screen_state(designs: Sequence[Mapping[str, Any]], alpha: float, n_joints: int) -> ScreenState:
+    """Apply the rule to the designs of a screened store.
+
+    Args:
+        designs: The store's designs (each with ``screen``, some with ``measures``).
+        alpha: The family-wise error of the screen.
+        n_joints: Joints per design (``M = n!`` possible designs).
+    """
+    objectives = Objectives.of(designs)
+    a = interval_error(alpha, math.factorial(n_joints))
+    full = [d for d in designs if d.get("measures")]
+    rest = [d for d in designs if not d.get("measures") and d.get("screen")]
+    lower = np.array([lower_bounds(d["r_max_m"], d["measures"], objectives, a) for d in full])
+    upper = np.array([upper_bounds(d["r_max_m"], d["screen"], objectives, a) for d in rest])
+    status = {d["order"]: "full" for d in full}
+    dropped: dict[str, str] = {}
+    by = dominated_by(upper.reshape(len(rest), 4), lower.reshape(len(full), 4))
+    alive = []
+    for d, j in zip(rest, by, strict=True):
+        if j >= 0:
+            status[d["order"]] = "dropped"
+            dropped[d["order"]] = full[int(j)]["order"]
+        else:
+            status[d["order"]] = "pending"
+            alive.append(d)
+    pending: list[str] = []
+    if alive:
+        screened = [d for d in designs if d.get("screen")]
+        points = np.array(
+            [point_estimates(d["r_max_m"], d["screen"], objectives) for d in screened]
+        )
+        counts = dict(
+            zip((d["order"] for d in screened), dominance_counts(points).tolist(), strict=True)
+        )
+        pending = sorted((d["order"] for d in alive), key=lambda o: (counts[o], o))
+    return ScreenState(objectives, a, status, dropped, pending)
