@@ -25,6 +25,14 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--name", default=None, help="robot name in the URDF (default: file stem)")
     add_options(p, json="write the design as JSON ('-': stdout)")
     p.add_argument("--dh-csv", default=None, metavar="OUT", help="write the DH table as CSV")
+    p.add_argument(
+        "--best",
+        default=None,
+        metavar="STORE",
+        help="the Pareto front of a sweep store with full measures: print it and, with "
+        "--urdf DIR, write each front design's URDF and DH table into DIR (--jacobian: the "
+        "sweep's)",
+    )
     p.set_defaults(run=run)
 
 
@@ -55,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
     from .common import write_json
 
     jac = load_jacobian(args.jacobian)
+    if args.best is not None:
+        return _best(args, jac)
     syn = synthesize(jac, args.order)
     built = fault_tolerance(syn.jacobian)
     requested = fault_tolerance(syn.jacobian_requested)
@@ -78,4 +88,42 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.dh_csv}")
     if args.json:
         write_json(args.json, design_json(syn))
+    return 0
+
+
+def _best(args: argparse.Namespace, jacobian: Any) -> int:
+    """``--best STORE``: the front designs' DH tables and URDFs, the recommended arm named."""
+    from pathlib import Path
+
+    from ftrobot.exceptions import InvalidOptionError
+    from ftrobot.sweep.pareto import front_table, write_front
+    from ftrobot.sweep.store import SweepStore
+
+    from .common import write_json
+
+    if args.order is not None or args.dh_csv is not None or args.name is not None:
+        raise InvalidOptionError(
+            "--best writes every front design: drop --order, --dh-csv and --name "
+            "(--urdf names the folder)"
+        )
+    with SweepStore.read(args.best) as store:
+        designs, meta = store.designs(), store.meta
+    print(front_table(designs, args.best))
+    if args.urdf is None and args.json is None:
+        return 0
+    folder = Path(args.urdf) if args.urdf else None
+    if folder is None:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="ftrobot-front-") as tmp:
+            records = write_front(designs, meta, jacobian, tmp, args.best)
+        for r in records:
+            r["urdf"] = r["dh_csv"] = None
+    else:
+        records = write_front(designs, meta, jacobian, folder, args.best)
+        for r in records:
+            mark = "  (recommended)" if r["recommended"] else ""
+            print(f"wrote {r['urdf']} and {r['dh_csv']}{mark}")
+    if args.json:
+        write_json(args.json, records)
     return 0

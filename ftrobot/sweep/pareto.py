@@ -18,6 +18,7 @@ smaller order): the design that gives up least on any one objective.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -128,3 +129,88 @@ def recommended_order(designs: Sequence[Mapping[str, Any]], path: str = "the sto
     """Order of the recommended front design."""
     _, done, values, mask = pareto_front(designs, path)
     return str(done[recommended_index(values, mask, [d["order"] for d in done])]["order"])
+
+
+def reproduce_args(
+    design: Mapping[str, Any], params: Mapping[str, Any], urdf: str
+) -> dict[str, Any]:
+    """The ``ftrobot analyze`` and ``ftrobot failure`` arguments that give a design's numbers.
+
+    Args:
+        design: A design of the store.
+        params: The store's sweep parameters.
+        urdf: Path of the design's URDF.
+    """
+    common = [
+        urdf,
+        "--samples", str(params["samples"]),
+        "--seed", str(design["seed"]),
+        "--restarts", str(params["restarts"]),
+        "--reach-samples", str(params["reach_samples"]),
+    ]  # fmt: skip
+    k_min = [a for k in params.get("k_min") or () for a in ("--k-min", f"{k:g}")]
+    return {
+        "analyze": ["analyze", *common, *k_min],
+        "failure": ["failure", *common, "--angles", str(params["failure_angles"])],
+    }
+
+
+def write_front(
+    designs: Sequence[Mapping[str, Any]],
+    meta: Mapping[str, Any],
+    jacobian: Any,
+    folder: str | Path,
+    path: str = "the store",
+) -> list[dict[str, Any]]:
+    """Write each front design's URDF and DH table to ``folder``; their records.
+
+    Each front design ``ORDER`` is synthesized again from ``jacobian`` (the
+    sweep's: its digest is checked) and written as ``design_ORDER.urdf`` and
+    ``design_ORDER_dh.csv``. The records hold the order, whether it is the
+    recommended arm, the files, its objectives and the ``ftrobot analyze`` and
+    ``ftrobot failure`` arguments that reproduce its numbers.
+
+    Raises:
+        StoreError: No full measures, or ``jacobian`` is not the sweep's.
+    """
+    from ftrobot.design.synthesis import synthesize
+    from ftrobot.design.urdf_export import write_urdf
+    from ftrobot.files import atomic_write_text
+    from ftrobot.sweep.run import jacobian_digest
+
+    params = dict(meta.get("params") or {})
+    if jacobian_digest(jacobian) != params.get("jacobian_sha256"):
+        raise StoreError(
+            f"{path} was swept from another Jacobian (SHA-256 {params.get('jacobian_sha256')}); "
+            "give the sweep's --jacobian"
+        )
+    objectives, done, values, mask = pareto_front(designs, path)
+    orders = [d["order"] for d in done]
+    best = recommended_index(values, mask, orders)
+    out_dir = Path(folder)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records = []
+    for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
+        d = done[i]
+        syn = synthesize(jacobian, d["order"])
+        if syn.dh.to_json_rows() != d["dh"]:
+            raise StoreError(
+                f"{path}: design {d['order']} does not synthesize to its stored DH table"
+            )
+        name = f"design_{d['order']}"
+        urdf = write_urdf(syn.dh, out_dir / f"{name}.urdf", name=name)
+        dh_csv = out_dir / f"{name}_dh.csv"
+        atomic_write_text(dh_csv, syn.dh.to_csv())
+        records.append(
+            {
+                "order": d["order"],
+                "recommended": bool(i == best),
+                "urdf": str(urdf),
+                "dh_csv": str(dh_csv),
+                "seed": d["seed"],
+                "objectives": dict(zip(objectives.names, values[i].tolist(), strict=True)),
+                "dh": d["dh"],
+                "reproduce": reproduce_args(d, params, str(urdf)),
+            }
+        )
+    return records
