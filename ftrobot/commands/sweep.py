@@ -8,7 +8,7 @@ from typing import Any
 from .common import add_options, positive_int
 
 #: Screen defaults (used only with --screen-samples).
-DEFAULT_SCREEN_ANGLES = 4
+DEFAULT_SCREEN_ANGLES = 2
 DEFAULT_ALPHA = 0.05
 
 

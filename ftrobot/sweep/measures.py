@@ -17,14 +17,14 @@ keeps
   guaranteed workspace, and every lock's retained counts (for the screen's
   bounds, :mod:`ftrobot.sweep.screen`).
 
-**Screen measures** (:func:`screen_measures`) are the same quantities at fewer
-samples, with the retained fractions of a subset of the lock grid only
-(:func:`screen_angles`): each joint's design angle and a few grid angles
-evenly spread. Their estimands are the full measures' (same R_max, restarts,
-IK and sample stream, the screen's samples being the first of the full
-stage's), except the least retained fraction: the least over a subset of the
-grid is at least the least over the whole grid, which is the direction the
-screen's upper bounds need.
+**Screen measures** (:func:`screen_measures`) are the volumes at the full
+stage's samples and the retained fractions of a subset of the lock grid
+(:func:`screen_angles`: each joint's design angle and a few grid angles evenly
+spread) at fewer samples. Their estimands are the full measures' (same R_max,
+restarts, IK and sample stream, the screen's samples being the first of the
+full stage's), except the least retained fraction: the least over a subset of
+the grid is at least the least over the whole grid, which is the direction
+the screen's upper bounds need.
 """
 
 from __future__ import annotations
@@ -154,7 +154,13 @@ def screen_angles(grid: Sequence[float], design_index: int, count: int) -> tuple
 
 
 def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, dict[str, Any]]:
-    """``(reach, screen measures)``: the volumes and a subset of the lock grid, at few samples.
+    """``(reach, screen measures)``: the full stage's volumes, a subset of the locks at few samples.
+
+    The volumes are cheap next to the post-failure workspaces (one arm against
+    one per lock), so the screen measures them at the full stage's samples,
+    whose bounds a rare measure such as V_FT(K>0.2) needs; only the locks of
+    :func:`screen_angles` run at ``params.screen_samples`` (over an analysis at
+    those samples, the first of the same stream).
 
     Args:
         arm: The design's arm.
@@ -164,11 +170,13 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     from ftrobot.workspace import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
 
+    assert params.samples is not None and params.failure_angles is not None
     assert params.screen_samples is not None and params.screen_angles is not None
-    assert params.failure_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
-    options = _volume_options(params, seed, params.screen_samples, screen=True)
-    pre = analyze(arm, options, reach_samples=params.reach_samples)
+    volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
+                      reach_samples=params.reach_samples)  # fmt: skip
+    pre = analyze(arm, _volume_options(params, seed, params.screen_samples, screen=True),
+                  reach_samples=params.reach_samples)  # fmt: skip
     retained: list[list[float]] = []
     for joint in range(1, arm.n + 1):
         grid, design = lock_angles(arm, joint, params.failure_angles)
@@ -180,10 +188,14 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
             reach_samples=params.reach_samples,
         )
         retained += lock_counts(failure)
-    out = volume_measures(pre)
-    out["failure"] = {"angles_per_joint": params.screen_angles, "retained": retained}
+    out = volume_measures(volumes)
+    out["failure"] = {
+        "samples": params.screen_samples,
+        "angles_per_joint": params.screen_angles,
+        "retained": retained,
+    }
     out["cost"] = _cost(t0, c0)
-    return pre.reach, out
+    return volumes.reach, out
 
 
 def _cost(t0: float, c0: float) -> dict[str, float]:
