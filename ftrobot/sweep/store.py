@@ -295,16 +295,6 @@ class SweepStore:
             out.append(item)
         return out
 
-    def costs(self) -> dict[str, list[float]]:
-        """Per stage (``design``, ``screen``, ``full``), the CPU seconds of each design."""
-        out: dict[str, list[float]] = {"design": [], "screen": [], "full": []}
-        for d in self.designs():
-            for stage, key in (("screen", "screen"), ("full", "measures")):
-                cost = (d.get(key) or {}).get("cost")
-                if cost is not None:
-                    out[stage].append(float(cost["cpu_seconds"]))
-        return out
-
 
 def _json_or_null(value: Any) -> str | None:
     return None if value is None else json.dumps(value)

@@ -95,7 +95,7 @@ def test_interval_error_is_bonferroni_over_the_designs() -> None:
 
 
 def test_least_retained_upper_bound_needs_the_union_over_locks() -> None:
-    """Ten locks, all rho = 0.5: P(U < min rho) <= a with the union bound (it would be ~0.6 without)."""
+    """Ten locks, all rho = 0.5: P(U < min rho) <= a by the union bound (~0.6 without it)."""
     rng = np.random.default_rng(1)
     a, m, reps = 0.1, 50, 1000
     obj = Objectives(FT)

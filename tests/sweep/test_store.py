@@ -112,3 +112,61 @@ def test_not_a_store(tmp_path: Path) -> None:
     conn.close()
     with pytest.raises(StoreError, match="not an ftrobot sweep store"):
         SweepStore.read(other)
+
+
+def test_screen_then_full_measures_in_the_same_row(tmp_path: Path) -> None:
+    """A screened design: added with its screen measures, later given its full ones (once)."""
+    path = tmp_path / "s.sqlite"
+    screen = {"V_6d": {"count": 3, "samples": 10}, "cost": {"cpu_seconds": 0.5, "seconds": 0.6}}
+    full = {"V_6d": {"count": 30, "samples": 100}, "cost": {"cpu_seconds": 5.0, "seconds": 6.0}}
+    with SweepStore.open(path, {**PARAMS, "measures": "full"}) as store:
+        store.add({**row("1234567", 9.4), "screen": screen})
+        store.add(row("7642315", 7.9))
+        (d,) = [x for x in store.designs() if x["order"] == "1234567"]
+        assert d["screen"] == screen and "measures" not in d
+        assert store.set_measures({"order": "1234567", "measures": full, "seconds": 2.0}) == 1
+        assert store.set_measures({"order": "1234567", "measures": {}, "seconds": 1.0}) == 0
+        assert store.set_measures({"order": "2143567", "measures": full}) == 0  # not there
+        (d,) = [x for x in store.designs() if x["order"] == "1234567"]
+        assert d["measures"] == full and d["screen"] == screen
+        assert store.count() == 2
+    conn = sqlite3.connect(path)
+    seconds = conn.execute("SELECT seconds FROM designs WHERE \"order\" = '1234567'").fetchone()
+    conn.close()
+    assert seconds[0] == pytest.approx(0.1 + 2.0)
+
+
+def test_format_1_store_is_read_and_upgraded_on_resume(tmp_path: Path) -> None:
+    """A store written before the screen column: reports read it untouched; resuming it with the
+    same parameters adds the column and keeps every row."""
+    path = tmp_path / "old.sqlite"
+    conn = sqlite3.connect(path)
+    conn.executescript(
+        """
+        CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+        CREATE TABLE designs ("order" TEXT PRIMARY KEY, seed INTEGER NOT NULL,
+            k_design REAL NOT NULL, r_max_m REAL NOT NULL, r_best_sample_m REAL NOT NULL,
+            dh TEXT NOT NULL, measures TEXT, seconds REAL, worker TEXT, finished_at REAL);
+        """
+    )
+    meta = {"format": 1, "code_version": code_version(), "params": PARAMS}
+    conn.executemany(
+        "INSERT INTO meta VALUES (?, ?)", [(k, json.dumps(v)) for k, v in meta.items()]
+    )
+    conn.execute(
+        "INSERT INTO designs VALUES ('1234567', 1, 0.5159, 9.4, 9.39, ?, NULL, 0.1, 'w', 0)",
+        (json.dumps(DH),),
+    )
+    conn.commit()
+    conn.close()
+    before = sha(path)
+    with SweepStore.read(path) as store:
+        assert [d["order"] for d in store.designs()] == ["1234567"]
+        assert "screen" not in store.designs()[0]
+        with pytest.raises(StoreError, match="format 1"):
+            store.add({**row("7642315", 7.9), "screen": {"x": 1}})
+    assert sha(path) == before
+    with SweepStore.open(path, PARAMS) as store:
+        assert store.meta["format"] == 2
+        store.add({**row("7642315", 7.9), "screen": {"x": 1}})
+        assert [d.get("screen") for d in store.designs()] == [None, {"x": 1}]

@@ -207,24 +207,36 @@ def test_external_scheduler_identical(reference: Path, dask_pair: str, tmp_path:
 
 @pytest.mark.slow
 def test_full_measures(dask_pair: str, tmp_path: Path) -> None:
-    """--measures full: volumes with standard errors, in the analysis JSON form."""
+    """--measures full: volumes with standard errors in the analysis JSON form, post-failure
+    measures, the V_FT_best places; resumed with the same command, nothing is recomputed."""
     store, out = tmp_path / "full.sqlite", tmp_path / "full.json"
     args = ["sweep", "--measures", "full", "--samples", "300", "--orders", "1234567,7642315"]
-    args += ["--store", str(store), *REACH, "--no-progress", "--scheduler", dask_pair]
+    args += ["--store", str(store), "--reach-samples", "1000", "--failure-angles", "1"]
+    args += ["--no-progress", "--scheduler", dask_pair]
     assert main([*args, "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert [d["order"] for d in data] == ["1234567", "7642315"]
     for d in data:
         m = d["measures"]
-        assert list(m) == ["V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)"]
-        for e in m.values():
+        assert list(m) == [
+            "V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)", "V_FT_best(K>0.2)", "V_FT_best(K>0)",
+            "failure", "cost",
+        ]  # fmt: skip
+        for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)"):
+            e = m[name]
             assert {"value", "unit", "percent", "percent_stderr", "ci95_percent"} <= set(e)
             assert e["samples"] == 300
         assert m["V_FT(K>0)"]["count"] <= m["V_6d"]["count"]
         assert m["V_FT(K>0.2)"]["count"] <= m["V_FT(K>0)"]["count"]
-    assert ranking_csv(data).splitlines()[0].endswith("V_FT(K>0)_percent_stderr")
+        assert m["failure"]["locks"] == 14  # the lower limit and the design angle of 7 joints
+        assert 0 <= m["failure"]["least_retained_6d"]["fraction"] <= 1
+    header = ranking_csv(data).splitlines()[0]
+    assert "V_FT_best(K>0.2)_percent" in header and "least_retained_6d_percent" in header
     rmax = {o: v[2] for o, v in numbers(store).items()}
     assert rmax["1234567"] == pytest.approx(9.4075, abs=1e-4)
+    before = numbers(store)
+    assert main(args) == 0
+    assert numbers(store) == before
 
 
 def _start_cli(args: list[str], log: Path) -> subprocess.Popen[bytes]:

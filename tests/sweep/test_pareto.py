@@ -1,0 +1,179 @@
+"""The Pareto front, its report, plot and JSON marks, `ftrobot design --best`, and bad input."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ftrobot import PAPER_JACOBIAN, load_robot
+from ftrobot.cli import main
+from ftrobot.exceptions import StoreError
+from ftrobot.sweep.pareto import front_mask, pareto_front, recommended_index
+from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
+from ftrobot.sweep.store import SweepStore
+
+from conftest import assert_nontrivial_png
+
+ORDERS = ["1234567", "7642315", "2654137"]
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_front_mask_known_points() -> None:
+    p = np.array([[1, 5], [2, 4], [2, 4], [1.5, 3], [3, 1], [0, 0]], dtype=float)
+    # [1.5, 3] is dominated by [2, 4]; [0, 0] by everything; the tie [2, 4] twice stays
+    assert front_mask(p).tolist() == [True, True, True, False, True, False]
+
+
+def test_recommended_is_the_maximin_of_the_scaled_objectives() -> None:
+    values = np.array([[10.0, 0.0], [0.0, 10.0], [6.0, 6.0], [5.0, 7.0], [1.0, 1.0]])
+    mask = front_mask(values)
+    assert mask.tolist() == [True, True, True, True, False]
+    # scaled worst objective: 0, 0, 0.6, 0.5 -> the balanced [6, 6]
+    assert recommended_index(values, mask, ["a", "b", "c", "d", "e"]) == 2
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A full-measure store of three designs at small counts, written without Dask."""
+    tmp = tmp_path_factory.mktemp("pareto")
+    p = SweepParams(
+        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
+        measures="full",
+        reach_samples=1000,
+        ascent_starts=8,
+        base_seed=0,
+        samples=300,
+        k_min=(0.2, 0.0),
+        restarts=2,
+        failure_angles=1,
+    )
+    path = tmp / "full.sqlite"
+    with SweepStore.open(path, p.to_json()) as s:
+        for order in ORDERS:
+            s.add(evaluate_design(PAPER_JACOBIAN, [int(c) for c in order], p, tmp))
+    return path
+
+
+def test_report_pareto_json_and_plot(store: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out, plots = tmp_path / "s.json", tmp_path / "plots"
+    argv = ["sweep", "--report", str(store), "--pareto", "--json", str(out), "--plot", str(plots)]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "Pareto front of 3 designs with full measures" in text
+    assert "V_FT(K>0.2) stands in for V_FT_best" in text and "recommended" in text
+    data = json.loads(out.read_text())
+    with SweepStore.read(store) as s:
+        _, done, _, mask = pareto_front(s.designs())
+    front = {d["order"] for d, m in zip(done, mask, strict=True) if m}
+    assert {d["order"] for d in data if d["pareto"]} == front
+    assert all(isinstance(d["pareto"], bool) for d in data)
+    assert_nontrivial_png(plots / "sweep_pareto.png")
+    # without --pareto the JSON keeps its keys
+    assert main(["sweep", "--report", str(store), "--json", str(out)]) == 0
+    assert all("pareto" not in d for d in json.loads(out.read_text()))
+
+
+def test_design_best_writes_the_front(store: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    folder, js = tmp_path / "front", tmp_path / "front.json"
+    assert main(["design", "--best", str(store), "--urdf", str(folder), "--json", str(js)]) == 0
+    records = json.loads(js.read_text())
+    with SweepStore.read(store) as s:
+        designs = {d["order"]: d for d in s.designs()}
+    assert sum(r["recommended"] for r in records) == 1
+    for r in records:
+        arm = load_robot(r["urdf"])
+        assert arm.n == 7 and Path(r["dh_csv"]).read_text().startswith("i,alpha_deg")
+        assert r["dh"] == designs[r["order"]]["dh"]
+        assert r["reproduce"]["failure"][-2:] == ["--angles", "1"]
+        assert str(designs[r["order"]]["seed"]) in r["reproduce"]["analyze"]
+    # the URDF is the one `ftrobot design --order` writes (same bytes, same name)
+    r0 = records[0]
+    again = tmp_path / f"design_{r0['order']}.urdf"
+    assert main(["design", "--order", r0["order"], "--urdf", str(again)]) == 0
+    assert again.read_bytes() == Path(r0["urdf"]).read_bytes()
+
+
+def _rmax_store(tmp_path: Path) -> Path:
+    p = SweepParams(jacobian_digest(PAPER_JACOBIAN), "rmax", 1000, 8, 0)
+    path = tmp_path / "rmax.sqlite"
+    with SweepStore.open(path, p.to_json()) as s:
+        s.add(evaluate_design(PAPER_JACOBIAN, [1, 2, 3, 4, 5, 6, 7], p, tmp_path))
+    return path
+
+
+def test_pareto_needs_full_measures(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    path = _rmax_store(tmp_path)
+    before = sha(path)
+    for argv in (["sweep", "--report", str(path), "--pareto"], ["design", "--best", str(path)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "no design with full measures" in err
+    assert sha(path) == before
+    with pytest.raises(StoreError):
+        pareto_front([])
+
+
+def bad_jacobian(tmp_path: Path) -> str:
+    path = tmp_path / "j3x7.csv"
+    np.savetxt(path, PAPER_JACOBIAN[:3], delimiter=",")
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "extra,match",
+    [
+        (["--measures", "full", "--ascent-starts", "4"], "drop --ascent-starts"),
+        (["--screen-samples", "100"], "need --measures full"),
+        (["--measures", "full", "--screen-samples", "20000"], "below --samples"),
+        (["--measures", "full", "--screen-angles", "2"], "need --screen-samples"),
+        (["--measures", "full", "--screen-samples", "10", "--alpha", "1.5"], "--alpha"),
+        (["--measures", "full", "--screen-samples", "10", "--screen-angles", "-1"], "angles"),
+        (["--jacobian", "BAD3x7"], "has 6 rows"),
+        (["--round", "0"], "positive integer"),
+    ],
+)
+def test_bad_input_one_line_exit_2(extra: list[str], match: str, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    extra = [bad_jacobian(tmp_path) if a == "BAD3x7" else a for a in extra]
+    store = tmp_path / "never.sqlite"
+    argv = ["sweep", "--orders", "1234567", "--store", str(store), "--no-progress", *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and match in err, err
+    assert not store.exists()
+
+
+def test_design_best_refuses_another_jacobian(store: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    other = tmp_path / "other.csv"
+    j = PAPER_JACOBIAN.copy()
+    j[:, [0, 1]] = j[:, [1, 0]]
+    np.savetxt(other, j, delimiter=",")
+    folder = tmp_path / "front"
+    argv = ["design", "--best", str(store), "--jacobian", str(other), "--urdf", str(folder)]
+    assert main(argv) == 2
+    assert "another Jacobian" in capsys.readouterr().err
+    assert not any(folder.glob("*.urdf"))
+
+
+def test_screened_store_from_other_parameters_is_refused_untouched(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    store = tmp_path / "screen.sqlite"
+    common = ["sweep", "--orders", "1234567", "--store", str(store), "--no-progress"]
+    common += ["--measures", "full", "--samples", "300", "--screen-samples", "100"]
+    p: dict[str, Any] = SweepParams(
+        jacobian_digest(PAPER_JACOBIAN), "full", 20000, 8, 0, samples=300, k_min=(0.2, 0.0),
+        restarts=2, failure_angles=12, screen_samples=100, screen_angles=2, alpha=0.05,
+    ).to_json()  # fmt: skip
+    with SweepStore.open(store, p):
+        pass
+    before = sha(store)
+    assert main([*common, "--screen-angles", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "screen_angles: store 2, now 3" in err
+    assert sha(store) == before

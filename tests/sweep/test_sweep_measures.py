@@ -1,0 +1,118 @@
+"""A design's full and screen measures equal `ftrobot analyze` and `ftrobot failure` of its URDF."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from ftrobot import PAPER_JACOBIAN, load_robot
+from ftrobot.cli import main
+from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
+from ftrobot.workspace.failure import lock_angles
+
+SAMPLES, REACH, ANGLES = 300, 1000, 2
+
+
+def params(**extra: Any) -> SweepParams:
+    return SweepParams(
+        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
+        measures="full",
+        reach_samples=REACH,
+        ascent_starts=8,
+        base_seed=5,
+        samples=SAMPLES,
+        k_min=(0.2, 0.0),
+        restarts=2,
+        failure_angles=ANGLES,
+        **extra,
+    )
+
+
+def cli_json(argv: list[str], out: Path) -> dict[str, Any]:
+    assert main([*argv, "--json", str(out), "--no-progress", "--store", str(out) + ".d"]) == 0
+    return dict(json.loads(out.read_text()))
+
+
+@pytest.fixture(scope="module", params=["7642315", pytest.param("3157264", marks=pytest.mark.slow)])
+def measured(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    """A design's sweep row, and `ftrobot analyze` / `ftrobot failure` of its URDF."""
+    order = request.param
+    tmp = tmp_path_factory.mktemp(f"design{order}")
+    row = evaluate_design(PAPER_JACOBIAN, [int(c) for c in order], params(), tmp)
+    urdf = tmp / f"{order}.urdf"
+    assert main(["design", "--order", order, "--urdf", str(urdf)]) == 0
+    common = [str(urdf), "--samples", str(SAMPLES), "--seed", str(row["seed"])]
+    common += ["--restarts", "2", "--reach-samples", str(REACH)]
+    analysis = cli_json(["analyze", *common], tmp / "analyze.json")
+    failure = cli_json(["failure", *common, "--angles", str(ANGLES)], tmp / "failure.json")
+    return order, row, analysis, failure, urdf
+
+
+def test_volumes_equal_analyze(measured) -> None:  # type: ignore[no-untyped-def]
+    _, row, analysis, failure, _ = measured
+    m = row["measures"]
+    assert row["r_max_m"] == analysis["r_max_m"] == failure["r_max_m"]
+    for name, est in analysis["measures"].items():
+        assert m[name] == est, name
+    assert m["V_6d"] == failure["pre"]["V_6d"] and m["V_r"] == failure["pre"]["V_r"]
+    assert m["V_FT_best(K>0.2)"] is None and m["V_FT_best(K>0)"] is None  # held for the kernel
+
+
+def test_post_failure_measures_equal_failure(measured) -> None:  # type: ignore[no-untyped-def]
+    _, row, _, failure, _ = measured
+    f = row["measures"]["failure"]
+    assert f["locks"] == len(failure["locks"]) and f["angles_per_joint"] == ANGLES
+    for key, task in (("r", "retained_r"), ("6d", "retained_6d")):
+        least = min(failure["locks"], key=lambda lk: lk[task]["fraction"])
+        assert f[f"least_retained_{key}"] == least[task]
+        assert f[f"least_retained_{key}_lock"] == {
+            "joint": least["joint"],
+            "angle_rad": least["angle_rad"],
+        }
+        assert f[f"guaranteed_retained_{key}"] == failure["guaranteed"][task]
+    assert f["guaranteed_V_r"] == failure["guaranteed"]["V_r"]
+    assert f["guaranteed_V_6d"] == failure["guaranteed"]["V_6d"]
+    counts = [
+        [lk["joint"], lk["angle_rad"], lk["retained_r"]["count"], lk["retained_r"]["of"],
+         lk["retained_6d"]["count"], lk["retained_6d"]["of"]]
+        for lk in failure["locks"]
+    ]  # fmt: skip
+    assert f["retained"] == counts
+
+
+def test_screen_and_full_stage_agree_with_the_design_stage(measured, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """The full stage of a screened sweep gives the same numbers; the screen's volumes are the
+    full stage's, its locks a subset of the full grid with the design angle of each joint."""
+    order, row, _, _, urdf = measured
+    p = params(screen_samples=100, screen_angles=1, alpha=0.05)
+    q = [int(c) for c in order]
+    full = evaluate_design(PAPER_JACOBIAN, q, p, tmp_path, "full")
+    strip = {k: v for k, v in row["measures"].items() if k != "cost"}
+    assert {k: v for k, v in full["measures"].items() if k != "cost"} == strip
+    assert full["r_max_m"] == row["r_max_m"]
+    screen = evaluate_design(PAPER_JACOBIAN, q, p, tmp_path, "screen")
+    assert screen["seed"] == row["seed"] and screen["r_max_m"] == row["r_max_m"]
+    assert screen["measures"] is None
+    s = screen["screen"]
+    for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)"):
+        assert s[name] == row["measures"][name]
+    arm = load_robot(str(urdf))
+    locks = {(j, a) for j, a, *_ in row["measures"]["failure"]["retained"]}
+    for joint in range(1, arm.n + 1):
+        angles = [a for j, a, *_ in s["failure"]["retained"] if j == joint]
+        grid, design = lock_angles(arm, joint, ANGLES)
+        assert grid[design] in angles and len(angles) == 2
+        assert {(joint, a) for a in angles} <= locks
+    assert all(of <= SAMPLES for *_, of in s["failure"]["retained"])
+    assert s["failure"]["samples"] == 100
+
+
+def test_least_retained_is_the_least_lock(measured) -> None:  # type: ignore[no-untyped-def]
+    _, row, _, _, _ = measured
+    f = row["measures"]["failure"]
+    fractions = [c / n for *_, c, n in f["retained"] if n]
+    assert math.isclose(f["least_retained_6d"]["fraction"], min(fractions), rel_tol=0, abs_tol=0)
