@@ -18,7 +18,8 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.plots.failure`: the failure map and the survivors' slice of a
   post-failure analysis;
 * :mod:`~ftrobot.plots.self_motion`: K and the joint angles along a self-motion loop;
-* :mod:`~ftrobot.plots.optimize`: K against iteration of ``ftrobot optimize-jacobian``.
+* :mod:`~ftrobot.plots.optimize`: K against iteration of ``ftrobot optimize-jacobian``;
+* :mod:`~ftrobot.plots.pareto`: the Pareto front of a sweep, every pair of its objectives.
 
 This layer reads results of :mod:`ftrobot.workspace`, :mod:`ftrobot.sweep`
 and :mod:`ftrobot.studies`; nothing below imports it.

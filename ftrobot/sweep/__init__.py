@@ -3,11 +3,17 @@
 Modules, in pipeline order:
 
 * :mod:`~ftrobot.sweep.run`: options, the per-design evaluation (synthesis,
-  URDF, Pinocchio, R_max, optionally the volumes) and the task loop;
+  URDF, Pinocchio, R_max, optionally the measures) and the task loops;
+* :mod:`~ftrobot.sweep.measures`: a design's full measures (``analyze`` and
+  ``failure_analysis``) and its cheap screen measures;
+* :mod:`~ftrobot.sweep.screen`: the screen's confidence bounds and its drop
+  rule, proved safe (dominance with a margin);
 * :mod:`~ftrobot.sweep.store`: the SQLite store, one committed row per design;
 * :mod:`~ftrobot.sweep.cluster`: the Dask client (a LocalCluster on loopback,
   or an existing scheduler);
-* :mod:`~ftrobot.sweep.report`: rankings, CSV and the Fig. 3 plot of a store.
+* :mod:`~ftrobot.sweep.report`: rankings, CSV and the JSON export of a store;
+* :mod:`~ftrobot.sweep.pareto`: the Pareto front, the recommended arm and the
+  front designs' URDFs.
 
 This layer imports :mod:`ftrobot.workspace`, :mod:`ftrobot.design` and below.
 """
