@@ -74,13 +74,8 @@ def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str
     lo, hi = values.min(axis=0), values.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     scaled = (values - lo) / span
-    candidates = np.flatnonzero(mask)
-    return int(
-        min(
-            candidates,
-            key=lambda i: (-scaled[i].min(), -scaled[i].sum(), orders[i]),
-        )
-    )
+    candidates = [int(i) for i in np.flatnonzero(mask)]
+    return min(candidates, key=lambda i: (-scaled[i].min(), -scaled[i].sum(), orders[i]))
 
 
 def front_table(designs: Sequence[Mapping[str, Any]], path: str = "the store") -> str:

@@ -220,9 +220,8 @@ def dominated_by(upper: np.ndarray, lower: np.ndarray, chunk: int = 512) -> np.n
     if lower.shape[0] == 0:
         return out
     for i in range(0, upper.shape[0], chunk):
-        beats = (lower[None, :, :] > upper[i : i + chunk, None, :]).all(axis=2)
-        has = beats.any(axis=1)
-        out[i : i + chunk] = np.where(has, beats.argmax(axis=1), -1)
+        beats = np.all(lower[None, :, :] > upper[i : i + chunk, None, :], axis=2)
+        out[i : i + chunk] = np.where(np.any(beats, axis=1), np.argmax(beats, axis=1), -1)
     return out
 
 

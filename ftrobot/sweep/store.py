@@ -214,7 +214,7 @@ class SweepStore:
 
     def add(self, row: dict[str, Any]) -> int:
         """Commit one design in its own transaction; 1 if new, 0 if already there."""
-        values = (
+        values: tuple[Any, ...] = (
             row["order"],
             int(row["seed"]),
             float(row["k_design"]),
