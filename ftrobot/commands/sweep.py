@@ -198,29 +198,28 @@ def run(args: argparse.Namespace) -> int:
         todo = sum(format_order(o) not in have for o in orders)
         t0 = time.perf_counter()
         errors: list[str] = []
-        if todo:
+        pending = params.screened and not todo and _pending(store, params, jacobian.shape[1])
+        if todo or pending:
             if args.scheduler is None:  # the local workers share this machine's numba cache
                 compile_kernels(lambda: warm_up(jacobian, orders[0], params))
             with sweep_client(args.scheduler, args.workers, quiet=args.no_progress) as client:
-                with progress_bar(len(orders), "designs", disable=args.no_progress) as bar:
-                    bar.update(len(orders) - todo)
-                    computed, errors = run_sweep(
-                        jacobian,
-                        orders,
-                        params,
-                        store,
-                        client,
-                        batch_size=args.batch_size,
-                        progress=bar.update,
-                    )
+                computed = 0
+                if todo:
+                    with progress_bar(len(orders), "designs", disable=args.no_progress) as bar:
+                        bar.update(len(orders) - todo)
+                        computed, errors = run_sweep(
+                            jacobian,
+                            orders,
+                            params,
+                            store,
+                            client,
+                            batch_size=args.batch_size,
+                            progress=bar.update,
+                        )
                 if params.screened and not errors:
                     measured, errors = _full_stage(args, jacobian, params, store, client)
-                    computed += measured
+                    print(f"full measures of {measured} designs")
             print(f"computed {computed} designs in {time.perf_counter() - t0:.1f} s")
-        elif params.screened:
-            with sweep_client(args.scheduler, args.workers, quiet=args.no_progress) as client:
-                computed, errors = _full_stage(args, jacobian, params, store, client)
-            print(f"measured {computed} designs in {time.perf_counter() - t0:.1f} s")
         else:
             print(f"all {len(orders)} designs already in {args.store}")
         print(f"store {args.store}: {store.count()} designs")
@@ -231,6 +230,14 @@ def run(args: argparse.Namespace) -> int:
             )
         _outputs(args, store)
     return 0
+
+
+def _pending(store: Any, params: Any, n: int) -> bool:
+    """Whether a screened store has designs the screen keeps that lack full measures."""
+    from ftrobot.sweep.screen import screen_state
+
+    designs = store.designs()
+    return bool(designs) and bool(screen_state(designs, params.alpha, n).pending)
 
 
 def _full_stage(

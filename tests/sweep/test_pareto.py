@@ -177,3 +177,34 @@ def test_screened_store_from_other_parameters_is_refused_untouched(tmp_path: Pat
     err = capsys.readouterr().err
     assert "screen_angles: store 2, now 3" in err
     assert sha(store) == before
+
+
+@pytest.mark.slow
+def test_screened_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Screen every order, measure the kept ones in rounds; the rerun computes nothing and the
+    report accounts for every design (full + dropped + pending = all, nothing pending)."""
+    store, out = tmp_path / "screen.sqlite", tmp_path / "s.json"
+    orders = "1234567,7642315,2654137,6127543,5127463,3157264"
+    argv = ["sweep", "--measures", "full", "--orders", orders, "--store", str(store)]
+    argv += ["--samples", "300", "--screen-samples", "100", "--failure-angles", "1"]
+    argv += ["--screen-angles", "1", "--reach-samples", "1000", "--round", "2"]
+    argv += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    assert main(argv) == 0
+    assert "full measures of" in capsys.readouterr().out
+    with SweepStore.read(store) as s:
+        designs = s.designs()
+    assert len(designs) == 6 and all("screen" in d for d in designs)
+    assert main([*argv, "--json", str(out), "--pareto"]) == 0
+    text = capsys.readouterr().out
+    assert "all 6 designs already in" in text and "Pareto front of" in text
+    data = json.loads(out.read_text())
+    status = [d["status"] for d in data]
+    assert set(status) <= {"full", "dropped"}
+    assert all((d["status"] == "full") == ("measures" in d) for d in data)
+    assert all(d["dropped_by"] in {e["order"] for e in data if e["status"] == "full"}
+               for d in data if d["status"] == "dropped")  # fmt: skip
+    with SweepStore.read(store) as s:
+        assert s.designs() == designs[:0] + [
+            {k: v for k, v in d.items() if k not in ("status", "dropped_by", "pareto")}
+            for d in data
+        ]
