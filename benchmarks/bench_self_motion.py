@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 
 from ftrobot import load_robot
-from ftrobot.kinematics import kernels
+from ftrobot.kinematics import fk, k_kernel
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.self_motion import TraceOptions
@@ -38,19 +38,19 @@ def _trace_all(qs, chain, params, tb, kb, pts, summary, out):
 @nb.njit(cache=True)
 def _fk(q, chain, tb, reps):
     for _ in range(reps):
-        kernels.fk_jac(q, chain.rot, chain.trans, chain.axes, chain.kinds, tb.r, tb.p, tb.jac)
+        fk.fk_jac(q, chain, tb.r, tb.p, tb.jac)
 
 
 @nb.njit(cache=True)
 def _k(tb, kb, reps):
     for _ in range(reps):
-        kernels.k_measure(tb.jac, 0, 6, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+        k_kernel.k_measure(tb.jac, tk.POSE_ROWS, kb.k)
 
 
 @nb.njit(cache=True)
 def _signs(tb, kb, reps):
     for _ in range(reps):
-        kernels._minor_signs_rows(tb.jac, 0, 6, kb.work, kb.signs)
+        k_kernel.det_signs(tb.jac, tk.POSE_ROWS, kb.work, kb.signs)
 
 
 def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
@@ -79,7 +79,7 @@ def main() -> None:
     qs = np.ascontiguousarray(
         arm.random_configurations(args.loops, np.random.default_rng(args.seed))
     )
-    tb, kb = tk.new_trace_buffers(arm.n), kernels.new_track_buffers(arm.n)
+    tb, kb = tk.new_trace_buffers(arm.n), k_kernel.new_track_buffers(arm.n)
     summary = np.zeros(tk.SUMMARY_SIZE)
     out = np.zeros((args.loops, tk.SUMMARY_SIZE))
     none = tk.new_trace_points(0, arm.n)

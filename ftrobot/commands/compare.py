@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.plots.compare import plot_comparison
     from ftrobot.studies.compare import compare
     from ftrobot.studies.tool_offset_report import format_tool_offset_trend
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     from .common import progress_bar, with_k_min, write_json
 

@@ -139,7 +139,7 @@ def add_parser(sub: Any) -> None:
 def _params(args: argparse.Namespace, jacobian: Any) -> Any:
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.sweep.run import SweepParams, jacobian_digest
-    from ftrobot.workspace import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     full = args.measures == "full"
     screened = args.screen_samples is not None

@@ -49,7 +49,7 @@ def best_name(label: str) -> str:
 
 
 def _volume_options(params: SweepParams, seed: int, samples: int, screen: bool) -> Any:
-    from ftrobot.workspace import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     assert params.restarts is not None
     # The path is not watched (as `ftrobot analyze` by default); the screen also skips
@@ -111,7 +111,7 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
         seed: The design's seed (:func:`~ftrobot.sweep.run.design_seed`).
         params: Sweep parameters (samples, restarts, thresholds, reach samples, grid).
     """
-    from ftrobot.workspace import analyze
+    from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
 
     assert params.samples is not None and params.failure_angles is not None
@@ -167,7 +167,7 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
         seed: The design's seed (the same as the full stage's).
         params: Sweep parameters (``screen_samples`` and ``screen_angles`` set).
     """
-    from ftrobot.workspace import analyze
+    from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
 
     assert params.samples is not None and params.failure_angles is not None

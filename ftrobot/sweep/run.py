@@ -72,7 +72,7 @@ def analysis_ascent_starts() -> int:
     """R_max ascents of :func:`~ftrobot.workspace.analysis.analyze` (``max_reach``'s default)."""
     import inspect
 
-    from ftrobot.workspace import max_reach
+    from ftrobot.workspace.reach import max_reach
 
     return int(inspect.signature(max_reach).parameters["ascent_starts"].default)
 

@@ -21,6 +21,8 @@ from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import FileFormatError, StoreError
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
+from ftrobot.workspace.estimate import Thresholds, VolumeReport, estimate_volumes
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import (
     ReachResult,
     WristReach,
@@ -28,17 +30,10 @@ from ftrobot.workspace.reach import (
     wrist_reach,
     wrist_reach_samples,
 )
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, params_digest
 from ftrobot.workspace.sampling import workspace_positions
-from ftrobot.workspace.volumes import (
-    SampleResults,
-    Thresholds,
-    VolumeOptions,
-    VolumeReport,
-    classify_samples,
-    estimate_volumes,
-    run_volumes,
-)
+from ftrobot.workspace.volumes import classify_samples, run_volumes
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
 ALGORITHM_VERSION = "2"
@@ -105,7 +100,7 @@ class Analysis:
         return "\n".join(lines)
 
     def readings_table(self) -> str:
-        """Percentages under every reading of :data:`ftrobot.workspace.volumes.READINGS`."""
+        """Percentages under every reading of :data:`ftrobot.workspace.estimate.READINGS`."""
         names = list(self.report.readings["endpoint"])
         lines = [f"{'reading':<10} " + " ".join(f"{n:>16}" for n in names)]
         for reading, table in self.report.readings.items():
@@ -269,6 +264,7 @@ def stored_volumes(
     resume: bool,
     progress: Callable[[int], None] | None,
     wrist: WristReach | None,
+    asks: np.ndarray | None = None,
 ) -> SampleResults:
     """:func:`~ftrobot.workspace.volumes.run_volumes` with every chunk saved in ``run_store``.
 
@@ -283,6 +279,7 @@ def stored_volumes(
         resume: Reuse the chunks already in the store.
         progress: Called with the number of samples finished by each chunk.
         wrist: Reach of the wrist points for the wrist test.
+        asks: What to find out about each sample (default: everything).
     """
     done: dict[int, SampleResults] = {}
     if run_store is not None:
@@ -301,7 +298,7 @@ def stored_volumes(
         if progress is not None:
             progress(len(chunk))
 
-    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist)
+    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist, asks=asks)
 
 
 def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:

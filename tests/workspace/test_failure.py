@@ -11,6 +11,7 @@ import pytest
 from ftrobot import DHTable, InvalidOptionError, VolumeOptions, dh_to_urdf, load_arm
 from ftrobot.arm.model import ArmModel
 from ftrobot.cli import main
+from ftrobot.workspace.classify import POS_ANY
 from ftrobot.workspace.failure import (
     FailureOptions,
     Proportion,
@@ -136,6 +137,10 @@ def test_post_failure_reached_implies_pre_failure_reached(robot1: ArmModel) -> N
             assert not np.any(after & ~before)
             assert lk.retained[task].of == int(before.sum())
             assert lk.retained[task].count == int(after.sum())
+        # the locked arm is asked nothing about samples the unlocked arm missed
+        missed = (result.pre.results.flags & POS_ANY) == 0
+        assert np.all(lk.iterations[missed] == 0)
+        assert np.all(lk.iterations[~missed] > 0)
 
 
 def test_a_wrist_joint_cannot_matter_for_the_wrist_centre(spherical_wrist: ArmModel) -> None:
@@ -193,6 +198,23 @@ def test_cli_failure_json_and_bad_input(tmp_path, capsys) -> None:  # type: igno
     assert set(lock["retained_r"]) == {"fraction", "stderr", "ci95", "count", "of"}
     assert [r["joint"] for r in data["per_joint"]] == [1, 4]
     assert set(data["guaranteed"]) >= {"V_r", "V_6d"}
+    # the viewer draws what the locked arm still reaches
+    from ftrobot.viewer.workspace import load_workspace
+
+    points = data["workspace_points"]
+    kept = load_workspace(out, lock=4)
+    assert len(kept.position) == sum(4 in row for row in points["survives_r"]) > 0
+    assert len(kept.position) < len(points["position"])
+    assert kept.reachable_6d.sum() == sum(
+        4 in six for six, r in zip(points["survives_6d"], points["reachable_6d"], strict=True) if r
+    )
+    assert len(load_workspace(out).position) == len(points["position"])
+    with pytest.raises(InvalidOptionError, match="not joint 2"):
+        load_workspace(out, lock=2)
+    page = tmp_path / "view.html"
+    view = ["view", "robot2", "--lock", "4", "--workspace", str(out), "--html", str(page)]
+    assert main([*view, "--no-serve"]) == 0
+    assert page.stat().st_size > 1000
     # a resumed run gives the same numbers
     again = tmp_path / "g.json"
     assert main([*argv, "--json", str(again), "--no-progress", "--resume"]) == 0

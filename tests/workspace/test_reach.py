@@ -13,6 +13,7 @@ from ftrobot import DHRow, DHTable, dh_to_urdf, load_arm
 from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import FileFormatError, InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.options import WRIST_MARGIN
 from ftrobot.workspace.reach import (
     WRIST_REACH_SAMPLES,
     ReachResult,
@@ -21,7 +22,7 @@ from ftrobot.workspace.reach import (
     wrist_reach,
     wrist_reach_samples,
 )
-from ftrobot.workspace.volumes import WRIST_MARGIN, wrist_cuts
+from ftrobot.workspace.volumes import wrist_cuts
 
 #: The ascent stops when |p| changes by less than ftol = 1e-15 of itself; a
 #: thousand times that still separates a converged ascent from the best random

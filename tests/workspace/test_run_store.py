@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from ftrobot.exceptions import StoreError
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import FORMAT, RunStore, params_digest
-from ftrobot.workspace.volumes import SampleResults
 
 PARAMS = {"robot": "robot1", "seed": 3, "ik": {"tol_pos": 1e-6}, "k": [0.2, 0.0]}
 
@@ -68,7 +68,7 @@ def test_manifest_of_other_parameters_is_refused(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     "text,match",
-    [("{oops", "corrupt"), ('{"format": 99}', "not an ftrobot run manifest"), ("[1]", "not an")],
+    [("{oops", "corrupt"), ('{"format": 99}', "has format 99"), ("[1]", "not an")],
 )
 def test_corrupt_manifest(tmp_path: Path, text: str, match: str) -> None:
     (tmp_path / "manifest.json").write_text(text)
