@@ -58,6 +58,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
     add_options(p, store="folder for saved chunks (default results/runs/<robot>-<hash>)")
     p.add_argument("--resume", action="store_true", help="continue from saved chunks")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run the chunks on this existing Dask scheduler (docs/cluster.md)",
+    )
     add_options(
         p,
         json="write results as JSON",
@@ -71,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import InvalidOptionError
+    from ftrobot.sweep.cluster import scheduler_chunks
     from ftrobot.workspace.analysis import analyze, warm_up
     from ftrobot.workspace.options import VolumeOptions
 
@@ -97,17 +104,18 @@ def run(args: argparse.Namespace) -> int:
     )
     options = with_k_min(base, args)
     ik = IKOptions()
-    compile_kernels(lambda: warm_up(arm, options, ik))
-    with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
-        result = analyze(
-            arm,
-            options,
-            reach_samples=args.reach_samples,
-            ik=ik,
-            store=args.store or True,
-            resume=args.resume,
-            progress=bar.update,
-        )
+    with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
+        compile_kernels(lambda: warm_up(arm, options, ik))
+        with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
+            result = analyze(
+                arm,
+                options,
+                reach_samples=args.reach_samples,
+                ik=ik,
+                store=args.store or True,
+                resume=args.resume,
+                progress=bar.update,
+            )
     print(result.table())
     print()
     print("Every reading of the counts (percent of the R_max sphere ± s.e.):")

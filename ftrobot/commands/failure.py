@@ -65,6 +65,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
     add_options(p, store="folder for saved chunks (default results/failure/<robot>-<hash>)")
     p.add_argument("--resume", action="store_true", help="continue from saved chunks")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run the chunks on this existing Dask scheduler (docs/cluster.md)",
+    )
     add_options(
         p,
         json="write results as JSON",
@@ -102,6 +108,7 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
 def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
+    from ftrobot.sweep.cluster import scheduler_chunks
     from ftrobot.workspace.analysis import run_params
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
     from ftrobot.workspace.options import VolumeOptions
@@ -137,7 +144,10 @@ def run(args: argparse.Namespace) -> int:
         digest = params_digest(run_params(arm, options, ik, args.reach_samples))
         store = Path("results") / "failure" / f"{arm.name}-{digest}"
     total = args.samples * (len(grid) + 1)
-    with progress_bar(total, "samples", disable=args.no_progress) as bar:
+    with (
+        scheduler_chunks(args.scheduler),
+        progress_bar(total, "samples", disable=args.no_progress) as bar,
+    ):
 
         def on_lock(lock: Any) -> None:
             bar.set_description(f"joint {lock.joint} at {math.degrees(lock.angle):.1f} deg")

@@ -1,4 +1,7 @@
-"""Dask distributed clients for sweeps: a LocalCluster, or an existing scheduler.
+"""Dask distributed clients for sweeps and volume runs: a LocalCluster, or an existing scheduler.
+
+:func:`scheduler_chunks` runs the volume chunks of ``ftrobot analyze`` and
+``ftrobot failure`` on an existing scheduler (``--scheduler``).
 
 A LocalCluster's scheduler, workers and dashboard listen on 127.0.0.1
 only. Workers are processes with one Dask thread each; numba is held to one thread
@@ -126,3 +129,26 @@ def sweep_client(
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
+
+
+@contextlib.contextmanager
+def scheduler_chunks(scheduler: str | None, timeout: float = CONNECT_TIMEOUT) -> Iterator[Any]:
+    """Run the volume chunks of the ``with`` block on an existing Dask scheduler.
+
+    Yields the client, or ``None`` (and changes nothing) when ``scheduler`` is
+    ``None``. See :func:`ftrobot.workspace.volumes.chunks_on`.
+
+    Args:
+        scheduler: Address ``tcp://HOST:PORT`` of a running ``dask scheduler``.
+        timeout: Seconds to wait for it [s].
+
+    Raises:
+        SchedulerError: The scheduler cannot be reached within ``timeout``.
+    """
+    from ftrobot.workspace.volumes import chunks_on
+
+    if scheduler is None:
+        yield None
+        return
+    with sweep_client(scheduler, timeout=timeout, quiet=True) as client, chunks_on(client):
+        yield client

@@ -265,6 +265,7 @@ def stored_volumes(
     progress: Callable[[int], None] | None,
     wrist: WristReach | None,
     asks: np.ndarray | None = None,
+    executor: Any | None = None,
 ) -> SampleResults:
     """:func:`~ftrobot.workspace.volumes.run_volumes` with every chunk saved in ``run_store``.
 
@@ -280,6 +281,9 @@ def stored_volumes(
         progress: Called with the number of samples finished by each chunk.
         wrist: Reach of the wrist points for the wrist test.
         asks: What to find out about each sample (default: everything).
+        executor: A ``distributed.Client`` to run the chunks on (default: the one
+            set by :func:`~ftrobot.workspace.volumes.chunks_on`, else this
+            process); the chunks are saved here, by the client, as they arrive.
     """
     done: dict[int, SampleResults] = {}
     if run_store is not None:
@@ -298,7 +302,16 @@ def stored_volumes(
         if progress is not None:
             progress(len(chunk))
 
-    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist, asks=asks)
+    return run_volumes(
+        engine,
+        r_max,
+        options,
+        done=done,
+        on_chunk=on_chunk,
+        wrist=wrist,
+        asks=asks,
+        executor=executor,
+    )
 
 
 def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:
