@@ -28,6 +28,8 @@ from ftrobot.exceptions import InvalidOptionError, SchedulerError
 #: Seconds to wait for an existing scheduler before giving up.
 CONNECT_TIMEOUT = 5.0
 
+#: Seconds ``analyze|failure --scheduler`` wait for the scheduler: the command fails within 5 s.
+CHUNKS_CONNECT_TIMEOUT = 4.0
 
 #: Address a LocalCluster's scheduler, workers and dashboard listen on: this machine only.
 LOCAL_HOST = "127.0.0.1"
@@ -132,7 +134,9 @@ def sweep_client(
 
 
 @contextlib.contextmanager
-def scheduler_chunks(scheduler: str | None, timeout: float = CONNECT_TIMEOUT) -> Iterator[Any]:
+def scheduler_chunks(
+    scheduler: str | None, timeout: float = CHUNKS_CONNECT_TIMEOUT
+) -> Iterator[Any]:
     """Run the volume chunks of the ``with`` block on an existing Dask scheduler.
 
     Yields the client, or ``None`` (and changes nothing) when ``scheduler`` is
