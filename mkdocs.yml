@@ -29,6 +29,7 @@ nav:
   - Reproduction: reproduction.md
   - Benchmarks: benchmarks.md
   - Permutation sweep: sweep.md
+  - Many machines (Dask): cluster.md
   - Comparing arms: compare.md
   - PA-10-like arm: pa10.md
   - After a failure: failure.md

@@ -48,7 +48,12 @@ def free_port() -> int:
 
 def start_worker(address: str) -> subprocess.Popen[bytes]:
     """One ``dask worker`` process (no nanny, so that killing it loses the worker)."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_NUM_THREADS": "1"}
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(ROOT),
+        "NUMBA_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+    }
     return subprocess.Popen(
         [
             DASK,
