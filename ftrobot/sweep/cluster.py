@@ -1,4 +1,7 @@
-"""Dask distributed clients for sweeps: a LocalCluster, or an existing scheduler.
+"""Dask distributed clients for sweeps and volume runs: a LocalCluster, or an existing scheduler.
+
+:func:`scheduler_chunks` runs the volume chunks of ``ftrobot analyze`` and
+``ftrobot failure`` on an existing scheduler (``--scheduler``).
 
 A LocalCluster's scheduler, workers and dashboard listen on 127.0.0.1
 only. Workers are processes with one Dask thread each; numba is held to one thread
@@ -25,6 +28,8 @@ from ftrobot.exceptions import InvalidOptionError, SchedulerError
 #: Seconds to wait for an existing scheduler before giving up.
 CONNECT_TIMEOUT = 5.0
 
+#: Seconds ``analyze|failure --scheduler`` wait for the scheduler: the command fails within 5 s.
+CHUNKS_CONNECT_TIMEOUT = 4.0
 
 #: Address a LocalCluster's scheduler, workers and dashboard listen on: this machine only.
 LOCAL_HOST = "127.0.0.1"
@@ -126,3 +131,28 @@ def sweep_client(
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
+
+
+@contextlib.contextmanager
+def scheduler_chunks(
+    scheduler: str | None, timeout: float = CHUNKS_CONNECT_TIMEOUT
+) -> Iterator[Any]:
+    """Run the volume chunks of the ``with`` block on an existing Dask scheduler.
+
+    Yields the client, or ``None`` (and changes nothing) when ``scheduler`` is
+    ``None``. See :func:`ftrobot.workspace.volumes.chunks_on`.
+
+    Args:
+        scheduler: Address ``tcp://HOST:PORT`` of a running ``dask scheduler``.
+        timeout: Seconds to wait for it [s].
+
+    Raises:
+        SchedulerError: The scheduler cannot be reached within ``timeout``.
+    """
+    from ftrobot.workspace.volumes import chunks_on
+
+    if scheduler is None:
+        yield None
+        return
+    with sweep_client(scheduler, timeout=timeout, quiet=True) as client, chunks_on(client):
+        yield client
