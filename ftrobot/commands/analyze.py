@@ -53,6 +53,12 @@ def add_parser(sub: Any) -> None:
         help="run pose IK even where the wrist test proves a pose unreachable (same numbers, "
         "slower; for checking)",
     )
+    p.add_argument(
+        "--self-motion",
+        action="store_true",
+        help="also trace the self-motion loop of every 6-D-reached sample: V_FT_best (some "
+        "configuration on the loop has K > t) and V_FT_loop (every one has), 7-joint arms",
+    )
     add_options(p, seed="base seed (default 0)")
     p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
@@ -94,9 +100,15 @@ def run(args: argparse.Namespace) -> int:
         chunk=args.chunk,
         track_path=args.track_path,
         wrist_test=not args.no_wrist_test,
+        self_motion=args.self_motion,
     )
     options = with_k_min(base, args)
     ik = IKOptions()
+    if args.self_motion and arm.n != 7:
+        raise InvalidOptionError(
+            f"{arm.name} has {arm.n} joints: --self-motion needs one degree of redundancy in "
+            "the 6-D task (7 joints)"
+        )
     compile_kernels(lambda: warm_up(arm, options, ik))
     with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
         result = analyze(
@@ -124,6 +136,12 @@ def run(args: argparse.Namespace) -> int:
         from ftrobot.workspace.convergence import convergence, convergence_csv
 
         points = convergence(result.results, result.r_max, options, result.thresholds)
+        if result.self_motion is not None:
+            from ftrobot.workspace.self_motion_volumes import self_motion_convergence
+
+            points += self_motion_convergence(
+                result.self_motion.loops, result.r_max, options, result.thresholds
+            )
         folder = Path(args.plot)
         png = plot_convergence(
             points,

@@ -33,6 +33,11 @@ from ftrobot.workspace.reach import (
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, params_digest
 from ftrobot.workspace.sampling import workspace_positions
+from ftrobot.workspace.self_motion_volumes import (
+    SelfMotionVolumes,
+    self_motion_volumes,
+    trace_sample_loops,
+)
 from ftrobot.workspace.volumes import classify_samples, run_volumes
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
@@ -55,6 +60,9 @@ class Analysis:
         reach_seconds: Wall time of the reach part [s] (R_max and the wrist reach).
         wrist: Reach of the last two joint origins for the wrist test (None: no test).
         store: Folder the per-sample results were saved in (None: kept in memory only).
+        self_motion: The self-motion measures (None: not asked for,
+            :attr:`VolumeOptions.self_motion`); their estimates are also in
+            ``report.measures``.
     """
 
     robot: str
@@ -68,6 +76,7 @@ class Analysis:
     reach_seconds: float
     wrist: WristReach | None = None
     store: Path | None = None
+    self_motion: SelfMotionVolumes | None = None
 
     @property
     def r_max(self) -> float:
@@ -97,6 +106,8 @@ class Analysis:
             f"proven 6-D unreachable by the wrist test: {c['wrist_test_unreachable']}; "
             f"{self.seconds:.1f} s"
         )
+        if self.self_motion is not None:
+            lines.append(self.self_motion.summary_line())
         return "\n".join(lines)
 
     def readings_table(self) -> str:
@@ -127,8 +138,13 @@ class Analysis:
         }
 
     def to_json(self, workspace_limit: int = 2000) -> dict[str, Any]:
-        """The stable JSON form (documented in ``docs/cli.md``)."""
-        return {
+        """The stable JSON form (documented in ``docs/cli.md``).
+
+        With the self-motion measures, ``measures`` also holds ``V_FT_best(...)``
+        and ``V_FT_loop(...)`` and a ``self_motion`` key is added; without them
+        the keys are exactly those of a run before they existed.
+        """
+        out = {
             "robot": self.robot,
             "samples": self.options.samples,
             "seed": self.options.seed,
@@ -156,6 +172,9 @@ class Analysis:
             "algorithm_version": ALGORITHM_VERSION,
             "workspace_points": self.workspace_points(workspace_limit),
         }
+        if self.self_motion is not None:
+            out["self_motion"] = self.self_motion.to_json()
+        return out
 
 
 def run_params(
@@ -238,6 +257,10 @@ def analyze(
     k_design = arm.k(arm.design_q, opts.task)
     thresholds = Thresholds.resolve(opts, k_design)
     report = estimate_volumes(results, reach.r_max, opts, thresholds)
+    loops = None
+    if opts.self_motion:
+        loops = self_motion_volumes(engine, reach.r_max, opts, results, thresholds)
+        report = VolumeReport({**report.measures, **loops.measures}, report.readings, report.counts)
     return Analysis(
         robot=arm.name,
         options=opts,
@@ -250,6 +273,7 @@ def analyze(
         reach_seconds=reach_seconds,
         wrist=wrist,
         store=None if folder is None else Path(folder),
+        self_motion=loops,
     )
 
 
@@ -324,4 +348,6 @@ def warm_up(
     engine = BatchEngine(arm, ik or IKOptions())
     reach = max_reach(engine, 1, opts.seed, 1)
     wrist = WristReach(math.inf, math.inf) if opts.wrist_test else None
-    classify_samples(engine, reach.r_max, opts, 0, 1, wrist)
+    one = classify_samples(engine, reach.r_max, opts, 0, 1, wrist)
+    if opts.self_motion:
+        trace_sample_loops(engine, reach.r_max, opts, one)

@@ -44,6 +44,10 @@ class VolumeOptions:
         wrist_test: Skip the pose IK of samples whose wrist points are out of
             reach (a proof that the pose is unreachable; the numbers are the
             same with and without it, only faster).
+        self_motion: Also trace the self-motion loop of every 6-D-reached
+            sample and estimate V_FT_best and V_FT_loop
+            (:mod:`ftrobot.workspace.self_motion_volumes`; 7-joint arms, 6-D task).
+            It reads the per-sample results and changes none of them.
     """
 
     samples: int = 100_000
@@ -58,6 +62,7 @@ class VolumeOptions:
     track_path: bool = True
     restart_ik: IKOptions = RESTART_IK
     wrist_test: bool = True
+    self_motion: bool = False
 
     def __post_init__(self) -> None:
         if self.samples < 1:
@@ -76,6 +81,10 @@ class VolumeOptions:
             raise InvalidOptionError(f"task must be 'pose' or 'position', got {self.task!r}")
         if not self.radius_factor >= 1.0:
             raise InvalidOptionError("radius_factor must be >= 1")
+        if self.self_motion and self.task != "pose":
+            raise InvalidOptionError(
+                "self-motion measures need the 6-D task: use task 'pose' (--task pose)"
+            )
         if not self.k_floor >= 0:
             raise InvalidOptionError("k_floor must be >= 0")
 

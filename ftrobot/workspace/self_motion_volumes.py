@@ -35,6 +35,7 @@ pose IK each and is left out.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -100,7 +101,11 @@ def empty_loop_arrays(count: int) -> LoopArrays:
     return LoopArrays(
         np.full(count, tk.NOT_TRACED, np.int64),
         np.full(count, -1, np.int64),
-        *(np.full(count, np.nan) for _ in range(5)),
+        np.full(count, np.nan),
+        np.full(count, np.nan),
+        np.full(count, np.nan),
+        np.full(count, np.nan),
+        np.full(count, np.nan),
         np.zeros(count, np.int64),
         np.zeros(count, np.int64),
     )
@@ -291,7 +296,7 @@ class SelfMotionVolumes:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        """``{"stop_reasons", "distribution", "steps", "seconds"}`` (the measures go in ``measures``)."""
+        """Stop reasons, distribution, steps and seconds (the estimates go in ``measures``)."""
         return {
             "stop_reasons": self.stop_counts(),
             "distribution": self.distribution(),
@@ -358,12 +363,11 @@ def self_motion_volumes(
     trace: TraceOptions = VOLUME_TRACE,
 ) -> SelfMotionVolumes:
     """Trace the loops of a run (:func:`trace_sample_loops`) and estimate the measures."""
-    import time
-
     t0 = time.perf_counter()
     loops = trace_sample_loops(engine, r_max, options, results, trace)
     seconds = time.perf_counter() - t0
-    return SelfMotionVolumes(loops, self_motion_estimates(loops, r_max, options, thresholds), seconds)
+    measures = self_motion_estimates(loops, r_max, options, thresholds)
+    return SelfMotionVolumes(loops, measures, seconds)
 
 
 def self_motion_convergence(
