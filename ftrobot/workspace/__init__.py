@@ -17,7 +17,9 @@ Modules, in pipeline order:
   the samples chunk by chunk;
 * :mod:`~ftrobot.workspace.run_store`: the resumable on-disk store of a run;
 * :mod:`~ftrobot.workspace.analysis`: :func:`analyze`, which ties them together;
-* :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2).
+* :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2);
+* :mod:`~ftrobot.workspace.self_motion_volumes`: the self-motion loop of every
+  6-D-reached sample, V_FT_best and V_FT_loop.
 
 This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
 """
