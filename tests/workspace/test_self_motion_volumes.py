@@ -130,3 +130,33 @@ def test_bad_input(robot1) -> None:  # type: ignore[no-untyped-def]
     engine = BatchEngine(robot1).truncated(6)
     with pytest.raises(InvalidOptionError, match="7 joints"):
         trace_sample_loops(engine, R_MAX, OPTIONS, SampleResults.empty(4))
+
+
+def test_cli_self_motion(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """``analyze --self-motion`` adds the measures and a key; without it the keys are unchanged."""
+    import json
+
+    from ftrobot.cli import main
+
+    base = ["analyze", "robot1", "--samples", "120", "--reach-samples", "2000", "--no-progress"]
+    with_sm, without = tmp_path / "sm.json", tmp_path / "plain.json"
+    store = ["--store", str(tmp_path / "s")]
+    assert main([*base, *store, "--self-motion", "--json", str(with_sm)]) == 0
+    out = capsys.readouterr().out
+    assert "V_FT_best(K>0.2)" in out and "V_FT_loop(K>0)" in out and "loops traced" in out
+    assert main([*base, *store, "--json", str(without)]) == 0
+    a, b = json.loads(with_sm.read_text()), json.loads(without.read_text())
+    assert set(a) - set(b) == {"self_motion"} and set(b) <= set(a)
+    extra = set(a["measures"]) - set(b["measures"])
+    assert extra == {f"V_FT_{k}(K>{t})" for k in ("best", "loop") for t in ("0.2", "0")}
+    assert set(a["measures"]["V_FT_best(K>0.2)"]) == set(b["measures"]["V_FT(K>0.2)"])
+    for name in b["measures"]:
+        assert a["measures"][name] == b["measures"][name]
+    assert main([*base, "--self-motion", "--task", "position"]) == 2
+    assert "6-D task" in _one_line(capsys.readouterr().err)
+
+
+def _one_line(text: str) -> str:
+    lines = [line for line in text.splitlines() if line.strip()]
+    assert len(lines) == 1, text
+    return lines[0]
