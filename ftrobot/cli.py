@@ -3,13 +3,23 @@
 Subcommands live in :mod:`ftrobot.commands`, one module each, with
 ``add_parser(subparsers)`` and ``run(args) -> int``. Heavy imports happen
 inside ``run``. Every :class:`~ftrobot.exceptions.FtrobotError` and every
-usage error prints one line on stderr and exits with status 2.
+usage error prints one line on stderr and exits with status 2; so do the
+operating system's refusals that no check can foresee (a disk that fills, a
+folder made read-only during the run) and running out of memory. Exit
+statuses:
+
+* 0: success;
+* 1: standard output was closed early (``ftrobot ... | head``); nothing is
+  printed, as CPython's documentation recommends for ``SIGPIPE``;
+* 2: bad input, one line on stderr;
+* 130: interrupted (Ctrl-C); finished work is kept.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
@@ -55,13 +65,36 @@ def get_argument_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _error(message: str) -> int:
+    """Print ``ftrobot: error: <first line of message>`` on stderr; return 2."""
+    lines = f"ftrobot: error: {message}".splitlines()
+    print(lines[0] if lines else "ftrobot: error", file=sys.stderr)
+    return 2
+
+
+def _os_error(e: OSError) -> str:
+    """One line for an operating-system error: what failed, on which file, and why."""
+    where = " ".join(repr(str(f)) for f in (e.filename, e.filename2) if f is not None)
+    why = e.strerror or str(e) or type(e).__name__
+    return f"{why}{': ' + where if where else ''} (check the path, its permissions and free space)"
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that the flush at exit raises no BrokenPipeError."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout without a file descriptor (tests)
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 success, 2 bad input, 130 interrupted)."""
+    """Run the CLI; returns the exit status (see the module docstring: 0, 1, 2 or 130)."""
     parser = get_argument_parser()
     try:
         args = parser.parse_args(argv)
     except UsageError as e:
-        print(str(e), file=sys.stderr)
+        print(str(e).splitlines()[0] if str(e) else "ftrobot: usage error", file=sys.stderr)
         return 2
     from threadpoolctl import threadpool_limits
 
@@ -69,10 +102,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Work is parallel over samples (numba threads, Dask workers); the small
         # matrices of each sample only lose time to a multi-threaded BLAS.
         with threadpool_limits(limits=1, user_api="blas"):
-            return int(args.run(args) or 0)
+            status = int(args.run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
+        return status
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 1
     except FtrobotError as e:
-        print(f"ftrobot: error: {e}".splitlines()[0], file=sys.stderr)
-        return 2
+        return _error(str(e))
+    except OSError as e:  # what the checks cannot foresee: a full disk, a lost mount, ...
+        return _error(_os_error(e))
+    except MemoryError:
+        return _error("out of memory; use fewer --samples or a smaller --chunk")
     except KeyboardInterrupt:
         print("ftrobot: interrupted; completed work was saved", file=sys.stderr)
         return 130

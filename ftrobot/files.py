@@ -13,14 +13,18 @@ file or the new one, never half of one. Before writing, the path is checked:
   of a bare ``mkstemp``); a replaced file keeps its mode;
 * a missing parent folder is an error, unless the caller passes
   ``make_parents=True`` for the command's own results folder (the chunk
-  store under ``results/``).
+  store under ``results/``); a folder that is not writable is an error too.
 
-:func:`check_outputs` refuses an output path that is the same file as one of
-the command's inputs, its store, or another of its outputs, naming both options.
+:func:`check_output_folder` checks a folder that a command writes several
+files into (``--plot DIR``): the folder itself may be made, its parent must
+exist. :func:`check_outputs` refuses an output path that is the same file as
+one of the command's inputs, its store, or another of its outputs, naming both
+options.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import stat
@@ -93,12 +97,7 @@ def check_output_file(path: PathLike, make_parents: bool = False) -> Path:
     if not text:
         raise OutputPathError(path, "an output path is empty; give a file name")
     p = Path(text)
-    try:
-        st = os.stat(p)  # follows symbolic links
-    except (FileNotFoundError, NotADirectoryError):
-        st = None  # a new file, a link to one, or a parent that is no folder (below)
-    except OSError as e:
-        raise OutputPathError(path, f"cannot write {text}: {e.strerror or e}") from e
+    st = _stat(path, text)
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise OutputPathError(
             path, f"output {text} is a directory; give a file name, e.g. {p / 'out'}"
@@ -128,7 +127,99 @@ def check_output_file(path: PathLike, make_parents: bool = False) -> Path:
         raise OutputPathError(
             path, f"cannot write {text}: {parent} is not a folder; choose another path"
         )
+    _check_writable(path, text, parent)
     return target
+
+
+def _stat(path: PathLike, text: str) -> os.stat_result | None:
+    """``os.stat`` of an output path (links followed), ``None`` if there is nothing there yet."""
+    try:
+        return os.stat(text)
+    except (FileNotFoundError, NotADirectoryError):
+        return None  # a new file, a link to one, or a parent that is no folder (checked later)
+    except ValueError as e:  # an embedded NUL byte
+        raise OutputPathError(path, f"output path {text!r} is not a valid path ({e})") from None
+    except OSError as e:
+        raise OutputPathError(path, f"cannot write {text}: {e.strerror or e}") from e
+
+
+def _check_writable(path: PathLike, text: str, folder: Path) -> None:
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputPathError(
+            path,
+            f"cannot write {text}: folder {folder} is not writable (permission denied); "
+            "choose another path",
+        )
+
+
+def check_output_folder(path: PathLike) -> Path:
+    """Check that ``path`` is, or may become, a folder to write files into.
+
+    An existing folder must be writable; a missing one is made later by the
+    writer, but only it: its parent must already exist (no folders are made
+    far away). Nothing is created here.
+
+    Args:
+        path: The folder, such as the ``--plot DIR`` of a command.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputPathError: Empty, an existing file or device, a folder that is
+            not writable, or a missing folder whose parent does not exist.
+    """
+    text = os.fspath(path)
+    if not text:
+        raise OutputPathError(path, "an output folder is empty; give a folder name")
+    p = Path(text)
+    st = _stat(path, text)
+    if st is not None and not stat.S_ISDIR(st.st_mode):
+        what = "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
+        raise OutputPathError(
+            path, f"output folder {text} is {what}, not a folder; give a folder to write into"
+        )
+    if st is not None:
+        _check_writable(path, text, p)
+        return p
+    parent = Path(os.path.realpath(p)).parent if p.is_symlink() else p.parent
+    if not parent.is_dir():
+        raise OutputPathError(
+            path,
+            f"cannot make folder {text}: folder {parent} does not exist; "
+            f"create it first (mkdir -p {parent}) or choose another path",
+        )
+    _check_writable(path, text, parent)
+    return p
+
+
+def make_folder(path: PathLike, *, make_parents: bool = False) -> Path:
+    """Make the folder ``path`` (if it is not there yet) and return it.
+
+    Args:
+        path: The folder, such as a run store.
+        make_parents: Make missing parent folders too (only for the command's
+            own results folder, ``results/...``); otherwise a missing parent
+            is an error, so that a mistyped path far away is not created.
+
+    Raises:
+        OutputPathError: See :func:`check_output_folder`; or the folder
+            cannot be made.
+    """
+    p = Path(os.fspath(path))
+    if make_parents and os.fspath(path) and not p.parent.exists():
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OutputPathError(
+                path, f"cannot create folder {p.parent}: {e.strerror or e}"
+            ) from e
+    check_output_folder(path)
+    try:
+        p.mkdir(exist_ok=True)
+    except OSError as e:
+        raise OutputPathError(path, f"cannot create folder {p}: {e.strerror or e}") from e
+    return p
 
 
 def atomic_write_bytes(path: PathLike, data: bytes, *, make_parents: bool = False) -> None:
@@ -186,6 +277,19 @@ def atomic_write_json(path: PathLike, data: Any, *, make_parents: bool = False) 
     """Atomic JSON write, indented, with a trailing newline; see :func:`atomic_write_bytes`."""
     text = json.dumps(data, indent=2, sort_keys=False) + "\n"
     atomic_write_text(path, text, make_parents=make_parents)
+
+
+def file_sha256(path: PathLike) -> str:
+    """SHA-256 (hex) of a file's bytes, read in blocks.
+
+    Raises:
+        OSError: The file cannot be read.
+    """
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def same_file(a: PathLike, b: PathLike) -> bool:

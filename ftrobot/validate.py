@@ -17,8 +17,12 @@ The limits:
 
 * :data:`MAX_SAMPLES`: sample counts;
 * :data:`MAX_SEED`: seeds;
+* :data:`MAX_RESTARTS`, :data:`MAX_WORKERS`, :data:`MAX_CHUNK`: IK restarts,
+  threads or worker processes, samples per saved chunk;
+* :data:`MAX_LENGTH`: lengths such as tool offsets [m];
 * :data:`MAX_K_THRESHOLD`: absolute K thresholds when the arm is not known yet;
-  :func:`k_ceiling` gives a bound for a given set of Jacobian columns.
+  :func:`k_ceiling` gives a bound for a given set of Jacobian columns and
+  :func:`rotation_k_ceiling` one for every revolute arm in the 6-D task.
 """
 
 from __future__ import annotations
@@ -49,8 +53,24 @@ MAX_SAMPLES = 10**9
 #: in SQLite ``INTEGER`` columns, which are signed 64-bit.
 MAX_SEED = 2**63 - 1
 
+#: Largest number of extra IK attempts per sample. The paper's budget is 10;
+#: beyond a few tens V_6d no longer changes (``benchmarks/restart_budget.py``).
+MAX_RESTARTS = 1000
+
+#: Largest number of threads or worker processes: more than any machine
+#: ftrobot runs on has cores (threads are also capped at numba's count).
+MAX_WORKERS = 1024
+
+#: Largest number of samples per saved chunk: the per-sample arrays of one
+#: chunk (six of them, 8 bytes a sample) stay below half a GB.
+MAX_CHUNK = 10**7
+
+#: Largest length accepted, such as a tool offset [m]: 100 m, the reach that
+#: :data:`MAX_K_THRESHOLD` is justified with, 100 times a large industrial arm.
+MAX_LENGTH = 100.0
+
 #: Largest absolute K threshold accepted before the arm is known.
-#: :func:`k_ceiling` bounds K by ``sqrt((n-1)/(n m)) ||J||_F``. A revolute
+#: :func:`k_ceiling` bounds K by ``sqrt((n-1)/(n m)) ||J||_F`` (or less). A revolute
 #: column ``(v, w)`` has ``|w| = 1`` and ``|v| = r``, the distance from the
 #: joint's axis to the tool [m], so ``||J||_F^2 <= n (1 + r^2)``; with
 #: ``m >= 3``, ``n <= 100`` joints and ``r <= 100`` m, K stays below 578 in the
@@ -203,28 +223,29 @@ def fraction(value: object, name: str = "--gamma") -> float:
 def k_ceiling(column_norms: ArrayLike, m: int) -> float:
     """An upper bound on K of Eq. (3) for any Jacobian whose columns are no longer than these.
 
-    With ``A_f = J J^T - j_f j_f^T = {}^fJ {}^fJ^T`` and ``u`` the left
-    singular vector of ``sigma_m``, every ``^f sigma_m^2 <= u^T A_f u`` and the
-    ``u^T A_f u`` sum to ``(n-1) sigma_m^2`` over ``f``, so
+    For every failed joint ``f`` the post-failure Jacobian ``^fJ`` (``J``
+    without column ``f``) has ``^f sigma_m^2 <= ||^fJ||_F^2 / m``: its ``m``
+    squared singular values sum to the squared Frobenius norm. K is the least
+    ``^f sigma_m`` over ``f``, so with ``f`` the column of the largest bound,
 
     .. math::
 
-        \\mathcal{K}^2 \\le \\frac{n-1}{n}\\,\\sigma_m^2
-        \\le \\frac{n-1}{n\\,m}\\,\\|J\\|_F^2
+        \\mathcal{K}^2 \\le \\frac{1}{m}\\Big(\\sum_j c_j^2 - \\max_j c_j^2\\Big)
         \\le \\frac{n-1}{n\\,m} \\sum_j c_j^2 .
 
-    For the exact K of one Jacobian see
-    :func:`ftrobot.jacobian.fault_tolerance.fault_tolerance`; this bound holds
-    for every configuration of an arm when ``c_j`` bounds column ``j`` there
-    (``sqrt(1 + r_j^2)`` in the pose task, ``r_j`` in the position task, with
-    ``r_j`` the largest distance from joint ``j``'s axis to the tool [m]).
+    The bound is reached by a ``1 x n`` row of equal entries. For the exact K
+    of one Jacobian see :func:`ftrobot.jacobian.fault_tolerance.fault_tolerance`;
+    this bound holds for every configuration of an arm when ``c_j`` bounds
+    column ``j`` there (``sqrt(1 + r_j^2)`` in the pose task, ``r_j`` in the
+    position task, with ``r_j`` the largest distance from joint ``j``'s axis
+    to the tool [m]); see also :func:`rotation_k_ceiling`.
 
     Args:
         column_norms: Upper bounds ``c_j`` on the ``n`` column norms.
         m: Task dimension (rows of J), ``1 <= m < n``.
 
     Returns:
-        ``sqrt((n-1)/(n m) sum c_j^2)``.
+        ``sqrt((sum c_j^2 - max c_j^2) / m)``.
 
     Raises:
         OptionValueError: Not ``n > m >= 1`` finite non-negative bounds.
@@ -233,18 +254,51 @@ def k_ceiling(column_norms: ArrayLike, m: int) -> float:
     n = len(c)
     if not 1 <= m < n or not np.all(np.isfinite(c)) or np.any(c < 0):
         raise _fail("column_norms", c.tolist(), f"must be n > m = {m} finite bounds >= 0")
-    return float(np.sqrt((n - 1) / (n * m) * float(np.sum(c * c))))
+    squares = c * c
+    return float(np.sqrt(max(float(np.sum(squares) - np.max(squares)), 0.0) / m))
 
 
-def k_threshold(value: object, name: str = "--k-min", *, ceiling: float | None = None) -> float:
+def rotation_k_ceiling(n: int) -> float:
+    """``sqrt((n-1)/3)``: no arm of ``n`` revolute joints has a larger K in the 6-D task.
+
+    The angular rows of a revolute column are a unit axis ``w_j``. For a unit
+    direction ``e`` and ``u = (0, e)``, ``^f sigma_6^2 <= |^fJ^T u|^2 =
+    sum_{j != f} (w_j . e)^2``; averaged over three orthogonal ``e`` the sum
+    is ``(n-1)/3``, so some ``e`` gives at most that:
+
+    .. math::
+
+        \\mathcal{K}^2 \\le \\frac{n-1}{3} .
+
+    It does not depend on the arm's lengths; for long arms it is far below
+    :func:`k_ceiling` of their columns (for 7 joints, K <= 1.414).
+
+    Args:
+        n: Number of revolute joints, ``n >= 7``.
+
+    Raises:
+        OptionValueError: ``n < 7`` (no fault-tolerant 6-D task).
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 7:
+        raise _fail("n", n, "must be a whole number of joints >= 7 for the 6-D task")
+    return math.sqrt((int(n) - 1) / 3)
+
+
+def k_threshold(
+    value: object,
+    name: str = "--k-min",
+    *,
+    ceiling: float | None = None,
+    bound: str = "the largest K it can reach",
+) -> float:
     """An absolute K threshold: finite, ``>= 0`` and at most what K can reach.
 
     Args:
         value: The threshold.
         name: The option's name.
-        ceiling: The largest K possible, e.g. :func:`k_ceiling` of an arm or the
-            largest singular value of one Jacobian (``^f sigma_m <= sigma_m <=
-            sigma_1``); default :data:`MAX_K_THRESHOLD`.
+        ceiling: The largest K possible, e.g. :func:`k_ceiling` of an arm's
+            columns or :func:`rotation_k_ceiling`; default :data:`MAX_K_THRESHOLD`.
+        bound: What ``ceiling`` is, for the message (which bound, of what arm).
 
     Raises:
         OptionValueError: Not a finite number in ``0..ceiling``.
@@ -252,9 +306,18 @@ def k_threshold(value: object, name: str = "--k-min", *, ceiling: float | None =
     top = MAX_K_THRESHOLD if ceiling is None else float(ceiling)
     number = finite_float(value, name, minimum=0.0)
     if number > top:
-        what = "" if ceiling is None else " (the largest K it can reach)"
+        what = "" if ceiling is None else f" ({bound})"
         raise _fail(name, value, f"must be a K threshold in 0..{top:.6g}{what}")
     return number
+
+
+def length(value: object, name: str, *, maximum: float = MAX_LENGTH) -> float:
+    """A length [m]: a finite number in ``0..maximum`` (default :data:`MAX_LENGTH`).
+
+    Raises:
+        OptionValueError: Not a finite number in range.
+    """
+    return finite_float(value, name, minimum=0.0, maximum=maximum)
 
 
 def csv_list(
@@ -310,8 +373,12 @@ def input_file(path: object, name: str, kind: str = "file") -> Path:
     p = Path(path)
     try:
         st = os.stat(p)
+    except ValueError as e:  # an embedded NUL byte
+        raise _fail(name, os.fspath(p), f"must be the path of a {kind} ({e})") from None
     except FileNotFoundError:
-        raise _fail(name, os.fspath(p), f"must be an existing {kind} (no such file)") from None
+        raise _fail(
+            name, os.fspath(p), f"must be an existing {kind} (this one does not exist)"
+        ) from None
     except OSError as e:
         raise _fail(name, os.fspath(p), f"must be a readable {kind} ({e.strerror})") from e
     if stat.S_ISDIR(st.st_mode):
@@ -424,15 +491,28 @@ def input_file_arg(kind: str = "file") -> Callable[[str], Path]:
     return as_argtype(input_file, "file", kind=kind)
 
 
+def length_list_arg(*, maximum: float = MAX_LENGTH) -> Callable[[str], list[float]]:
+    """argparse ``type=`` for a :func:`csv_list` of :func:`length` values [m] (tool offsets)."""
+
+    def item(text: str) -> float:
+        return length(text, "value", maximum=maximum)
+
+    return as_argtype(csv_list, "lengths", item=item, what="length [m]")
+
+
 def identifier_arg(*, max_length: int = 64) -> Callable[[str], str]:
     """argparse ``type=`` for :func:`identifier`."""
     return as_argtype(identifier, "name", max_length=max_length)
 
 
 __all__ = [
+    "MAX_CHUNK",
     "MAX_K_THRESHOLD",
+    "MAX_LENGTH",
+    "MAX_RESTARTS",
     "MAX_SAMPLES",
     "MAX_SEED",
+    "MAX_WORKERS",
     "as_argtype",
     "count",
     "count_arg",
@@ -452,8 +532,11 @@ __all__ = [
     "k_ceiling",
     "k_threshold",
     "k_threshold_arg",
+    "length",
+    "length_list_arg",
     "port",
     "port_arg",
+    "rotation_k_ceiling",
     "seed",
     "seed_arg",
 ]

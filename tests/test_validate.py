@@ -137,7 +137,8 @@ def test_k_ceiling_bounds_k_of_any_jacobian(m: int, extra: int, seed: int, scale
     rng = np.random.default_rng(seed)
     jac = scale * rng.normal(size=(m, m + extra)) * rng.uniform(0, 2, size=m + extra)
     k = fault_tolerance(jac).k
-    assert k <= v.k_ceiling(np.linalg.norm(jac, axis=0), m) * (1 + 1e-12)
+    # m = 1 reaches the bound: allow the rounding of the SVD against the sum of squares.
+    assert k <= v.k_ceiling(np.linalg.norm(jac, axis=0), m) * (1 + 1e-9)
     # Looser column bounds give a looser ceiling, never a tighter one.
     assert v.k_ceiling(np.linalg.norm(jac, axis=0) * 1.5, m) >= v.k_ceiling(
         np.linalg.norm(jac, axis=0), m
@@ -203,7 +204,9 @@ def test_input_file(tmp_path: Path) -> None:
     assert v.input_file(str(urdf), "ROBOT", "URDF file") == urdf
     with pytest.raises(OptionValueError, match=r"ROBOT is a directory, not a URDF file; got '"):
         v.input_file(str(tmp_path), "ROBOT", "URDF file")
-    with pytest.raises(OptionValueError, match=r"must be an existing URDF file \(no such file\)"):
+    with pytest.raises(
+        OptionValueError, match=r"must be an existing URDF file \(this one does not exist\)"
+    ):
         v.input_file(str(tmp_path / "none.urdf"), "ROBOT", "URDF file")
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

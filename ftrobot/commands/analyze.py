@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_options, k_threshold, positive_int
+from ftrobot import validate
+
+from .common import add_options, workers_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -28,7 +30,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--gamma",
-        type=k_threshold,
+        type=validate.fraction_arg(),
         action="append",
         default=None,
         help="threshold as a fraction of K at the design point, repeatable",
@@ -54,8 +56,15 @@ def add_parser(sub: Any) -> None:
         "slower; for checking)",
     )
     add_options(p, seed="base seed (default 0)")
-    p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
-    p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
+    p.add_argument(
+        "--workers", type=workers_arg, default=None, help="threads (default: every core)"
+    )
+    p.add_argument(
+        "--chunk",
+        type=validate.count_arg(maximum=validate.MAX_CHUNK),
+        default=16384,
+        help="samples per saved chunk",
+    )
     add_options(p, store="folder for saved chunks (default results/runs/<robot>-<hash>)")
     p.add_argument("--resume", action="store_true", help="continue from saved chunks")
     add_options(
@@ -68,23 +77,45 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ftrobot.arm.ik import IKOptions
-    from ftrobot.arm.robots import load_robot
     from ftrobot.exceptions import InvalidOptionError
-    from ftrobot.workspace.analysis import analyze, warm_up
+    from ftrobot.files import check_output_folder
+    from ftrobot.workspace.analysis import analyze, default_store, run_params, warm_up
+    from ftrobot.workspace.run_store import RunStore
     from ftrobot.workspace.volumes import VolumeOptions
 
-    from .common import compile_kernels, progress_bar, set_workers, with_k_min, write_json
+    from .common import (
+        check_k_min,
+        check_not_in_folder,
+        check_paths,
+        compile_kernels,
+        load_robots,
+        progress_bar,
+        robot_file,
+        set_workers,
+        with_k_min,
+        write_json,
+    )
 
-    if args.restarts < 0:
-        raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
-    set_workers(args.workers)
-    arm = load_robot(args.robot, args.tip)
+    urdf = robot_file(args.robot)
+    if args.store is not None:
+        check_output_folder(args.store)  # the folder may be made here, its parent must exist
+    (arm,) = load_robots([args.robot], args.tip)
     if arm.n < 7 and args.task == "pose":
         raise InvalidOptionError(
             f"{arm.name} has {arm.n} joints: a 6-D fault-tolerance measure needs at least 7 "
             "(use --task position for a 3-D positioning task)"
         )
+    check_k_min(args.k_min, [arm], args.task)
+    plots = [f"{arm.name}_convergence.png", f"{arm.name}_convergence.csv"]
+    outputs = {"--json": args.json}
+    check_paths(outputs, {"ROBOT": urdf}, folders={"--plot": (args.plot, plots)})
+    if args.store is not None:
+        plot_files = {f"--plot {n}": Path(args.plot) / n for n in plots} if args.plot else {}
+        check_not_in_folder({**outputs, **plot_files}, args.store, "--store")
+    set_workers(args.workers)
     base = VolumeOptions(
         samples=args.samples,
         seed=args.seed,
@@ -97,6 +128,10 @@ def run(args: argparse.Namespace) -> int:
     )
     options = with_k_min(base, args)
     ik = IKOptions()
+    # The store is checked before the kernels and the progress bar start.
+    params = run_params(arm, options, ik, args.reach_samples)
+    store = RunStore(args.store or default_store(arm, params), params)
+    store.check(args.resume, arm.tool_position)
     compile_kernels(lambda: warm_up(arm, options, ik))
     with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
         result = analyze(
@@ -115,10 +150,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"chunks saved in {result.store}")
     if args.json:
         write_json(args.json, result.to_json())
-        print(f"wrote {args.json}")
+        if args.json != "-":
+            print(f"wrote {args.json}")
     if args.plot:
-        from pathlib import Path
-
         from ftrobot.files import atomic_write_text
         from ftrobot.plots.convergence import plot_convergence
         from ftrobot.workspace.convergence import convergence, convergence_csv
@@ -127,9 +161,9 @@ def run(args: argparse.Namespace) -> int:
         folder = Path(args.plot)
         png = plot_convergence(
             points,
-            folder / f"{arm.name}_convergence.png",
+            folder / plots[0],
             title=f"{arm.name}: estimates against the number of samples",
         )
-        atomic_write_text(folder / f"{arm.name}_convergence.csv", convergence_csv(points))
-        print(f"wrote {png} and {folder / f'{arm.name}_convergence.csv'}")
+        atomic_write_text(folder / plots[1], convergence_csv(points))
+        print(f"wrote {png} and {folder / plots[1]}")
     return 0

@@ -4,45 +4,29 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ftrobot.exceptions import InvalidOptionError
+from ftrobot import validate
+from ftrobot.exceptions import OutputPathError
+from ftrobot.files import PathLike
 
 if TYPE_CHECKING:
     from ftrobot.workspace.volumes import VolumeOptions
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer > 0 (``1e6`` is accepted)."""
-    import argparse
-
-    try:
-        value = int(float(text)) if "e" in text.lower() else int(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from e
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def k_threshold(text: str) -> float:
-    """argparse type: a K threshold (range checks happen in the options' constructors)."""
-    import argparse
-
-    try:
-        return float(text)
-    except ValueError as e:
-        raise argparse.ArgumentTypeError(
-            f"a K threshold must be a number >= 0, got {text!r}"
-        ) from e
-
+#: argparse types of :mod:`ftrobot.validate` under the names the commands used first.
+positive_int = validate.count_arg()
+k_threshold = validate.k_threshold_arg()
 
 #: Options that several commands share: name -> the argparse keywords they
 #: share (the flag is ``--`` + the name with ``-`` for ``_``). A ``help`` here
-#: is the text of commands that give none (see :func:`add_options`).
+#: is the text of commands that give none (see :func:`add_options`). Every
+#: number goes through :mod:`ftrobot.validate` (whole numbers only where they
+#: are meant, upper bounds in the message).
 SHARED_OPTIONS: dict[str, dict[str, Any]] = {
     "jacobian": {"default": "paper"},
     "samples": {"type": positive_int},
@@ -59,14 +43,17 @@ SHARED_OPTIONS: dict[str, dict[str, Any]] = {
         "default": "pose",
         "help": "K in the 6-D task (default) or the 3-D positioning task",
     },
-    "restarts": {"type": int},
-    "seed": {"type": int, "default": 0},
+    "restarts": {"type": validate.count_arg(minimum=0, maximum=validate.MAX_RESTARTS)},
+    "seed": {"type": validate.seed_arg(), "default": 0},
     "store": {},
     "json": {"default": None, "metavar": "OUT"},
     "plot": {"default": None, "metavar": "DIR"},
     "csv": {"default": None, "metavar": "OUT"},
     "no_progress": {"action": "store_true"},
 }
+
+#: argparse type of ``--workers`` (threads or local worker processes).
+workers_arg = validate.count_arg(maximum=validate.MAX_WORKERS)
 
 
 def add_options(p: Any, **options: bool | str | tuple[Any, str]) -> None:
@@ -91,6 +78,179 @@ def add_options(p: Any, **options: bool | str | tuple[Any, str]) -> None:
         p.add_argument("--" + name.replace("_", "-"), **spec)
 
 
+def robot_file(name: str, option: str = "ROBOT") -> Path | None:
+    """The URDF file a robot argument names, checked; ``None`` for a bundled or unknown name.
+
+    An argument that exists, ends in ``.urdf`` or contains a path separator is a
+    file path: it must be a readable regular file (a directory is "a directory,
+    not a URDF file", a FIFO is refused before anything reads it).
+
+    Raises:
+        OptionValueError: The path is not a readable regular file.
+    """
+    from ftrobot.arm.robots import BUNDLED
+
+    if name in BUNDLED:
+        return None
+    looks_like_a_path = name.lower().endswith(".urdf") or os.sep in name or "/" in name
+    if looks_like_a_path or os.path.lexists(name):
+        return validate.input_file(name, option, "URDF file")
+    return None
+
+
+def jacobian_file(source: str, option: str = "--jacobian") -> Path | None:
+    """The Jacobian file ``source`` names, checked; ``None`` for ``paper`` (Eq. (6)).
+
+    Raises:
+        OptionValueError: Not a readable regular file (a directory, a FIFO, ...).
+    """
+    if source == "paper":
+        return None
+    return validate.input_file(source, option, "Jacobian file")
+
+
+def load_robots(names: Sequence[str], tip: str | None = None, option: str = "ROBOT") -> list[Any]:
+    """:func:`~ftrobot.arm.robots.load_robot` of each name, after :func:`robot_file` checks."""
+    from ftrobot.arm.robots import load_robot
+
+    for name in names:
+        robot_file(name, option)
+    return [load_robot(name, tip) for name in names]
+
+
+def chain_reach(arm: Any) -> Any:
+    """``r_j``: the length of the chain from joint ``j``'s origin to the tool [m], per joint.
+
+    No configuration puts the tool farther than ``r_j`` from joint ``j``'s axis
+    (which passes through its origin): the distances between consecutive joint
+    origins, and from the last one to the tool, are fixed by the model.
+    """
+    import numpy as np
+
+    model = arm.model
+    links = [np.linalg.norm(model.jointPlacements[i].translation) for i in range(2, arm.n + 1)]
+    links.append(np.linalg.norm(model.frames[arm.tip_id].placement.translation))
+    return np.cumsum(np.asarray(links, dtype=float)[::-1])[::-1]
+
+
+def arm_k_ceiling(arm: Any, task: str) -> tuple[float, str]:
+    """The best bound this module knows on K of ``arm`` in ``task``, with what it is.
+
+    In the pose task the least of :func:`ftrobot.validate.rotation_k_ceiling`
+    and :func:`ftrobot.validate.k_ceiling` of the columns ``sqrt(1 + r_j^2)``;
+    in the position task :func:`~ftrobot.validate.k_ceiling` of ``r_j``, with
+    ``r_j`` from :func:`chain_reach`.
+
+    Returns:
+        ``(ceiling, description)``; the description says which bound it is.
+    """
+    import numpy as np
+
+    r = chain_reach(arm)
+    if task == "position":
+        if arm.n <= 3:
+            return 0.0, f"{arm.name} has no redundant joint in the position task"
+        value = validate.k_ceiling(r, 3)
+        return value, f"k_ceiling of {arm.name}'s link lengths in the position task"
+    by_length = validate.k_ceiling(np.sqrt(1.0 + r * r), 6) if arm.n > 6 else 0.0
+    if arm.n >= 7 and validate.rotation_k_ceiling(arm.n) < by_length:
+        return (
+            validate.rotation_k_ceiling(arm.n),
+            f"no arm of {arm.n} revolute joints has a larger K in the pose task: "
+            "sqrt((n-1)/3), rotation_k_ceiling",
+        )
+    return by_length, f"k_ceiling of {arm.name}'s link lengths in the pose task"
+
+
+def check_k_min(thresholds: Sequence[float] | None, arms: Sequence[Any], task: str) -> None:
+    """Refuse a ``--k-min`` that no configuration of one of ``arms`` can reach.
+
+    Raises:
+        OptionValueError: A threshold above :func:`arm_k_ceiling`, naming the bound.
+    """
+    for arm in arms:
+        ceiling, bound = arm_k_ceiling(arm, task)
+        for k in thresholds or ():
+            validate.k_threshold(k, "--k-min", ceiling=ceiling, bound=bound)
+
+
+def check_paths(
+    outputs: Mapping[str, PathLike | None],
+    inputs: Mapping[str, PathLike | None] | None = None,
+    *,
+    folders: Mapping[str, tuple[PathLike | None, Sequence[str]]] | None = None,
+    stdout: Sequence[str] = ("--json",),
+) -> None:
+    """Check every output of a command before it starts its work.
+
+    Each output must be writable (:func:`ftrobot.files.check_output_file`) and
+    none may be one of the command's inputs (its store among them) or another
+    output (:func:`ftrobot.files.check_outputs`); folders of several outputs
+    are checked with :func:`ftrobot.files.check_output_folder`.
+
+    Args:
+        outputs: Option -> output file (``None``: not given).
+        inputs: Option -> file the command reads (a store folder's files
+            included; ``None``: not given).
+        folders: Option -> ``(folder, names of the files written in it)``,
+            such as ``{"--plot": (args.plot, ["sweep_rmax.png"])}``.
+        stdout: Options for which ``-`` means standard output.
+
+    Raises:
+        OutputPathError: An output cannot or must not be written.
+    """
+    from ftrobot.files import check_output_file, check_output_folder, check_outputs
+
+    files: dict[str, PathLike | None] = {}
+    for option, path in outputs.items():
+        if path is not None and os.fspath(path) == "-" and option in stdout:
+            continue
+        files[option] = path
+    made_later: set[str] = set()
+    for option, (folder, names) in (folders or {}).items():
+        if folder is None:
+            continue
+        exists = os.path.isdir(check_output_folder(folder))
+        for name in names:
+            key = f"{option} {Path(folder) / name}"
+            files[key] = Path(folder) / name
+            if not exists:
+                made_later.add(key)
+    check_outputs(files, inputs or {})
+    for option, path in files.items():
+        if path is not None and option not in made_later:
+            check_output_file(path)
+
+
+def store_files(store: PathLike | None) -> dict[str, Path | None]:
+    """The files of a SQLite store (and its ``-wal``, ``-shm``, ``-journal``) as inputs."""
+    if store is None:
+        return {}
+    base = os.fspath(store)
+    out: dict[str, Path | None] = {"--store": Path(base)}
+    for suffix in ("-wal", "-shm", "-journal"):
+        out[f"--store (its {suffix} file)"] = Path(base + suffix)
+    return out
+
+
+def check_not_in_folder(
+    outputs: Mapping[str, PathLike | None], folder: PathLike, option: str
+) -> None:
+    """Refuse an output inside ``folder`` (a run store, whose files it would replace).
+
+    Raises:
+        OutputPathError: An output lies in ``folder``.
+    """
+    root = os.path.realpath(folder)
+    for name, path in outputs.items():
+        if path is None or os.fspath(path) in ("", "-"):
+            continue
+        if os.path.dirname(os.path.realpath(path)) == root:
+            raise OutputPathError(
+                path, f"{name} {os.fspath(path)} is inside the {option} folder; choose another file"
+            )
+
+
 def with_k_min(options: VolumeOptions, args: Any) -> VolumeOptions:
     """``options`` with the thresholds of ``--k-min`` if it was given.
 
@@ -99,28 +259,6 @@ def with_k_min(options: VolumeOptions, args: Any) -> VolumeOptions:
     if args.k_min is None:
         return options
     return dataclasses.replace(options, k_min=tuple(args.k_min))
-
-
-def tool_offsets(text: str, option: str = "--offsets") -> tuple[float, ...]:
-    """Parse comma-separated tool offsets in [m], each finite and >= 0.
-
-    Raises:
-        InvalidOptionError: Not numbers, none given, or one negative or infinite.
-    """
-    try:
-        values = tuple(float(t) for t in text.split(",") if t.strip())
-    except ValueError as e:
-        raise InvalidOptionError(
-            f"{option} takes comma-separated lengths in metres, e.g. 0,0.5,1; got {text!r}"
-        ) from e
-    if not values:
-        raise InvalidOptionError(f"{option} needs at least one tool offset")
-    bad = [v for v in values if not 0.0 <= v < float("inf")]
-    if bad:
-        raise InvalidOptionError(
-            f"tool offsets are lengths along joint 7's axis and must be >= 0, got {bad[0]!r}"
-        )
-    return values
 
 
 def write_json(path: str | Path, data: Any) -> None:
@@ -142,8 +280,7 @@ def set_workers(workers: int | None) -> None:
 
     if workers is None:
         return
-    if workers < 1:
-        raise InvalidOptionError(f"--workers must be >= 1, got {workers}")
+    validate.count(workers, "--workers", maximum=validate.MAX_WORKERS)
     numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS, os.cpu_count() or 1))  # type: ignore[attr-defined]
 
 

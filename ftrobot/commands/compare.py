@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import add_options, positive_int, tool_offsets
+from .common import add_options, positive_int
 
 DEFAULT_TOOL_OFFSETS = "0,0.25,0.5,0.75,1"
 
@@ -38,6 +39,7 @@ def add_parser(sub: Any) -> None:
     add_options(p, k_min=True, task=True, seed="base seed (default 0)")
     p.add_argument(
         "--tool-offsets",
+        type=validate.length_list_arg(),
         default=DEFAULT_TOOL_OFFSETS,
         help=f"tool offsets [m] for the pa10 trend (default {DEFAULT_TOOL_OFFSETS})",
     )
@@ -56,26 +58,45 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(run=run)
 
 
+#: Files ``--plot DIR`` receives (the last one only with pa10 among the robots).
+PLOTS = (
+    "compare_k_histograms.png",
+    "compare_volumes.png",
+    "compare_critical_joints.png",
+    "compare_tool_offset.png",
+)
+
+
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from ftrobot.arm.robots import load_robot
     from ftrobot.plots.compare import plot_comparison
     from ftrobot.studies.compare import compare
     from ftrobot.studies.tool_offset_report import format_tool_offset_trend
     from ftrobot.workspace.volumes import VolumeOptions
 
-    from .common import progress_bar, with_k_min, write_json
+    from .common import (
+        check_k_min,
+        check_paths,
+        load_robots,
+        progress_bar,
+        robot_file,
+        with_k_min,
+        write_json,
+    )
 
-    offsets = tool_offsets(args.tool_offsets, "--tool-offsets")
-    base = VolumeOptions(samples=args.samples, seed=args.seed, task=args.task, track_path=False)
-    options = with_k_min(base, args)
+    offsets = tuple(args.tool_offsets)
     seen: set[str] = set()
     for name in args.robots:
         if name in seen:
             raise InvalidOptionError(f"robot {name!r} is given more than once")
         seen.add(name)
-    arms = [load_robot(name) for name in args.robots]
+    inputs = {f"ROBOT {name}": robot_file(name) for name in args.robots}
+    check_paths({"--json": args.json}, inputs, folders={"--plot": (args.plot, PLOTS)})
+    base = VolumeOptions(samples=args.samples, seed=args.seed, task=args.task, track_path=False)
+    options = with_k_min(base, args)
+    arms = load_robots(args.robots)
+    check_k_min(args.k_min, arms, args.task)
     bars: list[Any] = []
 
     def on_robot(name: str) -> Any:
@@ -123,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
 
             from ftrobot.plots.tool_offset import plot_tool_offset
 
-            paths.append(plot_tool_offset(study, Path(args.plot) / "compare_tool_offset.png"))
+            paths.append(plot_tool_offset(study, Path(args.plot) / PLOTS[3]))
         print("wrote " + ", ".join(str(p) for p in paths), file=out)
     return 0
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ftrobot import validate
+
 from .common import add_options
 
 
@@ -22,7 +24,12 @@ def add_parser(sub: Any) -> None:
         "--order", default=None, help="column order, e.g. 7642315 for Robot 2 (default: identity)"
     )
     p.add_argument("--urdf", default=None, metavar="OUT", help="write the URDF here")
-    p.add_argument("--name", default=None, help="robot name in the URDF (default: file stem)")
+    p.add_argument(
+        "--name",
+        type=validate.identifier_arg(),
+        default=None,
+        help="robot name in the URDF (default: file stem)",
+    )
     add_options(p, json="write the design as JSON ('-': stdout)")
     p.add_argument("--dh-csv", default=None, metavar="OUT", help="write the DH table as CSV")
     p.set_defaults(run=run)
@@ -49,11 +56,24 @@ def design_json(syn: Any) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     from ftrobot.design.synthesis import synthesize
     from ftrobot.design.urdf_export import write_urdf
+    from ftrobot.exceptions import OptionValueError
     from ftrobot.jacobian.fault_tolerance import fault_tolerance
     from ftrobot.jacobian.files import load_jacobian
 
-    from .common import write_json
+    from .common import check_paths, jacobian_file, write_json
 
+    outputs = {"--urdf": args.urdf, "--json": args.json, "--dh-csv": args.dh_csv}
+    check_paths(outputs, {"--jacobian": jacobian_file(args.jacobian)})
+    if args.urdf and args.name is None:
+        from pathlib import Path
+
+        stem = Path(args.urdf).stem
+        try:
+            validate.identifier(stem, "--name")
+        except OptionValueError as e:
+            raise OptionValueError(
+                "--name", stem, f"(by default the --urdf file's stem) {e.requirement}"
+            ) from e
     jac = load_jacobian(args.jacobian)
     syn = synthesize(jac, args.order)
     built = fault_tolerance(syn.jacobian)

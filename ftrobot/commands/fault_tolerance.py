@@ -25,8 +25,9 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.jacobian.files import load_jacobian
     from ftrobot.jacobian.realizability import realizability
 
-    from .common import write_json
+    from .common import check_paths, jacobian_file, write_json
 
+    check_paths({"--json": args.json}, {"FILE": jacobian_file(args.file, "FILE")})
     jac = load_jacobian(args.file)
     ft = fault_tolerance(jac)
     print(f"Jacobian {jac.shape[0]} x {jac.shape[1]} from {args.file}")

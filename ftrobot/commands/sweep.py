@@ -5,7 +5,21 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_options, positive_int
+from ftrobot import validate
+
+from .common import add_options, workers_arg
+
+#: The command's own store; its missing folder is made (any other store's folder must exist).
+DEFAULT_STORE = "results/sweep.sqlite"
+
+#: Largest ``--ascent-starts`` (each is an L-BFGS-B ascent per design),
+#: ``--batch-size`` (orders per Dask task) and ``--top`` (rows per ranking).
+MAX_ASCENT_STARTS = 1000
+MAX_BATCH = 100_000
+MAX_TOP = 100_000
+
+#: Files ``--plot DIR`` receives.
+PLOTS = ("sweep_rmax.png",)
 
 
 def add_parser(sub: Any) -> None:
@@ -39,7 +53,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--ascent-starts",
-        type=positive_int,
+        type=validate.count_arg(maximum=MAX_ASCENT_STARTS),
         default=DEFAULT_ASCENT_STARTS,
         help=f"farthest samples ascended to the boundary (default {DEFAULT_ASCENT_STARTS})",
     )
@@ -48,14 +62,14 @@ def add_parser(sub: Any) -> None:
         default="all",
         help="'all' (default), a file with one order per line, or 7642315,1234567,...",
     )
-    add_options(p, store=("results/sweep.sqlite", "SQLite result store (resumable)"))
+    add_options(p, store=(DEFAULT_STORE, "SQLite result store (resumable)"))
     p.add_argument("--scheduler", default=None, help="existing Dask scheduler, tcp://HOST:PORT")
     p.add_argument(
-        "--workers", type=positive_int, default=None, help="local worker processes (every core)"
+        "--workers", type=workers_arg, default=None, help="local worker processes (every core)"
     )
     p.add_argument(
         "--batch-size",
-        type=positive_int,
+        type=validate.count_arg(maximum=MAX_BATCH),
         default=DEFAULT_BATCH,
         help=f"orders per Dask task (default {DEFAULT_BATCH})",
     )
@@ -72,22 +86,22 @@ def add_parser(sub: Any) -> None:
         plot="write Fig. 3 (PNG) here",
         csv="write the ranking table as CSV",
     )
-    p.add_argument("--top", type=positive_int, default=5, help="designs shown per ranking")
+    p.add_argument(
+        "--top",
+        type=validate.count_arg(maximum=MAX_TOP),
+        default=5,
+        help="designs shown per ranking",
+    )
     add_options(p, no_progress="no progress bar, no dashboard link")
     p.set_defaults(run=run)
 
 
 def _params(args: argparse.Namespace, jacobian: Any) -> Any:
-    from ftrobot.exceptions import InvalidOptionError
     from ftrobot.sweep.run import SweepParams, jacobian_digest
     from ftrobot.workspace.volumes import VolumeOptions
 
     full = args.measures == "full"
     k_min = tuple(args.k_min) if args.k_min is not None else VolumeOptions.k_min
-    if any(not (k >= 0) for k in k_min):
-        raise InvalidOptionError(f"--k-min thresholds must be >= 0, got {list(k_min)}")
-    if args.restarts < 0:
-        raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
     return SweepParams(
         jacobian_sha256=jacobian_digest(jacobian),
         measures=args.measures,
@@ -100,10 +114,44 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
     )
 
 
+def _orders_file(spec: str) -> Any:
+    """The file ``--orders`` names, checked (``None`` for ``all`` or a list of orders).
+
+    Raises:
+        OptionValueError: A path that is not a readable regular file, or a list
+            with an empty item (``","``, ``"1234567,,7654321"``).
+    """
+    import os
+
+    if spec == "all":
+        return None
+    if os.path.lexists(spec) or "/" in spec or os.sep in spec:
+        return validate.input_file(spec, "--orders", "file of column orders")
+    validate.csv_list(spec, "--orders", what="column order")
+    return None
+
+
+def _check_k_min(args: argparse.Namespace, n: int) -> None:
+    """Refuse a ``--k-min`` no ``n``-joint design can reach (the volumes are in the 6-D task)."""
+    if args.k_min is None or n < 7:
+        return
+    ceiling = validate.rotation_k_ceiling(n)
+    bound = f"no arm of {n} revolute joints has a larger K: sqrt((n-1)/3), rotation_k_ceiling"
+    for k in args.k_min:
+        validate.k_threshold(k, "--k-min", ceiling=ceiling, bound=bound)
+
+
 def run(args: argparse.Namespace) -> int:
+    from ftrobot.files import check_output_file
     from ftrobot.sweep.store import SweepStore
 
+    from .common import check_paths, store_files
+
+    outputs = {"--json": args.json, "--csv": args.csv}
+    plots = {"--plot": (args.plot, PLOTS)}
     if args.report is not None:
+        inputs = {k.replace("--store", "--report"): v for k, v in store_files(args.report).items()}
+        check_paths(outputs, inputs, folders=plots)
         with SweepStore.read(args.report) as store:
             _outputs(args, store)
         return 0
@@ -117,13 +165,21 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.sweep.cluster import sweep_client
     from ftrobot.sweep.run import parse_orders, run_sweep, warm_up
 
-    from .common import compile_kernels, progress_bar
+    from .common import compile_kernels, jacobian_file, progress_bar
 
+    jacobian_path = jacobian_file(args.jacobian)
+    orders_file = _orders_file(args.orders)
+    default_store = args.store == DEFAULT_STORE
+    if not default_store:
+        check_output_file(args.store)  # a directory, a device or a missing folder is refused
+    inputs = {**store_files(args.store), "--jacobian": jacobian_path, "--orders": orders_file}
+    check_paths(outputs, inputs, folders=plots)
     jacobian = load_jacobian(args.jacobian)
     orders = parse_orders(args.orders, jacobian.shape[1])
+    _check_k_min(args, jacobian.shape[1])
     synthesize(jacobian, orders[0])  # a Jacobian that cannot be built fails here, not in workers
     params = _params(args, jacobian)
-    with SweepStore.open(args.store, params.to_json()) as store:
+    with SweepStore.open(args.store, params.to_json(), make_parents=default_store) as store:
         have = store.orders()
         todo = sum(format_order(o) not in have for o in orders)
         t0 = time.perf_counter()
@@ -177,5 +233,5 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
         atomic_write_text(args.csv, ranking_csv(designs))
         print(f"wrote {args.csv}")
     if args.plot and designs:
-        png = plot_fig3(designs, Path(args.plot) / "sweep_rmax.png")
+        png = plot_fig3(designs, Path(args.plot) / PLOTS[0])
         print(f"wrote {png}")

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_options, positive_int, tool_offsets
+from ftrobot import validate
+
+from .common import add_options
+
+#: Largest ``--starts`` and ``--maxiter``: refinements per offset and task, iterations of each.
+MAX_STARTS = 1000
+MAX_ITERATIONS = 10**6
 
 
 def add_parser(sub: Any) -> None:
@@ -21,6 +27,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--offsets",
+        type=validate.length_list_arg(),
         default=None,
         help="comma-separated tool offsets [m] (default: 0,0.1,...,1)",
     )
@@ -29,13 +36,13 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--starts",
-        type=positive_int,
+        type=validate.count_arg(maximum=MAX_STARTS),
         default=5,
         help="best samples refined by Nelder-Mead per offset and task (default 5)",
     )
     p.add_argument(
         "--maxiter",
-        type=positive_int,
+        type=validate.count_arg(maximum=MAX_ITERATIONS),
         default=600,
         help="Nelder-Mead iterations per start (default 600)",
     )
@@ -56,9 +63,13 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.plots.tool_offset import plot_tool_offset
     from ftrobot.studies.tool_offset import DEFAULT_OFFSETS, tool_offset_study
 
-    from .common import write_json
+    from .common import check_paths, write_json
 
-    offsets = tool_offsets(args.offsets) if args.offsets is not None else DEFAULT_OFFSETS
+    offsets = tuple(args.offsets) if args.offsets is not None else DEFAULT_OFFSETS
+    check_paths(
+        {"--json": args.json, "--csv": args.csv},
+        folders={"--plot": (args.plot, ["tool_offset.png"])},
+    )
     with tqdm(total=len(offsets), desc="tool offsets", unit="offset", leave=False) as bar:
         study = tool_offset_study(
             offsets,

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import time
 from typing import Any
 
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.validate import input_file, integer_arg, port_arg
+from ftrobot.validate import finite_float, integer_arg, port_arg
 
 from .common import add_options
+
+#: Largest joint angle ``--q`` takes [rad]: a thousand turns (revolute joints wrap or clamp).
+MAX_ANGLE = 2000 * 3.141592653589793
 
 
 def add_parser(sub: Any) -> None:
@@ -73,10 +75,11 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
         return None
     parts = [p for p in text.replace(" ", "").split(",") if p]
     try:
-        values = [float(p) for p in parts]
-    except ValueError as e:
+        values = [finite_float(p, "--q", minimum=-MAX_ANGLE, maximum=MAX_ANGLE) for p in parts]
+    except InvalidOptionError as e:
         raise InvalidOptionError(
-            f"--q must be 'design' or {n} comma-separated angles in radians; got {text!r}"
+            f"--q must be 'design' or {n} comma-separated finite angles in radians, each "
+            f"within ±{MAX_ANGLE:g}; got {text!r}"
         ) from e
     if len(values) != n:
         raise InvalidOptionError(
@@ -86,24 +89,20 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ftrobot.arm.robots import BUNDLED, load_robot
     from ftrobot.exceptions import ViewerError
-    from ftrobot.files import check_output_file, check_outputs
-    from ftrobot.viewer import ArmViewer, load_workspace
+    from ftrobot.validate import input_file
+    from ftrobot.viewer import load_workspace
     from ftrobot.viewer.server import check_host
 
-    urdf = None
-    if args.robot not in BUNDLED and os.path.exists(args.robot):
-        urdf = input_file(args.robot, "ROBOT", "URDF file")
-    outputs = {"--html": args.html, "--screenshot": args.screenshot}
-    check_outputs(outputs, {"--workspace": args.workspace, "ROBOT": urdf})
-    for path in outputs.values():
-        if path is not None:
-            check_output_file(path)
-    host = check_host(args.host)
-    if args.workspace:
+    from .common import check_paths, load_robots, robot_file
+
+    urdf = robot_file(args.robot)
+    if args.workspace is not None:
         input_file(args.workspace, "--workspace", "workspace result file")
-    arm = load_robot(args.robot)
+    outputs = {"--html": args.html, "--screenshot": args.screenshot}
+    check_paths(outputs, {"--workspace": args.workspace, "ROBOT": urdf})
+    host = check_host(args.host)
+    (arm,) = load_robots([args.robot])
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
@@ -117,7 +116,16 @@ def run(args: argparse.Namespace) -> int:
                 f"not {arm.name!r}"
             )
     # SIGTERM unwinds like Ctrl-C does, so the server is stopped on the way out.
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    try:
+        return _serve(args, arm, q, host, workspace)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any) -> int:
+    from ftrobot.viewer import ArmViewer
+
     with ArmViewer(arm, port=args.port, open_browser=args.open, host=host) as viewer:
         if viewer.port_notice:
             print(f"ftrobot view: {viewer.port_notice}", file=sys.stderr)

@@ -40,17 +40,29 @@ ROBOT2_ORDER: tuple[int, ...] = (7, 6, 4, 2, 3, 1, 5)
 ROBOT1_ORDER: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7)
 
 
+#: Largest magnitude of a Jacobian entry accepted: 10^6 (m per rad for the
+#: linear rows, a million times any arm). Squares of larger entries, summed in
+#: norms and singular values, would head towards overflow.
+MAX_ENTRY = 1e6
+
+
 def as_jacobian(jacobian: ArrayLike, *, require_redundant: bool = True) -> FloatArray:
     """Validate a Jacobian and return it as a float array.
 
     Args:
-        jacobian: An ``m x n`` array-like.
+        jacobian: An ``m x n`` array-like of real numbers.
         require_redundant: Require ``m < n`` (needed for fault tolerance).
 
     Raises:
-        InvalidJacobianError: Not two-dimensional, empty, non-finite, or
-            ``m >= n`` when redundancy is required.
+        InvalidJacobianError: Not a two-dimensional real matrix, empty,
+            complex, non-finite, an entry beyond :data:`MAX_ENTRY` in
+            magnitude, or ``m >= n`` when redundancy is required.
     """
+    if np.iscomplexobj(jacobian):
+        raise InvalidJacobianError(
+            "Jacobian has complex entries; a Jacobian is a real matrix (give its real part "
+            "explicitly if that is what you mean)"
+        )
     try:
         array = np.array(jacobian, dtype=float)
     except (TypeError, ValueError) as e:
@@ -63,6 +75,12 @@ def as_jacobian(jacobian: ArrayLike, *, require_redundant: bool = True) -> Float
         bad = np.argwhere(~np.isfinite(array))[0]
         raise InvalidJacobianError(
             f"Jacobian has a non-finite entry (NaN or inf) at row {bad[0] + 1}, column {bad[1] + 1}"
+        )
+    if np.any(np.abs(array) > MAX_ENTRY):
+        bad = np.argwhere(np.abs(array) > MAX_ENTRY)[0]
+        raise InvalidJacobianError(
+            f"Jacobian entry {array[bad[0], bad[1]]:g} at row {bad[0] + 1}, column {bad[1] + 1} "
+            f"is beyond {MAX_ENTRY:g} in magnitude; give lengths in metres"
         )
     m, n = array.shape
     if require_redundant and m >= n:

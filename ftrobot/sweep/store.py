@@ -15,20 +15,25 @@ Schema (``FORMAT`` 1)::
 
 The database is in WAL mode and every design is its own transaction, so a
 killed client or worker loses at most the designs still in flight. A store is
-checked before anything is written to it: one made with other parameters or
-another code version is refused with :class:`~ftrobot.exceptions.StoreError`
-and left byte for byte as it was.
+checked before anything is written to it, on a read-only connection: one
+made with other parameters or another code version is refused with
+:class:`~ftrobot.exceptions.StoreError`, naming what differs, and left byte
+for byte as it was (its WAL is not checkpointed). Reports read it read-only.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
+import stat
 import time
 from pathlib import Path
 from typing import Any
 
 from ftrobot.exceptions import StoreError
+from ftrobot.files import check_output_file
+from ftrobot.workspace.run_store import param_differences
 
 FORMAT = 1
 
@@ -67,6 +72,37 @@ def _connect(path: Path) -> sqlite3.Connection:
     return conn
 
 
+def _connect_read_only(path: Path) -> sqlite3.Connection:
+    """A connection that cannot change the file: no write, no WAL checkpoint.
+
+    Without a ``-wal`` file the store is complete in its main file and is
+    opened ``immutable`` (no lock or ``-shm`` file is made either); with one,
+    read-only, which reads the WAL but never checkpoints it into the file.
+    """
+    wal = Path(f"{path}-wal")
+    query = "mode=ro" if wal.exists() and wal.stat().st_size > 0 else "mode=ro&immutable=1"
+    try:
+        return sqlite3.connect(
+            f"{path.resolve().as_uri()}?{query}", timeout=30.0, isolation_level=None, uri=True
+        )
+    except sqlite3.Error as e:
+        raise StoreError(f"cannot open sweep store {path}: {e}") from e
+
+
+def _check_file(path: Path) -> None:
+    """Refuse a store path that is not a regular file (reading a FIFO would block)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as e:
+        raise StoreError(f"cannot open sweep store {path}: {e.strerror or e}") from e
+    if stat.S_ISDIR(mode):
+        raise StoreError(f"sweep store {path} is a directory; give the path of a .sqlite file")
+    if not stat.S_ISREG(mode):
+        raise StoreError(
+            f"sweep store {path} is not a regular file; give the path of a .sqlite file"
+        )
+
+
 def _read_meta(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
     try:
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
@@ -98,32 +134,49 @@ class SweepStore:
         self.meta = meta
 
     @staticmethod
-    def open(path: str | Path, params: dict[str, Any]) -> SweepStore:
+    def open(path: str | Path, params: dict[str, Any], *, make_parents: bool = False) -> SweepStore:
         """Create the store, or reopen it if it was made with the same parameters and code.
 
+        An existing store is checked on a read-only connection first, so that
+        a refused store keeps its bytes (its WAL is not checkpointed).
+
+        Args:
+            path: The ``.sqlite`` file.
+            params: The sweep's parameters (:meth:`~ftrobot.sweep.run.SweepParams.to_json`).
+            make_parents: Make a missing parent folder (only for the command's
+                own default, ``results/sweep.sqlite``); otherwise it is an error.
+
         Raises:
-            StoreError: Not a sweep store, corrupt, or other parameters/code version.
+            StoreError: Not a sweep store, corrupt, or other parameters/code
+                version (the message names what differs).
+            OutputPathError: A new store's folder does not exist.
         """
         p = Path(path)
         wanted = {"format": FORMAT, "code_version": code_version(), "params": params}
         wanted = json.loads(json.dumps(wanted))
-        if p.exists():
+        if p.exists() or p.is_symlink():
+            _check_file(p)
+            check = _connect_read_only(p)
+            try:
+                meta = _read_meta(check, p)
+            finally:
+                check.close()
+            for key in ("code_version", "params"):
+                if meta.get(key) != wanted[key]:
+                    diff = param_differences(meta.get(key) or {}, wanted[key])
+                    raise StoreError(
+                        f"sweep store {p} was made with other {key.replace('_', ' ')} "
+                        f"({diff}); use another --store path or the same options"
+                    )
             conn = _connect(p)
             try:
                 meta = _read_meta(conn, p)
-                for key in ("code_version", "params"):
-                    if meta.get(key) != wanted[key]:
-                        diff = _differences(meta.get(key) or {}, wanted[key])
-                        raise StoreError(
-                            f"sweep store {p} was made with other {key.replace('_', ' ')} "
-                            f"({diff}); use another --store path or the same options"
-                        )
                 conn.execute("PRAGMA journal_mode=WAL")
             except BaseException:
                 conn.close()
                 raise
             return SweepStore(p, conn, meta)
-        p.parent.mkdir(parents=True, exist_ok=True)
+        check_output_file(p, make_parents=make_parents)
         conn = _connect(p)
         try:
             conn.execute("PRAGMA journal_mode=WAL")
@@ -144,15 +197,16 @@ class SweepStore:
 
     @staticmethod
     def read(path: str | Path) -> SweepStore:
-        """Open an existing store for reading, whatever its parameters.
+        """Open an existing store for reading, whatever its parameters (read-only: no byte changes).
 
         Raises:
             StoreError: Missing, not a sweep store, or corrupt.
         """
         p = Path(path)
-        if not p.is_file():
+        if not p.exists():
             raise StoreError(f"sweep store {p} does not exist")
-        conn = _connect(p)
+        _check_file(p)
+        conn = _connect_read_only(p)
         try:
             meta = _read_meta(conn, p)
         except BaseException:
@@ -175,13 +229,19 @@ class SweepStore:
         """The stored sweep parameters."""
         return dict(self.meta.get("params") or {})
 
+    def _query(self, sql: str) -> list[Any]:
+        try:
+            return self._conn.execute(sql).fetchall()
+        except sqlite3.DatabaseError as e:
+            raise StoreError(f"sweep store {self.path} cannot be read ({e})") from e
+
     def orders(self) -> set[str]:
         """Orders already in the store."""
-        return {r[0] for r in self._conn.execute('SELECT "order" FROM designs')}
+        return {r[0] for r in self._query('SELECT "order" FROM designs')}
 
     def count(self) -> int:
         """Number of designs in the store."""
-        return int(self._conn.execute("SELECT COUNT(*) FROM designs").fetchone()[0])
+        return int(self._query("SELECT COUNT(*) FROM designs")[0][0])
 
     def add(self, row: dict[str, Any]) -> int:
         """Commit one design in its own transaction; 1 if new, 0 if already there."""
@@ -212,22 +272,18 @@ class SweepStore:
         """Every design in lexicographic order, in the stable JSON form."""
         cols = ", ".join(f'"{c}"' for c in _COLUMNS)
         out = []
-        for r in self._conn.execute(f'SELECT {cols} FROM designs ORDER BY "order"'):
+        for r in self._query(f'SELECT {cols} FROM designs ORDER BY "order"'):
             item: dict[str, Any] = dict(zip(_COLUMNS, r, strict=True))
-            item["dh"] = json.loads(item["dh"])
-            if item["measures"] is None:
-                del item["measures"]
-            else:
-                item["measures"] = json.loads(item["measures"])
+            try:
+                item["dh"] = json.loads(item["dh"])
+                if item["measures"] is None:
+                    del item["measures"]
+                else:
+                    item["measures"] = json.loads(item["measures"])
+            except (TypeError, ValueError, RecursionError) as e:
+                raise StoreError(
+                    f"sweep store {self.path} has a corrupt row for order {item['order']!r} "
+                    f"({type(e).__name__}); use another --store path"
+                ) from e
             out.append(item)
         return out
-
-
-def _differences(have: dict[str, Any], want: dict[str, Any]) -> str:
-    keys = sorted(set(have) | set(want))
-    diffs = [
-        f"{k}: store {have.get(k)!r}, now {want.get(k)!r}"
-        for k in keys
-        if have.get(k) != want.get(k)
-    ]
-    return "; ".join(diffs) or "unknown difference"

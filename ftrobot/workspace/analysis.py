@@ -18,7 +18,7 @@ import numpy as np
 
 from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel
-from ftrobot.exceptions import FileFormatError, StoreError
+from ftrobot.files import file_sha256
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
 from ftrobot.workspace.reach import (
@@ -166,11 +166,12 @@ class Analysis:
 def run_params(
     arm: ArmModel, options: VolumeOptions, ik: IKOptions, reach_samples: int
 ) -> dict[str, Any]:
-    """Everything the per-sample results depend on."""
+    """Everything the per-sample results depend on (the URDF by path and by content)."""
     return {
         "algorithm_version": ALGORITHM_VERSION,
         "robot": arm.name,
         "urdf": str(arm.urdf_path) if arm.urdf_path else None,
+        "urdf_sha256": file_sha256(arm.urdf_path) if arm.urdf_path else None,
         "tip": arm.tip,
         "design_q": [float(x) for x in arm.design_q],
         "reach_samples": reach_samples,
@@ -214,15 +215,13 @@ def analyze(
     ik_opts = ik or IKOptions()
     params = run_params(arm, opts, ik_opts, reach_samples)
     folder = default_store(arm, params) if store is True else store or None
-    run_store = RunStore(folder, params) if folder is not None else None
+    run_store = RunStore(folder, params, make_parents=store is True) if folder else None
     # Read before any work: a store made with other parameters is refused here.
     manifest = run_store.read_manifest() if run_store is not None else None
     engine = BatchEngine(arm, ik_opts)
     t0 = time.perf_counter()
-    if resume and manifest is not None and "reach" in manifest:
-        reach = _stored_reach(manifest, run_store)
-    else:
-        reach = max_reach(engine, reach_samples, opts.seed)
+    stored = run_store.stored_reach(arm.tool_position) if resume and run_store else None
+    reach = stored or max_reach(engine, reach_samples, opts.seed)
     wrist = None
     if opts.wrist_test:
         wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), opts.seed)
@@ -263,16 +262,6 @@ def analyze(
         wrist=wrist,
         store=None if folder is None else Path(folder),
     )
-
-
-def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:
-    try:
-        return ReachResult.from_dict(manifest["reach"])
-    except FileFormatError as e:
-        where = run_store.manifest_path if run_store is not None else "the manifest"
-        raise StoreError(
-            f"resume file {where} has a corrupt R_max entry ({e}); delete the folder to start over"
-        ) from e
 
 
 def warm_up(
