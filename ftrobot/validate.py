@@ -118,7 +118,12 @@ def _whole_number(text: str) -> int | Decimal | None:
 
 
 def integer(
-    value: object, name: str, *, minimum: int | None = None, maximum: int | None = None
+    value: object,
+    name: str,
+    *,
+    minimum: int | None = None,
+    maximum: int | None = None,
+    what: str = "whole number",
 ) -> int:
     """An integer: ``"12"``, ``"1e6"`` or ``"1_000"``, but not ``"2.5e0"``, ``2.5`` or ``True``.
 
@@ -131,11 +136,12 @@ def integer(
         name: The option's name, for the message.
         minimum: Smallest value accepted.
         maximum: Largest value accepted.
+        what: What the value is, for the message.
 
     Raises:
         OptionValueError: Not a whole number, or out of range.
     """
-    want = "must be a whole number" + _limits(minimum, maximum)
+    want = f"must be a {what}" + _limits(minimum, maximum)
     number: Decimal | int
     if isinstance(value, bool):
         raise _fail(name, value, want)
@@ -168,7 +174,8 @@ def count(
         OptionValueError: Not a whole number, or out of range (the message
             gives the range, by default ``1..``:data:`MAX_SAMPLES`).
     """
-    return integer(value, name, minimum=minimum, maximum=maximum)
+    what = "positive whole number" if minimum == 1 else "whole number"
+    return integer(value, name, minimum=minimum, maximum=maximum, what=what)
 
 
 def seed(value: object, name: str = "--seed") -> int:
@@ -304,7 +311,10 @@ def k_threshold(
         OptionValueError: Not a finite number in ``0..ceiling``.
     """
     top = MAX_K_THRESHOLD if ceiling is None else float(ceiling)
-    number = finite_float(value, name, minimum=0.0)
+    try:
+        number = finite_float(value, name, minimum=0.0)
+    except OptionValueError:
+        raise _fail(name, value, "must be a K threshold: a finite number >= 0") from None
     if number > top:
         what = "" if ceiling is None else f" ({bound})"
         raise _fail(name, value, f"must be a K threshold in 0..{top:.6g}{what}")

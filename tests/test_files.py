@@ -18,8 +18,11 @@ from ftrobot.files import (
     atomic_write_json,
     atomic_write_text,
     check_output_file,
+    check_output_folder,
     check_outputs,
     current_umask,
+    file_sha256,
+    make_folder,
     same_file,
 )
 
@@ -246,3 +249,69 @@ def test_output_errors_are_ftrobot_errors_and_one_cli_line(
         err = capsys.readouterr().err
         assert err.startswith("ftrobot: error:") and err.count("\n") == 1, err
     assert folder.is_dir() and not (tmp_path / "missing").exists()
+
+
+def test_an_output_folder_may_be_made_but_not_its_parents(tmp_path: Path) -> None:
+    assert check_output_folder(tmp_path) == tmp_path  # an existing folder
+    assert check_output_folder(tmp_path / "plots") == tmp_path / "plots"  # made later
+    assert not (tmp_path / "plots").exists()  # a check makes nothing
+    with pytest.raises(OutputPathError, match=r"folder .*no does not exist; create it first"):
+        check_output_folder(tmp_path / "no" / "plots")
+    (tmp_path / "file").write_text("keep")
+    with pytest.raises(OutputPathError, match="is a file, not a folder"):
+        check_output_folder(tmp_path / "file")
+    os.mkfifo(tmp_path / "fifo")
+    with pytest.raises(OutputPathError, match=r"is a FIFO \(named pipe\), not a folder"):
+        check_output_folder(tmp_path / "fifo")
+    with pytest.raises(OutputPathError, match="empty"):
+        check_output_folder("")
+    assert (tmp_path / "file").read_text() == "keep" and not (tmp_path / "no").exists()
+
+
+def test_make_folder_makes_parents_only_when_asked(tmp_path: Path) -> None:
+    assert make_folder(tmp_path / "store").is_dir()
+    assert make_folder(tmp_path / "store").is_dir()  # already there
+    with pytest.raises(OutputPathError, match="does not exist"):
+        make_folder(tmp_path / "a" / "b" / "store")
+    assert not (tmp_path / "a").exists()
+    assert make_folder(tmp_path / "a" / "b" / "store", make_parents=True).is_dir()
+
+
+def test_a_path_with_a_nul_byte_is_one_error(tmp_path: Path) -> None:
+    with pytest.raises(OutputPathError, match="not a valid path"):
+        check_output_file(f"{tmp_path}/a\0b.json")
+    with pytest.raises(OutputPathError, match="not a valid path"):
+        check_output_folder(f"{tmp_path}/a\0b")
+
+
+def test_file_sha256_reads_in_blocks(tmp_path: Path) -> None:
+    import hashlib
+
+    data = os.urandom(3 * 2**20 + 17)  # more than one block
+    (tmp_path / "f").write_bytes(data)
+    assert file_sha256(tmp_path / "f") == hashlib.sha256(data).hexdigest()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_an_unwritable_folder_is_refused_before_any_work(tmp_path: Path) -> None:
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    try:
+        with pytest.raises(OutputPathError, match="is not writable"):
+            check_output_file(folder / "a.json")
+        with pytest.raises(OutputPathError, match="is not writable"):
+            check_output_folder(folder / "plots")
+    finally:
+        folder.chmod(0o700)
+
+
+def test_an_unwritable_folder_seen_through_access(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What ``os.access`` says for a user who may not write there (root may write anywhere)."""
+    monkeypatch.setattr(os, "access", lambda *_a, **_k: False)
+    with pytest.raises(OutputPathError, match=r"folder .* is not writable \(permission denied\)"):
+        check_output_file(tmp_path / "a.json")
+    with pytest.raises(OutputPathError, match="is not writable"):
+        check_output_folder(tmp_path)

@@ -68,7 +68,7 @@ def test_errors_are_invalid_option_errors_with_their_data() -> None:
         v.count("0", "--samples")
     assert isinstance(e.value, FtrobotError) and isinstance(e.value, ValueError)
     assert isinstance(e.value, OptionValueError)
-    assert e.value.requirement == "must be a whole number in 1..1000000000"
+    assert e.value.requirement == "must be a positive whole number in 1..1000000000"
 
 
 def test_count_has_an_upper_bound_in_the_message() -> None:
@@ -194,7 +194,9 @@ def test_csv_list() -> None:
     def sample_count(text: str) -> int:
         return v.count(text, "item")
 
-    with pytest.raises(OptionValueError, match=r"item '2\.5' must be a whole number in 1\.\."):
+    with pytest.raises(
+        OptionValueError, match=r"item '2\.5' must be a positive whole number in 1\.\."
+    ):
         v.csv_list("1,2.5", "--samples", sample_count)
 
 
@@ -272,11 +274,17 @@ def test_argparse_adapters_convert(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--samples", "2.5e0"], "argument --samples: must be a whole number in 1..1000000000; "),
-        (["--samples", "1e99"], "argument --samples: must be a whole number in 1..1000000000; "),
+        (
+            ["--samples", "2.5e0"],
+            "argument --samples: must be a positive whole number in 1..1000000000; ",
+        ),
+        (
+            ["--samples", "1e99"],
+            "argument --samples: must be a positive whole number in 1..1000000000; ",
+        ),
         (["--seed", "-1"], "argument --seed: must be a whole number in 0..9223372036854775807"),
         (["--port", "65536"], "argument --port: must be a whole number in 1..65535"),
-        (["--k-min", "nan"], "argument --k-min: must be a finite number >= 0"),
+        (["--k-min", "nan"], "argument --k-min: must be a K threshold: a finite number >= 0"),
         (["--k-min", "1e4"], "argument --k-min: must be a K threshold in 0..1000"),
         (["--gamma", "2"], "argument --gamma: must be a finite number in 0..1"),
         (["--orders", ","], "argument --orders: must be a comma-separated list of orders"),

@@ -55,7 +55,10 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
         ([], "required: COMMAND"),
         (["bogus"], "invalid choice: 'bogus'"),
         (["analyze"], "required: robot"),
-        (["analyze", "robot1", "--samples", "x"], "must be a whole number in 1..1000000000"),
+        (
+            ["analyze", "robot1", "--samples", "x"],
+            "must be a positive whole number in 1..1000000000",
+        ),
         (["sweep", "--measures", "some"], "invalid choice: 'some'"),
         (["compare", "robot1", "--task", "orientation"], "invalid choice: 'orientation'"),
         (["view", "robot1", "--lock", "two"], "must be a whole number"),

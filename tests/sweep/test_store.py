@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sqlite3
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from ftrobot.exceptions import StoreError
+from ftrobot.exceptions import OutputPathError, StoreError
 from ftrobot.sweep.store import SweepStore, code_version
 
 PARAMS = {"jacobian_sha256": "ab" * 32, "measures": "rmax", "reach_samples": 1000, "k_min": []}
@@ -112,3 +113,83 @@ def test_not_a_store(tmp_path: Path) -> None:
     conn.close()
     with pytest.raises(StoreError, match="not an ftrobot sweep store"):
         SweepStore.read(other)
+
+
+def files_of(folder: Path) -> dict[str, str]:
+    """Name -> SHA-256 of every file in ``folder``."""
+    return {p.name: sha(p) for p in sorted(folder.iterdir())}
+
+
+def test_a_refused_store_keeps_its_wal_uncheckpointed(tmp_path: Path) -> None:
+    """A store left by a killed sweep (rows still in its -wal file) keeps every byte when refused.
+
+    The copy is taken while the writer's connection is open, as a kill would leave it.
+    """
+    live = tmp_path / "live" / "s.sqlite"
+    live.parent.mkdir()
+    store = SweepStore.open(live, PARAMS)
+    for order in ("1234567", "7654321", "7642315"):
+        store.add(row(order, 9.0))
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    for suffix in ("", "-wal", "-shm"):
+        (killed / f"s.sqlite{suffix}").write_bytes(Path(f"{live}{suffix}").read_bytes())
+    store.close()
+    path = killed / "s.sqlite"
+    assert Path(f"{path}-wal").stat().st_size > 0  # the rows are in the WAL, not the file
+    before = files_of(killed)
+    with pytest.raises(StoreError, match="reach_samples: store 1000, now 2000"):
+        SweepStore.open(path, {**PARAMS, "reach_samples": 2000})
+    after = files_of(killed)
+    assert (
+        after["s.sqlite"] == before["s.sqlite"] and after["s.sqlite-wal"] == before["s.sqlite-wal"]
+    )
+    with SweepStore.read(path) as report:  # a report reads the WAL without checkpointing it
+        assert report.count() == 3
+    assert files_of(killed)["s.sqlite"] == before["s.sqlite"]
+    with SweepStore.open(path, PARAMS) as resumed:  # the same parameters: resumed, rows all there
+        assert resumed.orders() == {"1234567", "7654321", "7642315"}
+
+
+def test_refusing_or_reading_a_closed_store_makes_no_file(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    with SweepStore.open(path, PARAMS) as store:
+        store.add(row("1234567", 9.4))
+    before = files_of(tmp_path)
+    assert list(before) == ["s.sqlite"]
+    with pytest.raises(StoreError, match="other params"):
+        SweepStore.open(path, {**PARAMS, "measures": "full"})
+    with SweepStore.read(path) as store:
+        assert store.count() == 1
+    assert files_of(tmp_path) == before  # no -wal, -shm or journal left behind
+
+
+def test_a_store_path_that_is_not_a_file(tmp_path: Path) -> None:
+    (tmp_path / "dir.sqlite").mkdir()
+    os.mkfifo(tmp_path / "fifo.sqlite")  # sqlite would block reading it
+    for name, match in (("dir.sqlite", "is a directory"), ("fifo.sqlite", "not a regular file")):
+        with pytest.raises(StoreError, match=match):
+            SweepStore.open(tmp_path / name, PARAMS)
+        with pytest.raises(StoreError, match=match):
+            SweepStore.read(tmp_path / name)
+
+
+def test_a_new_store_needs_its_folder_unless_it_is_the_default(tmp_path: Path) -> None:
+    far = tmp_path / "no" / "such" / "s.sqlite"
+    with pytest.raises(OutputPathError, match="does not exist; create it first"):
+        SweepStore.open(far, PARAMS)
+    assert not (tmp_path / "no").exists()
+    SweepStore.open(far, PARAMS, make_parents=True).close()
+    assert far.is_file()
+
+
+def test_a_corrupt_row_is_one_store_error(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    with SweepStore.open(path, PARAMS) as store:
+        store.add(row("1234567", 9.4))
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute("UPDATE designs SET dh = '{oops'")
+    conn.close()
+    with SweepStore.read(path) as store, pytest.raises(StoreError, match="corrupt row for order"):
+        store.designs()
