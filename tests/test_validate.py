@@ -17,6 +17,8 @@ from ftrobot import validate as v
 from ftrobot.exceptions import FtrobotError, InvalidOptionError, OptionValueError
 from ftrobot.jacobian.fault_tolerance import fault_tolerance
 
+from conftest import random_realizable_jacobian
+
 
 @pytest.mark.parametrize(
     ("text", "expected"),
@@ -174,6 +176,21 @@ def test_k_ceiling_holds_over_an_arms_configurations(robot1: Any) -> None:
         jac = robot1.jacobian(q)
         assert np.all(np.linalg.norm(jac, axis=0) <= np.sqrt(1 + r**2) + 1e-9)
         assert robot1.k(q) <= ceiling
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(7, 12), seed=st.integers(0, 2**32 - 1), scale=st.floats(1e-3, 1e3))
+def test_rotation_k_ceiling_bounds_k_of_revolute_jacobians(n: int, seed: int, scale: float) -> None:
+    """Columns [p x w; w] with unit w: K <= sqrt((n-1)/3), whatever the lengths."""
+    jac = random_realizable_jacobian(np.random.default_rng(seed), n, scale)
+    assert fault_tolerance(jac).k <= v.rotation_k_ceiling(n) * (1 + 1e-12)
+
+
+def test_rotation_k_ceiling_needs_a_redundant_arm() -> None:
+    assert v.rotation_k_ceiling(7) == pytest.approx(math.sqrt(2), rel=1e-15)
+    for bad in (6, 7.0, True):
+        with pytest.raises(OptionValueError, match="joints >= 7"):
+            v.rotation_k_ceiling(bad)  # type: ignore[arg-type]
 
 
 def test_k_ceiling_refuses_bad_shapes() -> None:

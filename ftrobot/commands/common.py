@@ -212,7 +212,7 @@ def check_paths(
             continue
         exists = os.path.isdir(check_output_folder(folder))
         for name in names:
-            key = f"{option} {Path(folder) / name}"
+            key = f"{option} ({name})"
             files[key] = Path(folder) / name
             if not exists:
                 made_later.add(key)

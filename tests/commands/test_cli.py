@@ -180,3 +180,76 @@ def test_analyze_says_it_compiles_on_the_first_run_only(tmp_path: Path) -> None:
     assert first[0] == COMPILE_NOTICE  # before the progress bar
     assert COMPILE_NOTICE not in errs[1]
     assert "samples/s" in errs[1]  # the bar itself is still there
+
+
+def test_a_closed_pipe_exits_quietly(tmp_path: Path) -> None:
+    """``ftrobot robots | head -0``: the reader is gone before the first line; no traceback.
+
+    The read end is closed before the child writes (its imports take far longer
+    than closing a pipe), so its first write fails with EPIPE.
+    """
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ftrobot.cli", "robots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 1
+    assert err == ""  # neither a traceback nor "Exception ignored ... BrokenPipeError"
+
+
+def test_a_closed_pipe_in_process_returns_1(monkeypatch: pytest.MonkeyPatch) -> None:
+    from ftrobot.commands import robots
+
+    def closed(args: argparse.Namespace) -> int:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(robots, "run", closed)
+    assert main(["robots"]) == 1
+
+
+@pytest.mark.parametrize(
+    "error,line",
+    [
+        (
+            OSError(28, "No space left on device", "out/k.png"),
+            "ftrobot: error: No space left on device: 'out/k.png' (check the path",
+        ),
+        (PermissionError(13, "Permission denied"), "ftrobot: error: Permission denied (check"),
+        (MemoryError(), "ftrobot: error: out of memory; use fewer --samples or a smaller --chunk"),
+    ],
+)
+def test_what_no_check_foresees_is_one_line(
+    error: BaseException,
+    line: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """A full disk or a lost permission during the run (here raised by the command itself)."""
+    from ftrobot.commands import robots
+
+    def fails(args: argparse.Namespace) -> int:
+        raise error
+
+    monkeypatch.setattr(robots, "run", fails)
+    assert main(["robots"]) == 2
+    assert one_line(capsys.readouterr().err).startswith(line)
+
+
+def test_an_error_message_over_several_lines_prints_its_first(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ftrobot.commands import robots
+    from ftrobot.exceptions import FtrobotError
+
+    def fails(args: argparse.Namespace) -> int:
+        raise FtrobotError("what is wrong\nmore detail")
+
+    monkeypatch.setattr(robots, "run", fails)
+    assert main(["robots"]) == 2
+    assert one_line(capsys.readouterr().err) == "ftrobot: error: what is wrong"
