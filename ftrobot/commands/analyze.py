@@ -111,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     check_k_min(args.k_min, [arm], args.task)
     plots = [f"{arm.name}_convergence.png", f"{arm.name}_convergence.csv"]
     outputs = {"--json": args.json}
-    check_paths(outputs, {"ROBOT": urdf}, folders={"--plot": (args.plot, plots)})
+    inputs = {"ROBOT": urdf, "--store": args.store}
+    check_paths(outputs, inputs, folders={"--plot": (args.plot, plots)})
     if args.store is not None:
         plot_files = {f"--plot {n}": Path(args.plot) / n for n in plots} if args.plot else {}
         check_not_in_folder({**outputs, **plot_files}, args.store, "--store")

@@ -93,7 +93,7 @@ def robot_file(name: str, option: str = "ROBOT") -> Path | None:
     if name in BUNDLED:
         return None
     looks_like_a_path = name.lower().endswith(".urdf") or os.sep in name or "/" in name
-    if looks_like_a_path or os.path.lexists(name):
+    if not name or looks_like_a_path or os.path.lexists(name):
         return validate.input_file(name, option, "URDF file")
     return None
 
