@@ -83,10 +83,13 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.kinematics.engine import BatchEngine
     from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
 
-    from .common import write_json
+    from .common import check_paths, robot_file, write_json
     from .view import parse_q
 
+    urdf = robot_file(args.robot)
     arm = load_robot(args.robot)
+    plots = {"--plot": (args.plot, [f"{arm.name}_self_motion.png"])}
+    check_paths({"--json": args.json}, {"ROBOT": urdf}, folders=plots)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else values
     engine = BatchEngine(arm)

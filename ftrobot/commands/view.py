@@ -78,8 +78,8 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
         values = [finite_float(p, "--q", minimum=-MAX_ANGLE, maximum=MAX_ANGLE) for p in parts]
     except InvalidOptionError as e:
         raise InvalidOptionError(
-            f"--q must be 'design' or {n} comma-separated finite angles in radians, each "
-            f"within ±{MAX_ANGLE:g}; got {text!r}"
+            f"--q must be 'design' or {n} comma-separated angles in radians, each finite "
+            f"and within ±{MAX_ANGLE:g}; got {text!r}"
         ) from e
     if len(values) != n:
         raise InvalidOptionError(

@@ -176,8 +176,8 @@ def test_k_min_above_what_the_arm_can_reach(
         (["view", "robot1", "--workspace", "blob.json", "--no-serve"], "not a JSON text file"),
         (["view", "robot1", "--workspace", "fifo", "--no-serve"], "--workspace is not a regular"),
         (["view", "robot1", "--workspace", "adir", "--no-serve"], "--workspace is a directory"),
-        (["view", "robot1", "--q", "1e308,0,0,0,0,0,0", "--no-serve"], "each within"),
-        (["view", "robot1", "--q", "nan,0,0,0,0,0,0", "--no-serve"], "finite angles"),
+        (["view", "robot1", "--q", "1e308,0,0,0,0,0,0", "--no-serve"], "each finite and within"),
+        (["view", "robot1", "--q", "nan,0,0,0,0,0,0", "--no-serve"], "comma-separated angles"),
     ],
 )
 def test_bad_input_files_are_one_line(
