@@ -31,6 +31,7 @@ nav:
   - Comparing arms: compare.md
   - PA-10-like arm: pa10.md
   - Self-motion: self_motion.md
+  - Reliability: reliability.md
   - API reference: api.md
 
 plugins:
