@@ -115,7 +115,7 @@ class OptionValueError(InvalidOptionError):
     Attributes:
         option: The option's name, such as ``--samples``.
         value: The value given.
-        requirement: What the value must be, e.g. ``"must be a whole number <= 1000000000"``.
+        requirement: What the value must be, e.g. ``"must be a positive integer in 1..1000000000"``.
     """
 
     def __init__(self, option: str, value: object, requirement: str) -> None:

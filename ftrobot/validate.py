@@ -6,7 +6,7 @@ value) and the option's name, and returns the value converted, or raises
 :class:`~ftrobot.exceptions.InvalidOptionError`) whose message names the
 option, what it must be, with the limit, and the value given::
 
-    --samples must be a whole number <= 1000000000; got '1e99'
+    --samples must be a positive integer in 1..1000000000; got '1e99'
 
 The ``*_arg`` functions turn a check into an argparse ``type=``, so that a bad
 value is a usage error (one line, exit status 2) before any work starts::
@@ -123,7 +123,7 @@ def integer(
     *,
     minimum: int | None = None,
     maximum: int | None = None,
-    what: str = "whole number",
+    what: str = "integer",
 ) -> int:
     """An integer: ``"12"``, ``"1e6"`` or ``"1_000"``, but not ``"2.5e0"``, ``2.5`` or ``True``.
 
@@ -141,7 +141,8 @@ def integer(
     Raises:
         OptionValueError: Not a whole number, or out of range.
     """
-    want = f"must be a {what}" + _limits(minimum, maximum)
+    article = "an" if what[:1] in "aeiou" else "a"
+    want = f"must be {article} {what}" + _limits(minimum, maximum)
     number: Decimal | int
     if isinstance(value, bool):
         raise _fail(name, value, want)
@@ -174,7 +175,7 @@ def count(
         OptionValueError: Not a whole number, or out of range (the message
             gives the range, by default ``1..``:data:`MAX_SAMPLES`).
     """
-    what = "positive whole number" if minimum == 1 else "whole number"
+    what = "positive integer" if minimum == 1 else "integer"
     return integer(value, name, minimum=minimum, maximum=maximum, what=what)
 
 
@@ -287,7 +288,7 @@ def rotation_k_ceiling(n: int) -> float:
         OptionValueError: ``n < 7`` (no fault-tolerant 6-D task).
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 7:
-        raise _fail("n", n, "must be a whole number of joints >= 7 for the 6-D task")
+        raise _fail("n", n, "must be a number of joints >= 7 for the 6-D task")
     return math.sqrt((int(n) - 1) / 3)
 
 
@@ -327,7 +328,10 @@ def length(value: object, name: str, *, maximum: float = MAX_LENGTH) -> float:
     Raises:
         OptionValueError: Not a finite number in range.
     """
-    return finite_float(value, name, minimum=0.0, maximum=maximum)
+    try:
+        return finite_float(value, name, minimum=0.0, maximum=maximum)
+    except OptionValueError:
+        raise _fail(name, value, f"must be >= 0 and <= {maximum:g} (a length in metres)") from None
 
 
 def csv_list(
@@ -362,7 +366,7 @@ def csv_list(
             out.append(item(part))
         except (ValueError, TypeError) as e:
             detail = e.requirement if isinstance(e, OptionValueError) else f"is not a valid {what}"
-            raise _fail(name, text, f"item {part!r} {detail}") from e
+            raise _fail(name, text, f"item {part!r} of the comma-separated list {detail}") from e
     return out
 
 
@@ -507,7 +511,7 @@ def length_list_arg(*, maximum: float = MAX_LENGTH) -> Callable[[str], list[floa
     def item(text: str) -> float:
         return length(text, "value", maximum=maximum)
 
-    return as_argtype(csv_list, "lengths", item=item, what="length [m]")
+    return as_argtype(csv_list, "lengths", item=item, what="length")
 
 
 def identifier_arg(*, max_length: int = 64) -> Callable[[str], str]:

@@ -60,7 +60,7 @@ def test_integer_accepts_whole_numbers_exactly(text: object, expected: int) -> N
     ],
 )
 def test_integer_refuses_what_is_not_a_whole_number(text: object) -> None:
-    with pytest.raises(OptionValueError, match=r"^--n must be a whole number; got ") as e:
+    with pytest.raises(OptionValueError, match=r"^--n must be an integer; got ") as e:
         v.integer(text, "--n")
     assert e.value.option == "--n" and e.value.value == text
 
@@ -70,7 +70,7 @@ def test_errors_are_invalid_option_errors_with_their_data() -> None:
         v.count("0", "--samples")
     assert isinstance(e.value, FtrobotError) and isinstance(e.value, ValueError)
     assert isinstance(e.value, OptionValueError)
-    assert e.value.requirement == "must be a positive whole number in 1..1000000000"
+    assert e.value.requirement == "must be a positive integer in 1..1000000000"
 
 
 def test_count_has_an_upper_bound_in_the_message() -> None:
@@ -98,7 +98,7 @@ def test_seeds_are_non_negative_and_fit_int64() -> None:
 def test_port_range() -> None:
     assert v.port("65535") == 65535 and v.port("1") == 1
     for bad in ("0", "65536", "-1", "80.5"):
-        with pytest.raises(OptionValueError, match=r"--port must be a whole number in 1\.\.65535"):
+        with pytest.raises(OptionValueError, match=r"--port must be an integer in 1\.\.65535"):
             v.port(bad)
 
 
@@ -205,14 +205,18 @@ def test_csv_list() -> None:
     for bad in (",", "", " ", "1,,2", "1,", ",1"):
         with pytest.raises(OptionValueError, match=r"^--orders must be a comma-separated list"):
             v.csv_list(bad, "--orders", int, what="order")
-    with pytest.raises(OptionValueError, match=r"item 'a' is not a valid order; got '1,a'"):
+    with pytest.raises(
+        OptionValueError,
+        match=r"item 'a' of the comma-separated list is not a valid order; got '1,a'",
+    ):
         v.csv_list("1,a", "--orders", int, what="order")
 
     def sample_count(text: str) -> int:
         return v.count(text, "item")
 
     with pytest.raises(
-        OptionValueError, match=r"item '2\.5' must be a positive whole number in 1\.\."
+        OptionValueError,
+        match=r"item '2\.5' of the comma-separated list must be a positive integer in 1\.\.",
     ):
         v.csv_list("1,2.5", "--samples", sample_count)
 
@@ -252,7 +256,7 @@ def test_identifier_refuses_others(name: str) -> None:
 
 def test_joint() -> None:
     assert v.joint("7", 7) == 7
-    with pytest.raises(OptionValueError, match=r"^--lock must be a whole number in 1\.\.7"):
+    with pytest.raises(OptionValueError, match=r"^--lock must be an integer in 1\.\.7"):
         v.joint("8", 7)
 
 
@@ -293,14 +297,14 @@ def test_argparse_adapters_convert(tmp_path: Path) -> None:
     [
         (
             ["--samples", "2.5e0"],
-            "argument --samples: must be a positive whole number in 1..1000000000; ",
+            "argument --samples: must be a positive integer in 1..1000000000; ",
         ),
         (
             ["--samples", "1e99"],
-            "argument --samples: must be a positive whole number in 1..1000000000; ",
+            "argument --samples: must be a positive integer in 1..1000000000; ",
         ),
-        (["--seed", "-1"], "argument --seed: must be a whole number in 0..9223372036854775807"),
-        (["--port", "65536"], "argument --port: must be a whole number in 1..65535"),
+        (["--seed", "-1"], "argument --seed: must be an integer in 0..9223372036854775807"),
+        (["--port", "65536"], "argument --port: must be an integer in 1..65535"),
         (["--k-min", "nan"], "argument --k-min: must be a K threshold: a finite number >= 0"),
         (["--k-min", "1e4"], "argument --k-min: must be a K threshold in 0..1000"),
         (["--gamma", "2"], "argument --gamma: must be a finite number in 0..1"),

@@ -57,11 +57,11 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
         (["analyze"], "required: robot"),
         (
             ["analyze", "robot1", "--samples", "x"],
-            "must be a positive whole number in 1..1000000000",
+            "must be a positive integer in 1..1000000000",
         ),
         (["sweep", "--measures", "some"], "invalid choice: 'some'"),
         (["compare", "robot1", "--task", "orientation"], "invalid choice: 'orientation'"),
-        (["view", "robot1", "--lock", "two"], "must be a whole number"),
+        (["view", "robot1", "--lock", "two"], "must be an integer"),
     ],
 )
 def test_usage_error_is_one_line_exit_2(
