@@ -203,6 +203,11 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(f"all {len(orders)} designs already in {args.store}")
         print(f"store {args.store}: {store.count()} designs")
+        if errors and computed == 0:
+            raise SchedulerError(
+                f"every batch failed ({errors[0]}); no design was computed, so rerunning the "
+                "same command would fail the same way: fix what the error names first"
+            )
         if errors:
             raise SchedulerError(
                 f"{len(errors)} batches failed ({errors[0]}); completed designs are saved, "

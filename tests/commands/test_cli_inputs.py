@@ -446,3 +446,27 @@ def test_a_store_far_away_is_not_made(work: Path, capsys: pytest.CaptureFixture[
     assert not (work / "far").exists()
     assert analyze_store("s") == 0  # the store folder itself is made
     assert (work / "s" / "manifest.json").is_file()
+
+
+@pytest.mark.parametrize(
+    "computed,match",
+    [(0, "every batch failed (boom); no design was computed"), (1, "1 batches failed (boom)")],
+)
+def test_a_sweep_whose_batches_failed_says_whether_a_rerun_helps(
+    computed: int,
+    match: str,
+    work: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A rerun computes the rest after some failures; after nothing but failures it cannot."""
+    import contextlib
+
+    from ftrobot.sweep import cluster, run
+
+    monkeypatch.setattr(run, "warm_up", lambda *a, **k: None)
+    monkeypatch.setattr(run, "run_sweep", lambda *a, **k: (computed, ["boom"]))
+    monkeypatch.setattr(cluster, "sweep_client", lambda *a, **k: contextlib.nullcontext())
+    argv = ["sweep", "--orders", "1234567", "--store", "s.sqlite", "--no-progress"]
+    assert main(argv) == 2
+    assert match in capsys.readouterr().err.strip().splitlines()[-1]
