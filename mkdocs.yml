@@ -23,6 +23,7 @@ theme:
 nav:
   - Home: index.md
   - Concepts: concepts.md
+  - Architecture: architecture.md
   - Tutorial: tutorial.md
   - Command line: cli.md
   - Reproduction: reproduction.md
@@ -30,7 +31,9 @@ nav:
   - Permutation sweep: sweep.md
   - Comparing arms: compare.md
   - PA-10-like arm: pa10.md
+  - After a failure: failure.md
   - Self-motion: self_motion.md
+  - Design search: design_search.md
   - Reliability: reliability.md
   - API reference: api.md
 

@@ -34,9 +34,11 @@ COMMANDS: dict[str, str] = {
     "analyze": "analyze",
     "sweep": "sweep",
     "compare": "compare",
+    "failure": "failure",
     "tool-offset": "tool_offset",
     "view": "view",
     "self-motion": "self_motion",
+    "optimize-jacobian": "optimize_jacobian",
 }
 
 

@@ -44,7 +44,23 @@ def add_parser(sub: Any) -> None:
     )
     add_options(p, task="task for --lock: sigma after failure and self-motion (default: pose)")
     p.add_argument(
-        "--workspace", default=None, metavar="RESULT.json", help="draw a workspace result"
+        "--self-motion",
+        action="store_true",
+        help="animate the self-motion loop through --q (tool fixed; 7-joint arms), coloured "
+        "by K, with the configuration of largest K on it in magenta",
+    )
+    p.add_argument(
+        "--best",
+        action="store_true",
+        help="show the configuration of largest K on the self-motion loop through --q "
+        "(same tool pose; 7-joint arms)",
+    )
+    p.add_argument(
+        "--workspace",
+        default=None,
+        metavar="RESULT.json",
+        help="draw a workspace result (--json of analyze or failure; with --lock J and a failure "
+        "result, the points still reached after joint J locks at its design angle)",
     )
     p.add_argument("--html", default=None, metavar="OUT.html", help="write a standalone page")
     p.add_argument(
@@ -88,6 +104,35 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
     return values
 
 
+def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, Any]:
+    """``--self-motion`` and ``--best``: the loop to animate (or ``None``) and the q to show.
+
+    Raises:
+        InvalidOptionError: Both ``--self-motion`` and ``--lock``, not a 7-joint
+            arm, ``q`` outside the joint limits, or ``J`` singular at ``q``.
+    """
+    if not (args.self_motion or args.best):
+        return None, q
+    from ftrobot.kinematics.self_motion import maximize_k
+    from ftrobot.viewer.loop_animation import trace_loop
+
+    if args.self_motion and args.lock is not None:
+        raise InvalidOptionError(
+            "--self-motion moves every joint, so it cannot show a locked one; "
+            "give --self-motion or --lock, not both"
+        )
+    loop: Any = trace_loop(arm, q)
+    if args.best:
+        best = maximize_k(arm, loop.q, loop=loop)
+        print(
+            f"largest K on the self-motion loop through --q: {best.k:.4f} "
+            f"(K at --q {loop.k_start:.4f}); shown at that configuration, same tool pose"
+        )
+        q = best.q
+        loop = trace_loop(arm, q) if args.self_motion else None
+    return loop, q
+
+
 def run(args: argparse.Namespace) -> int:
     from ftrobot.exceptions import ViewerError
     from ftrobot.validate import input_file
@@ -107,9 +152,10 @@ def run(args: argparse.Namespace) -> int:
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
         arm.check_joint(args.lock)
+    loop, q = self_motion_start(args, arm, q)
     workspace = None
     if args.workspace:
-        workspace = load_workspace(args.workspace)
+        workspace = load_workspace(args.workspace, lock=args.lock)
         if workspace.robot != arm.name:
             raise ViewerError(
                 f"workspace result {args.workspace} is for robot {workspace.robot!r}, "
@@ -118,12 +164,13 @@ def run(args: argparse.Namespace) -> int:
     # SIGTERM unwinds like Ctrl-C does, so the server is stopped on the way out.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        return _serve(args, arm, q, host, workspace)
+        return _serve(args, arm, q, host, workspace, loop)
     finally:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any) -> int:
+def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any, loop: Any) -> int:
+    """Start the viewer, show what was asked for, write the files; serve unless told not to."""
     from ftrobot.viewer import ArmViewer
 
     with ArmViewer(arm, port=args.port, open_browser=args.open, host=host) as viewer:
@@ -132,6 +179,8 @@ def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any
         viewer.show(q)
         if workspace is not None:
             viewer.show_workspace(workspace)
+        if loop is not None:
+            print(viewer.show_self_motion(loop=loop).message)
         if args.lock is not None:
             result = viewer.lock(args.lock, task=args.task)
             print(

@@ -46,8 +46,10 @@ from ftrobot.workspace.reach import ReachResult
 from ftrobot.workspace.volumes import SampleResults
 
 MANIFEST = "manifest.json"
-#: Format of the manifest and chunks; 2 added the parameters' SHA-256 to every chunk.
-FORMAT = 2
+#: Format of the manifest and chunks: 2 keeps K at full precision (format 1
+#: chunks held float32); 3 adds the parameters' SHA-256 to every chunk and the
+#: URDF's SHA-256 to the parameters.
+FORMAT = 3
 
 #: Relative tolerance of the stored R_max against the tool's distance at ``q_max``.
 REACH_RTOL = 1e-9

@@ -97,8 +97,9 @@ def test_param_differences_names_added_removed_and_nested_keys() -> None:
         ("\udcff\x00", "is corrupt"),
         ('{"format": 2}', "not an ftrobot run manifest"),
         ("[1]", "not an ftrobot run manifest"),
-        ('{"format": "2", "params": {}}', 'run-store format "2", this ftrobot reads format 2'),
-        ('{"format": 1, "params": {}}', "run-store format 1, this ftrobot reads format 2"),
+        ('{"format": "2", "params": {}}', 'run-store format "2", this ftrobot reads format 3'),
+        ('{"format": 1, "params": {}}', "run-store format 1, this ftrobot reads format 3"),
+        ('{"format": 2, "params": {}}', "run-store format 2, this ftrobot reads format 3"),
     ],
 )
 def test_corrupt_manifest_is_named_and_its_chunks_kept(
