@@ -83,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.files import check_output_folder
     from ftrobot.workspace.analysis import analyze, default_store, run_params, warm_up
+    from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import RunStore
-    from ftrobot.workspace.volumes import VolumeOptions
 
     from .common import (
         check_k_min,

@@ -15,7 +15,7 @@ from ftrobot.exceptions import OutputPathError
 from ftrobot.files import PathLike
 
 if TYPE_CHECKING:
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
 
 #: argparse types of :mod:`ftrobot.validate` under the names the commands used first.

@@ -98,7 +98,7 @@ def add_parser(sub: Any) -> None:
 
 def _params(args: argparse.Namespace, jacobian: Any) -> Any:
     from ftrobot.sweep.run import SweepParams, jacobian_digest
-    from ftrobot.workspace.volumes import VolumeOptions
+    from ftrobot.workspace.options import VolumeOptions
 
     full = args.measures == "full"
     k_min = tuple(args.k_min) if args.k_min is not None else VolumeOptions.k_min

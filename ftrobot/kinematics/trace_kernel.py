@@ -24,7 +24,7 @@ by ``GROW`` up to the largest step. The no-branch-jump argument is in
 ``docs/self_motion.md``.
 
 Everything works on buffers passed in (:class:`TraceBuffers`,
-:class:`~ftrobot.kinematics.kernels.TrackBuffers`, :class:`TracePoints`), so a
+:class:`~ftrobot.kinematics.k_kernel.TrackBuffers`, :class:`TracePoints`), so a
 trace allocates nothing and can run per sample inside a compiled volume
 kernel; a :class:`TracePoints` with zero rows records no points and keeps only
 the summary.
@@ -38,13 +38,12 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from ftrobot.kinematics.kernels import (
-    _minor_signs_rows,
-    fk_jac,
-    k_measure,
-    log3_error,
-    project_limits,
-)
+from ftrobot.kinematics.fk import fk_jac, log3_error
+from ftrobot.kinematics.ik_kernel import project_limits
+from ftrobot.kinematics.k_kernel import TaskRows, det_signs, k_measure
+
+#: The 6-D task: every row of the ``[v; w]`` Jacobian.
+POSE_ROWS = TaskRows(0, 6)
 
 # Stop codes (STOP_REASONS names them).
 CLOSED = 0
@@ -276,7 +275,7 @@ def _null_projection(jac, inv_len, a, v, e, y, out):
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def set_target(q, chain, tb):
     """Hold the tool pose of ``q``: ``tb.tp``, ``tb.tr`` (and ``tb.jac`` at ``q``)."""
-    fk_jac(q, chain.rot, chain.trans, chain.axes, chain.kinds, tb.r, tb.p, tb.jac)
+    fk_jac(q, chain, tb.r, tb.p, tb.jac)
     for i in range(3):
         tb.tp[i] = tb.p[i]
         for j in range(3):
@@ -298,7 +297,7 @@ def correct(x, h, chain, params, tb):
     n = x.shape[0]
     prev = np.inf
     for it in range(max_newton + 1):
-        fk_jac(x, chain.rot, chain.trans, chain.axes, chain.kinds, tb.r, tb.p, tb.jac)
+        fk_jac(x, chain, tb.r, tb.p, tb.jac)
         e = tb.e
         e[0] = (tb.tp[0] - tb.p[0]) * inv_len
         e[1] = (tb.tp[1] - tb.p[1]) * inv_len
@@ -385,17 +384,17 @@ def _evaluate(chain, tb, kb, summary, start):
     limits). Returns ``(K, critical joint, sigma_6 / sigma_1 of J)``.
     """
     n = tb.qa.shape[0]
-    k, worst = k_measure(tb.jac, 0, 6, kb.a, kb.w, kb.u, kb.bt, kb.sig)
-    sigma1 = math.sqrt(max(kb.w[5], 0.0))
-    rank = math.sqrt(max(kb.w[0], 0.0)) / sigma1 if sigma1 > 0.0 else 0.0
-    _minor_signs_rows(tb.jac, 0, 6, kb.work, kb.signs)
+    k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
+    sigma1 = math.sqrt(max(kb.k.w[5], 0.0))
+    rank = math.sqrt(max(kb.k.w[0], 0.0)) / sigma1 if sigma1 > 0.0 else 0.0
+    det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
     for i in range(n):
         tb.qw[i] = tb.qa[i]
-    project_limits(tb.qw, chain.lower, chain.upper, chain.wraps)
+    project_limits(tb.qw, chain)
     if start:
         for f in range(n):
             tb.ref0[f] = kb.signs[f]
-            tb.sig0[f] = kb.sig[f]
+            tb.sig0[f] = kb.k.sig[f]
         summary[S_K_START] = k
         summary[S_K_MIN_RECORDED] = k
         summary[S_K_MAX] = k
@@ -407,10 +406,10 @@ def _evaluate(chain, tb, kb, summary, start):
     for f in range(n):
         sgn = kb.signs[f]
         if sgn != 0 and sgn != tb.ref[f]:
-            if tb.ref[f] != 0 and (kb.sig[f] > floor or tb.sig_prev[f] > floor):
+            if tb.ref[f] != 0 and (kb.k.sig[f] > floor or tb.sig_prev[f] > floor):
                 summary[S_CROSSINGS] += 1
             tb.ref[f] = sgn
-        tb.sig_prev[f] = kb.sig[f]
+        tb.sig_prev[f] = kb.k.sig[f]
     if k > summary[S_K_MAX]:
         summary[S_K_MAX] = k
         for i in range(n):
@@ -620,7 +619,7 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
         chain: :class:`~ftrobot.kinematics.chain.ChainArrays` of the arm.
         params: Parameter vector (indices ``P_*``).
         tb: :class:`TraceBuffers`.
-        kb: :class:`~ftrobot.kinematics.kernels.TrackBuffers`.
+        kb: :class:`~ftrobot.kinematics.k_kernel.TrackBuffers`.
         pts: :class:`TracePoints`; rows beyond its capacity are not recorded.
         summary: ``SUMMARY_SIZE`` floats, overwritten.
     """
@@ -701,5 +700,5 @@ def point_on_loop(qa, ta, h, chain, params, tb, kb):
     outcome, _it = correct(tb.x, h, chain, params, tb)
     if outcome != _OK:
         return False, np.nan
-    k, _worst = k_measure(tb.jac, 0, 6, kb.a, kb.w, kb.u, kb.bt, kb.sig)
+    k, _worst = k_measure(tb.jac, POSE_ROWS, kb.k)
     return True, k

@@ -15,7 +15,8 @@ from typing import Any
 from ftrobot.arm.model import TASKS, ArmModel
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.studies.profile import ProfileOptions, RobotProfile, check_arm, run_profile
-from ftrobot.workspace.volumes import VolumeEstimate, VolumeOptions
+from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.options import VolumeOptions
 
 #: Width of a robot's column in :meth:`Comparison.table` [characters].
 COLUMN_WIDTH = 22

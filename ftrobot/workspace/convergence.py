@@ -12,12 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ftrobot.workspace.volumes import (
-    SampleResults,
-    Thresholds,
-    VolumeOptions,
-    estimate_volumes,
-)
+from ftrobot.workspace.estimate import Thresholds, estimate_volumes
+from ftrobot.workspace.options import VolumeOptions
+from ftrobot.workspace.results import SampleResults
 
 #: Columns of :func:`convergence_csv`, in order.
 CONVERGENCE_COLUMNS = ("measure", "samples", "value", "ci95_low", "ci95_high", "percent", "unit")

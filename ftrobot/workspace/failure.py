@@ -47,9 +47,11 @@ from ftrobot.files import make_folder
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import Analysis, analyze, run_params, stored_volumes
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
+from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore
-from ftrobot.workspace.volumes import SampleResults, VolumeEstimate, VolumeOptions
 
 #: The failure tasks, with the per-sample flag that says "reached" and the measure's name.
 TASK_FLAG: dict[str, int] = {"position": POS_ANY, "pose": POSE_ANY}
@@ -303,10 +305,11 @@ class FailureAnalysis:
                     row[f"worst_angle_{key}_rad"] = None
                     continue
                 fr = np.array([lk.retained[task].fraction for lk in locks])
-                worst = int(np.nanargmin(fr)) if np.isfinite(fr).any() else 0
-                row[f"retained_{key}_min"] = _finite(float(np.nanmin(fr)))
-                row[f"retained_{key}_mean"] = _finite(float(np.nanmean(fr)))
-                row[f"retained_{key}_max"] = _finite(float(np.nanmax(fr)))
+                some = bool(np.isfinite(fr).any())  # all NaN: nothing reached before the failure
+                worst = int(np.nanargmin(fr)) if some else 0
+                row[f"retained_{key}_min"] = _finite(float(np.nanmin(fr))) if some else None
+                row[f"retained_{key}_mean"] = _finite(float(np.nanmean(fr))) if some else None
+                row[f"retained_{key}_max"] = _finite(float(np.nanmax(fr))) if some else None
                 row[f"worst_angle_{key}_rad"] = locks[worst].lock.angle
             out.append(row)
         return out

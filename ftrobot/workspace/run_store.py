@@ -43,7 +43,7 @@ from ftrobot.exceptions import FileFormatError, StoreError
 from ftrobot.files import atomic_write_bytes, atomic_write_json, make_folder
 from ftrobot.validate import MAX_K_THRESHOLD
 from ftrobot.workspace.reach import ReachResult
-from ftrobot.workspace.volumes import SampleResults
+from ftrobot.workspace.results import SampleResults
 
 MANIFEST = "manifest.json"
 #: Format of the manifest and chunks: 2 keeps K at full precision (format 1

@@ -14,7 +14,7 @@ import pytest
 from ftrobot import __version__
 from ftrobot.cli import COMMANDS, get_argument_parser, main
 from ftrobot.commands.common import COMPILE_NOTICE, SHARED_OPTIONS, add_options, with_k_min
-from ftrobot.workspace.volumes import VolumeOptions
+from ftrobot.workspace.options import VolumeOptions
 
 from conftest import REPO
 

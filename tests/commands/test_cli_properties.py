@@ -96,6 +96,11 @@ POOLS: dict[str, tuple[list[str], list[str]]] = {
     "step": pools(["0.1", "0.05"], ["nan", "-1", "0", "1e308", "inf", "x"]),
     "scheduler": pools([], ["tcp://127.0.0.1:1", "not an address"]),
     "measures": pools(["rmax", "full"], ["bogus"]),
+    "joints": pools(["1", "1,7", "4"], ["0", "8", "1,,2", "", "x", "1,1"]),
+    "angles": pools(["1", "2"], HOSTILE),
+    "angle": pools(["0", "45"], ["nan", "1e308", "x", ""]),
+    "length": pools(["1", "0.5"], ["0", "-1", "nan", "inf", "1e308", "x"]),
+    "out": pools(OUTPUTS, [*BAD_PATHS, *INPUTS]),
     "task": pools(["pose", "position"], ["bogus"]),
     # Outputs: files a command writes, folders it writes into (the store of analyze
     # is a folder, that of a sweep a file); inputs are hostile outputs.
@@ -130,6 +135,8 @@ ALWAYS: dict[str, set[str]] = {
     "tool-offset": {"samples", "offsets", "maxiter", "starts"},
     "view": {"no_serve"},
     "self-motion": set(),
+    "failure": {"samples", "reach_samples", "joints", "angles"},
+    "optimize-jacobian": {"starts"},
 }
 
 #: Options never drawn: help, and what would open a browser.
@@ -294,7 +301,7 @@ def value_of(argv: list[str], dest: str) -> list[str]:
 
 
 #: Options whose values a command writes (files, or folders it writes into).
-OUTPUT_OPTIONS = ("json", "csv", "dh_csv", "urdf", "html", "screenshot")
+OUTPUT_OPTIONS = ("json", "csv", "dh_csv", "urdf", "html", "screenshot", "out")
 
 
 def may_change(argv: list[str], folder: Path) -> tuple[set[str], list[Path]]:

@@ -13,7 +13,7 @@ import pytest
 from ftrobot import DHTable, InvalidOptionError, dh_to_urdf, fault_tolerance, load_arm
 from ftrobot.arm.model import ArmModel
 from ftrobot.cli import main
-from ftrobot.kinematics import kernels
+from ftrobot.kinematics import k_kernel
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.self_motion import (
@@ -149,7 +149,7 @@ def test_summary_without_points_is_the_same(robot1: ArmModel) -> None:
     params = TraceOptions().params(engine.length_scale)
     summaries = []
     for capacity in (TraceOptions().max_steps + 1, 0):
-        tb, kb = tk.new_trace_buffers(7), kernels.new_track_buffers(7)
+        tb, kb = tk.new_trace_buffers(7), k_kernel.new_track_buffers(7)
         summary = np.zeros(tk.SUMMARY_SIZE)
         tk.trace_loop(
             q, engine.chain.arrays, params, tb, kb, tk.new_trace_points(capacity, 7), summary

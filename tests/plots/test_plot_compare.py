@@ -14,7 +14,7 @@ from ftrobot.plots.compare import (
     plot_volumes,
 )
 from ftrobot.studies.compare import Comparison, compare
-from ftrobot.workspace.volumes import VolumeOptions
+from ftrobot.workspace.options import VolumeOptions
 
 from conftest import assert_nontrivial_png
 

@@ -14,6 +14,7 @@ import pytest
 
 from ftrobot.exceptions import OutputPathError, StoreError
 from ftrobot.workspace.reach import ReachResult
+from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import (
     FORMAT,
     RunStore,
@@ -21,7 +22,6 @@ from ftrobot.workspace.run_store import (
     params_digest,
     params_sha256,
 )
-from ftrobot.workspace.volumes import SampleResults
 
 PARAMS = {"robot": "robot1", "seed": 3, "ik": {"tol_pos": 1e-6}, "k": [0.2, 0.0]}
 
