@@ -428,9 +428,8 @@ class FailureAnalysis:
                 f"{vol.percent:.2f} ± {vol.percent_stderr:.2f} % of the R_max sphere, "
                 f"{frac.fraction:.3f} of the pre-failure workspace"
             )
-            per = ", ".join(
-                f"{r['joint']}: {r[f'retained_{key}_min']:.3f}" for r in self.per_joint()
-            )
+            least_of = [(r["joint"], r[f"retained_{key}_min"]) for r in self.per_joint()]
+            per = ", ".join(f"{j}: {'-' if v is None else f'{v:.3f}'}" for j, v in least_of)
             lines.append(f"  least retained {key} per joint: {per}")
         return "\n".join(lines)
 
