@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ftrobot.validate import count_arg, float_arg, integer_arg
+from ftrobot.validate import MAX_LENGTH, count_arg, float_arg, integer_arg
 
 from .common import add_options
 
@@ -53,10 +53,11 @@ def add_parser(sub: Any) -> None:
     add_options(p, seed="seed of the starts (default 0)")
     p.add_argument(
         "--length",
-        type=float_arg(),
+        type=float_arg(minimum=0.0, maximum=MAX_LENGTH),
         default=DEFAULT_LENGTH,
         metavar="M",
-        help="length scale |v_i| [m], > 0 (default 1, the scale of Eq. (5)-(6))",
+        help=f"length scale |v_i| [m], > 0 and <= {MAX_LENGTH:g} (default 1, the scale of "
+        "Eq. (5)-(6))",
     )
     p.add_argument("--out", default=None, metavar="J.csv", help="write the Jacobian as CSV")
     p.add_argument(

@@ -104,6 +104,8 @@ def work(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
         (["view", "robot1", "--port", "65536"], "--port: must be an integer in 1..65535"),
         (["view", "robot1", "--lock", "2.5"], "--lock: must be an integer"),
         (["design", "--name", "../x"], "--name: must be 1..64 letters"),
+        (["optimize-jacobian", "--length", "1e308"], "--length: must be a finite number in 0..100"),
+        (["failure", "robot1", "--samples", "2.5"], "--samples: must be a positive integer"),
     ],
 )
 def test_bad_numbers_are_usage_errors(
