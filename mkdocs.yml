@@ -35,6 +35,7 @@ nav:
   - After a failure: failure.md
   - Self-motion: self_motion.md
   - Design search: design_search.md
+  - Reliability: reliability.md
   - API reference: api.md
 
 plugins:

@@ -108,13 +108,14 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
 def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
+    from ftrobot.files import check_output_folder
     from ftrobot.sweep.cluster import scheduler_chunks
     from ftrobot.workspace.analysis import run_params
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
 
-    from .common import progress_bar, set_workers, write_json
+    from .common import check_paths, progress_bar, robot_file, set_workers, write_json
 
     if args.restarts < 0:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
@@ -129,6 +130,11 @@ def run(args: argparse.Namespace) -> int:
         tasks=tasks,
     )
     grid = failure.grid(arm)  # bad joints and angles fail here, before any work
+    plots = [f"{arm.name}_failure_map.png", f"{arm.name}_failure_slice.png"]
+    inputs = {"ROBOT": robot_file(args.robot), "--store": args.store}
+    check_paths({"--json": args.json}, inputs, folders={"--plot": (args.plot, plots)})
+    if args.store is not None:
+        check_output_folder(args.store)  # the folder may be made here, its parent must exist
     options = VolumeOptions(
         samples=args.samples,
         seed=args.seed,
@@ -141,8 +147,10 @@ def run(args: argparse.Namespace) -> int:
     if store is None:
         from pathlib import Path
 
+        from ftrobot.files import make_folder
+
         digest = params_digest(run_params(arm, options, ik, args.reach_samples))
-        store = Path("results") / "failure" / f"{arm.name}-{digest}"
+        store = make_folder(Path("results") / "failure" / f"{arm.name}-{digest}", make_parents=True)
     total = args.samples * (len(grid) + 1)
     with (
         scheduler_chunks(args.scheduler),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ftrobot.validate import count_arg, float_arg, integer_arg
+from ftrobot.validate import MAX_LENGTH, count_arg, float_arg, integer_arg
 
 from .common import add_options
 
@@ -53,10 +53,11 @@ def add_parser(sub: Any) -> None:
     add_options(p, seed="seed of the starts (default 0)")
     p.add_argument(
         "--length",
-        type=float_arg(),
+        type=float_arg(minimum=0.0, maximum=MAX_LENGTH),
         default=DEFAULT_LENGTH,
         metavar="M",
-        help="length scale |v_i| [m], > 0 (default 1, the scale of Eq. (5)-(6))",
+        help=f"length scale |v_i| [m], > 0 and <= {MAX_LENGTH:g} (default 1, the scale of "
+        "Eq. (5)-(6))",
     )
     p.add_argument("--out", default=None, metavar="J.csv", help="write the Jacobian as CSV")
     p.add_argument(
@@ -147,17 +148,14 @@ def run(args: argparse.Namespace) -> int:
 
     from threadpoolctl import threadpool_limits
 
-    from ftrobot.files import atomic_write_text, check_output_file, check_outputs
+    from ftrobot.files import atomic_write_text
     from ftrobot.jacobian.optimize import jacobian_csv, optimize_jacobian
 
-    from .common import write_json
+    from .common import check_paths, write_json
 
-    check_outputs({"--out": args.out, "--json": args.json}, {})
-    for path in (args.out, args.json):
-        if path is not None and path != "-":
-            check_output_file(path)
-    if args.plot:
-        check_output_file(Path(args.plot) / PLOT_NAME, make_parents=True)
+    # Every output before any work; --plot DIR may be made, its parent must exist.
+    outputs = {"--out": args.out, "--json": args.json}
+    check_paths(outputs, folders={"--plot": (args.plot, [PLOT_NAME])})
     out = sys.stderr if args.json == "-" else sys.stdout
     began = time.perf_counter()
     # scipy.optimize loads its own BLAS after the CLI limited the others to one thread; the

@@ -43,6 +43,7 @@ import numpy as np
 from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel, JointLock, Task
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.files import make_folder
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import Analysis, analyze, run_params, stored_volumes
 from ftrobot.workspace.classify import ASK_POSE, ASK_POSITION, POS_ANY, POSE_ANY
@@ -304,10 +305,11 @@ class FailureAnalysis:
                     row[f"worst_angle_{key}_rad"] = None
                     continue
                 fr = np.array([lk.retained[task].fraction for lk in locks])
-                worst = int(np.nanargmin(fr)) if np.isfinite(fr).any() else 0
-                row[f"retained_{key}_min"] = _finite(float(np.nanmin(fr)))
-                row[f"retained_{key}_mean"] = _finite(float(np.nanmean(fr)))
-                row[f"retained_{key}_max"] = _finite(float(np.nanmax(fr)))
+                some = bool(np.isfinite(fr).any())  # all NaN: nothing reached before the failure
+                worst = int(np.nanargmin(fr)) if some else 0
+                row[f"retained_{key}_min"] = _finite(float(np.nanmin(fr))) if some else None
+                row[f"retained_{key}_mean"] = _finite(float(np.nanmean(fr))) if some else None
+                row[f"retained_{key}_max"] = _finite(float(np.nanmax(fr))) if some else None
                 row[f"worst_angle_{key}_rad"] = locks[worst].lock.angle
             out.append(row)
         return out
@@ -426,9 +428,8 @@ class FailureAnalysis:
                 f"{vol.percent:.2f} ± {vol.percent_stderr:.2f} % of the R_max sphere, "
                 f"{frac.fraction:.3f} of the pre-failure workspace"
             )
-            per = ", ".join(
-                f"{r['joint']}: {r[f'retained_{key}_min']:.3f}" for r in self.per_joint()
-            )
+            least_of = [(r["joint"], r[f"retained_{key}_min"]) for r in self.per_joint()]
+            per = ", ".join(f"{j}: {'-' if v is None else f'{v:.3f}'}" for j, v in least_of)
             lines.append(f"  least retained {key} per joint: {per}")
         return "\n".join(lines)
 
@@ -547,6 +548,8 @@ def failure_analysis(
     ik_opts = ik or IKOptions()
     grid = fail.grid(arm)
     folder = Path(store) if store is not None else None
+    if folder is not None:
+        make_folder(folder)  # the store folder itself; its parent must exist
     if pre is None:
         pre = analyze(
             arm,
