@@ -12,6 +12,9 @@ from .common import add_options, positive_int
 
 DEFAULT_TOOL_OFFSETS = "0,0.25,0.5,0.75,1"
 
+#: Largest ``--failure-angles``: one lock angle per degree of a full turn.
+MAX_FAILURE_ANGLES = 360
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -53,7 +56,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--failure-angles",
-        type=int,
+        type=validate.count_arg(minimum=0, maximum=MAX_FAILURE_ANGLES),
         default=4,
         metavar="N",
         help="lock angles per joint for the post-failure columns, plus the design angle "

@@ -87,6 +87,8 @@ def work(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
         (["analyze", "robot1", "--samples", "2.5"], "positive integer"),
         (["analyze", "robot1", "--reach-samples", "nan"], "positive integer"),
         (["compare", "robot1", "--joint-samples", "0"], "positive integer"),
+        (["compare", "robot1", "--failure-angles", "-1"], "--failure-angles: must be an integer"),
+        (["compare", "robot1", "--failure-angles", "1e4"], "in 0..360"),
         (
             ["analyze", "robot1", "--restarts", "1e4"],
             "--restarts: must be an integer in 0..1000",

@@ -98,6 +98,7 @@ POOLS: dict[str, tuple[list[str], list[str]]] = {
     "measures": pools(["rmax", "full"], ["bogus"]),
     "joints": pools(["1", "1,7", "4"], ["0", "8", "1,,2", "", "x", "1,1"]),
     "angles": pools(["1", "2"], HOSTILE),
+    "failure_angles": pools(["0", "1"], [*HOSTILE[:1], *HOSTILE[2:], "1e4"]),
     "angle": pools(["0", "45"], ["nan", "1e308", "x", ""]),
     "length": pools(["1", "0.5"], ["0", "-1", "nan", "inf", "1e308", "x"]),
     "out": pools(OUTPUTS, [*BAD_PATHS, *INPUTS]),
@@ -130,7 +131,10 @@ HOSTILE_SHARE = 0.1
 #: Options drawn in every example, because their defaults are long runs.
 ALWAYS: dict[str, set[str]] = {
     "analyze": {"samples", "reach_samples"},
-    "compare": {"samples", "reach_samples", "joint_samples", "tool_offset_samples", "tool_offsets"},
+    "compare": {
+        *("samples", "reach_samples", "joint_samples"),
+        *("tool_offset_samples", "tool_offsets", "failure_angles"),
+    },
     "sweep": {"store", "orders", "reach_samples"},
     "tool-offset": {"samples", "offsets", "maxiter", "starts"},
     "view": {"no_serve"},
@@ -428,6 +432,7 @@ def test_every_option_of_every_command_has_values_to_draw() -> None:
         [
             *("compare", "robot1", "pa10", "--samples=2", "--reach-samples=10"),
             *("--joint-samples=5", "--tool-offset-samples=2", "--tool-offsets=0", "--json=o.json"),
+            "--failure-angles=1",
         ],
         ["design", "--jacobian=j.csv", "--urdf=link", "--dh-csv=out2.csv"],
         ["view", "link", "--no-serve", "--html=out.json", "--workspace=ws.json"],
