@@ -46,6 +46,12 @@ SHARED_OPTIONS: dict[str, dict[str, Any]] = {
     "restarts": {"type": validate.count_arg(minimum=0, maximum=validate.MAX_RESTARTS)},
     "seed": {"type": validate.seed_arg(), "default": 0},
     "store": {},
+    "resume": {"action": "store_true", "help": "continue from saved chunks"},
+    "scheduler": {
+        "default": None,
+        "metavar": "tcp://HOST:PORT",
+        "help": "run the work on this existing Dask scheduler (docs/cluster.md)",
+    },
     "json": {"default": None, "metavar": "OUT"},
     "plot": {"default": None, "metavar": "DIR"},
     "csv": {"default": None, "metavar": "OUT"},

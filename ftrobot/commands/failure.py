@@ -64,12 +64,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
     add_options(p, store="folder for saved chunks (default results/failure/<robot>-<hash>)")
-    p.add_argument("--resume", action="store_true", help="continue from saved chunks")
-    p.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="tcp://HOST:PORT",
-        help="run the chunks on this existing Dask scheduler (docs/cluster.md)",
+    add_options(
+        p, resume=True, scheduler="run the chunks on this existing Dask scheduler (docs/cluster.md)"
     )
     add_options(
         p,

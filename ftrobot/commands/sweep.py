@@ -117,7 +117,7 @@ def add_parser(sub: Any) -> None:
         help="'all' (default), a file with one order per line, or 7642315,1234567,...",
     )
     add_options(p, store=(DEFAULT_STORE, "SQLite result store (resumable)"))
-    p.add_argument("--scheduler", default=None, help="existing Dask scheduler, tcp://HOST:PORT")
+    add_options(p, scheduler="existing Dask scheduler, tcp://HOST:PORT")
     p.add_argument(
         "--workers", type=workers_arg, default=None, help="local worker processes (every core)"
     )
