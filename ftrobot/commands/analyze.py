@@ -55,6 +55,12 @@ def add_parser(sub: Any) -> None:
         help="run pose IK even where the wrist test proves a pose unreachable (same numbers, "
         "slower; for checking)",
     )
+    p.add_argument(
+        "--self-motion",
+        action="store_true",
+        help="also trace the self-motion loop of every 6-D-reached sample: V_FT_best (some "
+        "configuration on the loop has K > t) and V_FT_loop (every one has), 7-joint arms",
+    )
     add_options(p, seed="base seed (default 0)")
     p.add_argument(
         "--workers", type=workers_arg, default=None, help="threads (default: every core)"
@@ -67,6 +73,12 @@ def add_parser(sub: Any) -> None:
     )
     add_options(p, store="folder for saved chunks (default results/runs/<robot>-<hash>)")
     p.add_argument("--resume", action="store_true", help="continue from saved chunks")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run the chunks on this existing Dask scheduler (docs/cluster.md)",
+    )
     add_options(
         p,
         json="write results as JSON",
@@ -82,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.ik import IKOptions
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.files import check_output_folder
+    from ftrobot.sweep.cluster import scheduler_chunks
     from ftrobot.workspace.analysis import analyze, default_store, run_params, warm_up
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import RunStore
@@ -126,24 +139,31 @@ def run(args: argparse.Namespace) -> int:
         chunk=args.chunk,
         track_path=args.track_path,
         wrist_test=not args.no_wrist_test,
+        self_motion=args.self_motion,
     )
     options = with_k_min(base, args)
     ik = IKOptions()
+    if args.self_motion and arm.n != 7:
+        raise InvalidOptionError(
+            f"{arm.name} has {arm.n} joints: --self-motion needs one degree of redundancy in "
+            "the 6-D task (7 joints)"
+        )
     # The store is checked before the kernels and the progress bar start.
     params = run_params(arm, options, ik, args.reach_samples)
     store = RunStore(args.store or default_store(arm, params), params)
     store.check(args.resume, arm.tool_position)
-    compile_kernels(lambda: warm_up(arm, options, ik))
-    with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
-        result = analyze(
-            arm,
-            options,
-            reach_samples=args.reach_samples,
-            ik=ik,
-            store=args.store or True,
-            resume=args.resume,
-            progress=bar.update,
-        )
+    with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
+        compile_kernels(lambda: warm_up(arm, options, ik))
+        with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:
+            result = analyze(
+                arm,
+                options,
+                reach_samples=args.reach_samples,
+                ik=ik,
+                store=args.store or True,
+                resume=args.resume,
+                progress=bar.update,
+            )
     print(result.table())
     print()
     print("Every reading of the counts (percent of the R_max sphere ± s.e.):")
@@ -159,6 +179,12 @@ def run(args: argparse.Namespace) -> int:
         from ftrobot.workspace.convergence import convergence, convergence_csv
 
         points = convergence(result.results, result.r_max, options, result.thresholds)
+        if result.self_motion is not None:
+            from ftrobot.workspace.self_motion_volumes import self_motion_convergence
+
+            points += self_motion_convergence(
+                result.self_motion.loops, result.r_max, options, result.thresholds
+            )
         folder = Path(args.plot)
         png = plot_convergence(
             points,

@@ -54,7 +54,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.jacobian.columns import (
@@ -275,6 +274,8 @@ def _random_angles(rng: np.random.Generator, count: int) -> FloatArray:
 
 
 def _run_start(problem: _Problem, index: int, rng: np.random.Generator) -> StartResult:
+    from scipy.optimize import minimize
+
     z0 = _random_angles(rng, problem.joints - 1)
     history = [problem.k(z0)]
     tau = SOFTMIN_TEMPERATURE * eq4_bound(problem.joints, problem.length)
@@ -375,9 +376,16 @@ def optimize_jacobian(
     scale = check_length(length)
     problem = _Problem(n, scale)
     children = np.random.SeedSequence(seed_value).spawn(count)
-    results = tuple(
-        _run_start(problem, i, np.random.default_rng(child)) for i, child in enumerate(children)
-    )
+    # scipy's optimisers bring a BLAS of their own: import them first, then run every
+    # start on one BLAS thread (6 x 6 matrices; and the last digits then do not depend
+    # on the thread count), whatever the caller's limits.
+    import scipy.optimize  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        results = tuple(
+            _run_start(problem, i, np.random.default_rng(child)) for i, child in enumerate(children)
+        )
     best = max(results, key=lambda r: r.k)  # the first of equal K
     sigma, second, _ = post_failure_sigmas_with_gradient(best.jacobian)
     return JacobianOptimization(

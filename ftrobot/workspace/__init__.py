@@ -17,23 +17,12 @@ Modules, in pipeline order:
   the samples chunk by chunk;
 * :mod:`~ftrobot.workspace.run_store`: the resumable on-disk store of a run;
 * :mod:`~ftrobot.workspace.analysis`: :func:`analyze`, which ties them together;
-* :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2).
+* :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2);
+* :mod:`~ftrobot.workspace.self_motion_volumes`: the self-motion loop of every
+  6-D-reached sample, V_FT_best and V_FT_loop.
 
 This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
+
+The public names are in the flat API, :mod:`ftrobot`; import the modules
+themselves for the rest.
 """
-
-from ftrobot.workspace.analysis import Analysis, analyze
-from ftrobot.workspace.estimate import VolumeEstimate
-from ftrobot.workspace.options import VolumeOptions
-from ftrobot.workspace.reach import ReachResult, WristReach, max_reach, wrist_reach
-
-__all__ = [
-    "Analysis",
-    "ReachResult",
-    "VolumeEstimate",
-    "VolumeOptions",
-    "WristReach",
-    "analyze",
-    "max_reach",
-    "wrist_reach",
-]
