@@ -61,6 +61,8 @@ FAILURE_TASKS: tuple[Task, ...] = ("position", "pose")
 
 #: Lock angles per joint by default: evenly over the joint's range (plus its design angle).
 DEFAULT_ANGLE_COUNT = 12
+#: Most lock angles per joint (one every 0.1 degree of a full turn).
+MAX_ANGLE_COUNT = 3600
 
 
 @dataclass(frozen=True)
@@ -166,9 +168,10 @@ class FailureOptions:
     prefilter: bool = True
 
     def __post_init__(self) -> None:
-        if self.angle_count < 1:
+        if not 1 <= self.angle_count <= MAX_ANGLE_COUNT:
             raise InvalidOptionError(
-                f"the number of lock angles must be >= 1, got {self.angle_count}"
+                f"the number of lock angles per joint must be between 1 and {MAX_ANGLE_COUNT} "
+                f"(one every 0.1 degree of a full turn), got {self.angle_count}"
             )
         if self.angles is not None:
             if not self.angles:

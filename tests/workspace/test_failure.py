@@ -228,6 +228,7 @@ def test_cli_failure_json_and_bad_input(tmp_path, capsys) -> None:  # type: igno
         (["--joints", "1,x"], "joint numbers"),
         (["--angle", "400"], "cannot lock"),
         (["--angles", "0"], "positive"),
+        (["--angles", "1000000000"], "between 1 and 3600"),
         (["--task", "orbit"], "invalid choice"),
     ):
         assert main(["failure", "robot2", *bad, "--no-progress"]) == 2
