@@ -4,10 +4,10 @@ The paper's V_FT (Eq. (13)) counts K at the one configuration its IK lands
 on. A 7-joint arm at a 6-D pose can move along its self-motion loop without
 moving the tool, and K changes along it. For every sample the classification
 (:mod:`ftrobot.workspace.classify`) reached in 6-D, this stage traces the loop
-through the configuration that classification found
+through each distinct solution the IK attempts found
 (:func:`ftrobot.kinematics.trace_kernel.trace_loop`) and counts
 
-* ``V_FT_best(K>t)``: some configuration on the traced loop has K > t (what a
+* ``V_FT_best(K>t)``: some configuration on a traced loop has K > t (what a
   K-maximising redundancy resolution can have);
 * ``V_FT_loop(K>t)``: every configuration on the loop of the design-point
   solution has K > t (fault tolerant whatever the controller does). A trace
@@ -21,15 +21,32 @@ loop passes through the configuration whose K V_FT counts.
 Which configurations are traced: the compiled stage reruns, for each sample
 flagged ``POSE_ANY``, the classification's own attempts (position IK, then
 pose IK from the design point, the position solution and the restarts, with
-the same options and the same random restarts), stopping at the first that
-converges, exactly as the classification did. It checks that the attempt
+the same options and the same random restarts). Up to the first that
+converges it repeats the classification exactly, and checks that the attempt
 that converged is the design point exactly when the sample is flagged
 ``POSE_DESIGN`` and that the IK steps equal the stored ones
-(:class:`~ftrobot.exceptions.FtrobotError` otherwise): the traced
-configuration is the one whose K the volumes counted, bit for bit. The
-classification stops at its first converged attempt, so each sample has one
-solution; finding more (running the remaining restarts) would cost a full
-pose IK each and is left out.
+(:class:`~ftrobot.exceptions.FtrobotError` otherwise): the first traced
+configuration is the one whose K the volumes counted, bit for bit. With
+``all_solutions`` (the default) it then runs the remaining pose attempts too
+and traces the loop through each converged solution that does not lie on a
+loop already traced at that pose (:func:`on_loop`), so that ``V_FT_best``
+counts a pose if any of its traced loops has K > t. ``V_FT_loop`` stays the
+loop of the design-point solution.
+
+When a solution "lies on" a traced loop: its distance to some recorded point
+of that loop, with full-turn joints compared modulo 2 pi, is at most the
+tracer's largest step ``h`` (``TraceOptions.step``). Consecutive recorded
+points are at most ``3 h / 2`` apart along the loop (a corrected point lies
+within ``h / 2`` of its predictor, whose step is at most ``h``; the arc is
+longer than the chord by at most 2% for a tangent turn up to 1 rad), so
+every point of a traced stretch is within ``0.77 h`` of a recorded point, and
+a converged solution on it (on the pose to the IK tolerance) passes the test.
+A false "on the loop" (another loop passing within ``h``) only leaves a loop
+untraced, which can remove a pose from ``V_FT_best``, never add one; a false
+"off the loop" (a solution on the untraced part of a loop that stopped at a
+budget) traces part of the same loop again, which adds a configuration of
+that pose's own self-motion, so ``V_FT_best`` stays what a controller can
+reach, and only the loop count grows.
 """
 
 from __future__ import annotations
@@ -46,7 +63,16 @@ from ftrobot.exceptions import FtrobotError, InvalidOptionError
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.dispatch import task_bounds, task_count
 from ftrobot.kinematics.engine import BatchEngine, task_rows_of
-from ftrobot.kinematics.ik_kernel import POSE, POSITION, TRACK_OFF, PathWatch, new_ik_buffers
+from ftrobot.kinematics.ik_kernel import (
+    CONVERGED,
+    POSE,
+    POSITION,
+    TRACK_OFF,
+    IKTarget,
+    PathWatch,
+    ik_solve,
+    new_ik_buffers,
+)
 from ftrobot.kinematics.k_kernel import new_track_buffers
 from ftrobot.kinematics.self_motion import TraceOptions
 from ftrobot.workspace.classify import (
@@ -56,6 +82,7 @@ from ftrobot.workspace.classify import (
     Plan,
     Samples,
     _attempts,
+    _set_start,
     _Work,
 )
 from ftrobot.workspace.convergence import ConvergencePoint, sample_counts
@@ -73,16 +100,23 @@ CHECK_MISMATCH = 1
 class LoopArrays(NamedTuple):
     """The compiled stage's per-sample outputs (NaN / -1 where not traced).
 
+    The loop fields describe the loop through the first converged solution
+    (the design-point one when the sample is flagged ``POSE_DESIGN``, else the
+    first restart's: the configuration whose K the classification counted).
+
     Attributes:
-        stop: Stop code of the trace (:data:`~ftrobot.kinematics.trace_kernel.STOP_REASONS`).
-        design: 1 if the traced solution is the design-point one, 0 if a restart's.
-        k_start: K (Eq. (3)) at the traced solution.
-        k_max: Largest K on the loop.
-        k_min: Least K on the loop (0 once a post-failure determinant changed sign).
-        length: Arc length of the loop [rad].
-        size: Loop size ``sum(joint ranges) / (n 2 pi)``.
-        steps: Accepted tracer steps.
+        stop: Stop code of that trace (:data:`~ftrobot.kinematics.trace_kernel.STOP_REASONS`).
+        design: 1 if the first solution is the design-point one, 0 if a restart's.
+        k_start: K (Eq. (3)) at the first solution.
+        k_max: Largest K on its loop.
+        k_min: Least K on its loop (0 once a post-failure determinant changed sign).
+        length: Arc length of its loop [rad].
+        size: Size of its loop ``sum(joint ranges) / (n 2 pi)``.
+        steps: Accepted tracer steps over every loop traced at the pose.
         check: :data:`CHECK_OK` or :data:`CHECK_MISMATCH`.
+        k_best: Largest K over every loop traced at the pose.
+        loops: Loops traced at the pose (distinct solutions' loops).
+        solutions: Converged pose-IK attempts (0 where not traced).
     """
 
     stop: np.ndarray
@@ -94,6 +128,9 @@ class LoopArrays(NamedTuple):
     size: np.ndarray
     steps: np.ndarray
     check: np.ndarray
+    k_best: np.ndarray
+    loops: np.ndarray
+    solutions: np.ndarray
 
 
 def empty_loop_arrays(count: int) -> LoopArrays:
@@ -108,12 +145,72 @@ def empty_loop_arrays(count: int) -> LoopArrays:
         np.full(count, np.nan),
         np.zeros(count, np.int64),
         np.zeros(count, np.int64),
+        np.full(count, np.nan),
+        np.zeros(count, np.int64),
+        np.zeros(count, np.int64),
     )
 
 
+class _Found(NamedTuple):
+    """A task's buffers for the solutions of one pose: ``q`` (one row per attempt), loop index."""
+
+    q: np.ndarray
+    loop: np.ndarray
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _loop_sample(s, samples, plan, flags, iterations, params, work, tb, kb, pts, summary, out):
-    """Rerun sample ``s``'s attempts, trace the loop through the solution, into ``out``."""
+def on_loop(q, pts, count, bound, wraps):
+    """True when ``q`` is within ``bound`` [rad] of one of the first ``count`` points of ``pts``.
+
+    Full-turn joints (``wraps``) are compared modulo 2 pi. The module
+    docstring says why ``bound`` = the tracer's largest step decides "lies on
+    the traced loop".
+    """
+    two_pi = 2.0 * math.pi
+    b2 = bound * bound
+    n = q.shape[0]
+    for r in range(count):
+        d2 = 0.0
+        for i in range(n):
+            d = q[i] - pts.q[r, i]
+            if wraps[i]:
+                d -= two_pi * math.floor(d / two_pi + 0.5)
+            d2 += d * d
+            if d2 > b2:
+                break
+        if d2 <= b2:
+            return True
+    return False
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _more_solutions(s, first, samples, plan, work, found):
+    """Run the pose attempts after ``first`` and store each converged ``q`` in ``found``.
+
+    The same starts and options as :func:`ftrobot.workspace.classify._attempts`
+    (restart options, the position solution then the restarts). Row 0 of
+    ``found.q`` already holds the first solution. Returns the solution count.
+    """
+    target = IKTarget(samples.positions[s], samples.rotations[s], POSE)
+    restarts = samples.restarts[s]
+    count = 1
+    for attempt in range(first + 1, restarts.shape[0] + 1):
+        _set_start(work.q, attempt, restarts, plan.q_design, work.q_pos, POSE)
+        res = ik_solve(work.q, target, plan.chain, plan.restart_ik, work.ik, work.watch_off)
+        if res.status == CONVERGED:
+            for i in range(work.q.shape[0]):
+                found.q[count, i] = work.q[i]
+            count += 1
+    return count
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _loop_sample(s, samples, plan, flags, iterations, params, every, work, found, tr, out):
+    """Rerun sample ``s``'s attempts, trace the loops through its distinct solutions, into ``out``.
+
+    ``every``: also run the attempts after the first converged one
+    (``all_solutions``); ``tr`` holds the tracer's buffers, points and summary.
+    """
     f = flags[s]
     if not f & POSE_ANY:
         return
@@ -126,44 +223,73 @@ def _loop_sample(s, samples, plan, flags, iterations, params, work, tb, kb, pts,
     if attempt < 0 or pose_attempt < 0 or (pose_attempt == 0) != design or iters != iterations[s]:
         out.check[s] = CHECK_MISMATCH
         return
-    tk.trace_loop(work.q, plan.chain, params, tb, kb, pts, summary)
-    out.stop[s] = int(summary[tk.S_STOP])
-    out.design[s] = 1 if design else 0
-    out.k_start[s] = summary[tk.S_K_START]
-    out.k_max[s] = summary[tk.S_K_MAX]
-    out.k_min[s] = summary[tk.S_K_MIN]
-    out.length[s] = summary[tk.S_LENGTH]
-    out.size[s] = summary[tk.S_SIZE]
-    out.steps[s] = int(summary[tk.S_STEPS])
+    n = work.q.shape[0]
+    for i in range(n):
+        found.q[0, i] = work.q[i]
+    count = _more_solutions(s, pose_attempt, samples, plan, work, found) if every else 1
+    tb, kb, pts, summary = tr
+    wraps = plan.chain.wraps
+    bound = params[tk.P_STEP]
+    for j in range(count):
+        found.loop[j] = -1
+    loops = 0
+    total_steps = 0
+    k_best = -np.inf
+    for j in range(count):
+        if found.loop[j] >= 0:
+            continue
+        points = tk.trace_loop(found.q[j], plan.chain, params, tb, kb, pts, summary)
+        found.loop[j] = loops
+        total_steps += int(summary[tk.S_STEPS])
+        k_best = max(k_best, summary[tk.S_K_MAX])
+        if j == 0:
+            out.stop[s] = int(summary[tk.S_STOP])
+            out.design[s] = 1 if design else 0
+            out.k_start[s] = summary[tk.S_K_START]
+            out.k_max[s] = summary[tk.S_K_MAX]
+            out.k_min[s] = summary[tk.S_K_MIN]
+            out.length[s] = summary[tk.S_LENGTH]
+            out.size[s] = summary[tk.S_SIZE]
+        recorded = min(points, pts.q.shape[0])
+        for other in range(j + 1, count):
+            if found.loop[other] < 0 and on_loop(found.q[other], pts, recorded, bound, wraps):
+                found.loop[other] = loops
+        loops += 1
+    out.steps[s] = total_steps
+    out.k_best[s] = k_best
+    out.loops[s] = loops
+    out.solutions[s] = count
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _loop_task(t, samples, plan, flags, iterations, params, out):
+def _loop_task(t, samples, plan, flags, iterations, params, every, out):
     """The samples of task ``t``, with one set of buffers (nothing allocated per sample)."""
     lo, hi = task_bounds(t, flags.shape[0])
     n = plan.chain.axes.shape[0]
     track = new_track_buffers(n)
     off = PathWatch(TRACK_OFF, plan.task, track)
     work = _Work(new_ik_buffers(n), track, np.empty(n), np.empty(n), off, off)
-    tb = tk.new_trace_buffers(n)
-    kb = new_track_buffers(n)
+    attempts = samples.restarts.shape[1] + 1
+    found = _Found(np.empty((attempts, n)), np.empty(attempts, np.int64))
+    # the points of one loop, recorded for on_loop when other solutions may follow
+    capacity = int(params[tk.P_MAX_STEPS]) + 1 if every and attempts > 1 else 0
     pts = tk.TracePoints(
-        np.empty((0, n)),
-        np.empty(0),
-        np.empty(0),
-        np.empty(0, np.int64),
-        np.empty((0, n), np.int64),
+        np.empty((capacity, n)),
+        np.empty(capacity),
+        np.empty(capacity),
+        np.empty(capacity, np.int64),
+        np.empty((capacity, n), np.int64),
     )
-    summary = np.empty(tk.SUMMARY_SIZE)
+    tr = (tk.new_trace_buffers(n), new_track_buffers(n), pts, np.empty(tk.SUMMARY_SIZE))
     for s in range(lo, hi):
-        _loop_sample(s, samples, plan, flags, iterations, params, work, tb, kb, pts, summary, out)
+        _loop_sample(s, samples, plan, flags, iterations, params, every, work, found, tr, out)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def loop_samples(
-    samples, chain, q_design, design_ik, restart_ik, task, flags, iterations, params, out
+    samples, chain, q_design, design_ik, restart_ik, task, flags, iterations, params, every, out
 ):
-    """Trace the loop of every 6-D-reached sample of a block (module docstring), on all cores.
+    """Trace the loops of every 6-D-reached sample of a block (module docstring), on all cores.
 
     The plan crosses into the parallel loop as its fields (as in
     :func:`ftrobot.workspace.classify.volume_samples`).
@@ -178,11 +304,32 @@ def loop_samples(
         flags (np.ndarray): The classification's flags of the block.
         iterations (np.ndarray): The classification's IK steps of the block.
         params (np.ndarray): Tracer parameters (:meth:`TraceOptions.params`).
+        every (bool): Also trace the loops of the solutions after the first.
         out (LoopArrays): Outputs of the block's length, written.
     """
     for t in nb.prange(task_count(flags.shape[0])):
         plan = Plan(chain, q_design, design_ik, restart_ik, task, 0)
-        _loop_task(t, samples, plan, flags, iterations, params, out)
+        _loop_task(t, samples, plan, flags, iterations, params, every, out)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _solutions_of(s, samples, plan, found):
+    """The converged pose-IK solutions of sample ``s`` into ``found.q``; returns their count."""
+    n = plan.chain.axes.shape[0]
+    track = new_track_buffers(n)
+    off = PathWatch(TRACK_OFF, plan.task, track)
+    work = _Work(new_ik_buffers(n), track, np.empty(n), np.empty(n), off, off)
+    attempt, _i, _k, _c = _attempts(s, POSITION, samples, plan, work)
+    if attempt < 0:
+        return 0
+    for i in range(n):
+        work.q_pos[i] = work.q[i]
+    first, _i, _k, _c = _attempts(s, POSE, samples, plan, work)
+    if first < 0:
+        return 0
+    for i in range(n):
+        found.q[0, i] = work.q[i]
+    return _more_solutions(s, first, samples, plan, work, found)
 
 
 #: Tracer options of the volume stage: the tracer's defaults, without recorded points.
@@ -195,6 +342,8 @@ def trace_sample_loops(
     options: VolumeOptions,
     results: SampleResults,
     trace: TraceOptions = VOLUME_TRACE,
+    *,
+    all_solutions: bool = True,
 ) -> LoopArrays:
     """Trace the loops of the 6-D-reached samples of a volume run chunk by chunk.
 
@@ -204,6 +353,9 @@ def trace_sample_loops(
         options: The run's options (``task`` must be ``"pose"``).
         results: The run's per-sample results.
         trace: Tracer options.
+        all_solutions: Also run the pose attempts after the first converged
+            one and trace the loop of each solution not on a traced loop
+            (module docstring); False: only the first solution's loop.
 
     Raises:
         InvalidOptionError: The task is not the 6-D one or the arm has not 7 joints.
@@ -239,6 +391,7 @@ def trace_sample_loops(
             np.ascontiguousarray(results.flags[start:stop]),
             np.ascontiguousarray(results.iterations[start:stop]),
             params,
+            all_solutions,
             part,
         )
         for whole, piece in zip(out, part, strict=True):
@@ -252,6 +405,43 @@ def trace_sample_loops(
             "the options or the robot changed between the two runs"
         )
     return out
+
+
+def pose_solutions(
+    engine: BatchEngine, r_max: float, options: VolumeOptions, sample: int
+) -> np.ndarray:
+    """The converged pose-IK solutions of one sample of a run, in attempt order [rad].
+
+    The configurations whose loops the stage considers (``count x n``; empty
+    when the pose was not reached): the first is the one the classification
+    counted, then each later attempt that converged.
+    """
+    c = engine.chain
+    block = workspace_samples(
+        options.seed,
+        sample,
+        sample + 1,
+        options.radius_factor * r_max,
+        c.lower,
+        c.upper,
+        options.restarts,
+    )
+    samples = Samples(
+        block.positions, block.rotations, block.restarts, np.full(1, ASK_ALL, np.int8)
+    )
+    plan = Plan(
+        c.arrays,
+        np.asarray(engine.arm.design_q, float),
+        engine.options.params(engine.length_scale),
+        options.restart_ik.params(engine.length_scale),
+        task_rows_of("pose"),
+        0,
+    )
+    found = _Found(
+        np.empty((options.restarts + 1, engine.n)), np.empty(options.restarts + 1, np.int64)
+    )
+    count = _solutions_of(0, samples, plan, found)
+    return found.q[:count].copy()
 
 
 #: Quantiles reported of the largest K per pose and of the loop size.
@@ -277,11 +467,28 @@ class SelfMotionVolumes:
         stops = self.loops.stop[self.loops.stop != tk.NOT_TRACED]
         return {r: int(np.sum(stops == i)) for i, r in enumerate(tk.STOP_REASONS)}
 
+    def loops_per_pose(self) -> dict[str, int]:
+        """How many poses had 1, 2, ... distinct loops traced (keys are the loop counts)."""
+        counts = self.loops.loops[self.loops.stop != tk.NOT_TRACED]
+        values, times = np.unique(counts, return_counts=True)
+        return {str(int(v)): int(c) for v, c in zip(values, times, strict=True)}
+
+    def solutions_per_pose(self) -> dict[str, int]:
+        """How many poses had 1, 2, ... converged pose-IK attempts (keys are the counts)."""
+        counts = self.loops.solutions[self.loops.stop != tk.NOT_TRACED]
+        values, times = np.unique(counts, return_counts=True)
+        return {str(int(v)): int(c) for v, c in zip(values, times, strict=True)}
+
     def distribution(self) -> dict[str, Any]:
-        """Quantiles and means of the largest K per pose and of the loop size (traced samples)."""
+        """Quantiles and means over the traced samples.
+
+        ``k_best``: the largest K per pose over every traced loop; ``k_max``,
+        ``size`` and ``length_rad``: of the first solution's loop.
+        """
         traced = self.loops.stop != tk.NOT_TRACED
         out: dict[str, Any] = {"traced": int(np.sum(traced)), "quantiles": list(QUANTILES)}
         for key, values in (
+            ("k_best", self.loops.k_best[traced]),
             ("k_max", self.loops.k_max[traced]),
             ("size", self.loops.size[traced]),
             ("length_rad", self.loops.length[traced]),
@@ -296,31 +503,44 @@ class SelfMotionVolumes:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        """Stop reasons, distribution, steps and seconds (the estimates go in ``measures``)."""
+        """Stop reasons, loops and solutions per pose, distribution, steps and seconds.
+
+        The estimates go in ``measures``. ``stop_reasons`` counts the first
+        solution's loops; ``loops`` is the total traced over every pose.
+        """
         return {
             "stop_reasons": self.stop_counts(),
+            "loops": int(self.loops.loops.sum()),
+            "loops_per_pose": self.loops_per_pose(),
+            "solutions_per_pose": self.solutions_per_pose(),
             "distribution": self.distribution(),
             "steps": int(self.loops.steps[self.loops.steps > 0].sum()),
             "seconds": self.seconds,
         }
 
     def summary_line(self) -> str:
-        """One line for the table: loops traced, how they ended, median largest K and size."""
+        """One line for the table: poses and loops traced, how they ended, medians."""
         d = self.distribution()
         stops = ", ".join(f"{r} {c}" for r, c in self.stop_counts().items() if c)
+        per_pose = ", ".join(f"{k}: {c}" for k, c in self.loops_per_pose().items())
         return (
-            f"self-motion: {d['traced']} loops traced ({stops}); largest K per pose median "
-            f"{d['k_max']['quantiles'][2]:.4f}, loop size median {d['size']['quantiles'][2]:.4f}; "
-            f"{self.seconds:.1f} s"
+            f"self-motion: {d['traced']} poses, {int(self.loops.loops.sum())} loops traced "
+            f"(first solution's: {stops}; loops per pose {per_pose}); largest K per pose median "
+            f"{d['k_best']['quantiles'][2]:.4f}, loop size median "
+            f"{d['size']['quantiles'][2]:.4f}; {self.seconds:.1f} s"
         )
 
 
 def loop_masks(
     loops: LoopArrays, threshold: float, k_floor: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Samples counted in ``V_FT_best`` and ``V_FT_loop`` at ``threshold`` (K > max(t, k_floor))."""
+    """Samples counted in ``V_FT_best`` and ``V_FT_loop`` at ``threshold`` (K > max(t, k_floor)).
+
+    ``V_FT_best``: the largest K over every loop traced at the pose; ``V_FT_loop``:
+    the least K on the design-point solution's loop, known whole.
+    """
     t = max(threshold, k_floor)
-    best = (loops.stop != tk.NOT_TRACED) & (loops.k_max > t)
+    best = (loops.stop != tk.NOT_TRACED) & (loops.k_best > t)
     whole = (loops.stop == tk.CLOSED) | (loops.stop == tk.JOINT_LIMIT)
     loop = (loops.design == 1) & whole & (loops.k_min > t)
     return best, loop
@@ -361,10 +581,12 @@ def self_motion_volumes(
     results: SampleResults,
     thresholds: Thresholds,
     trace: TraceOptions = VOLUME_TRACE,
+    *,
+    all_solutions: bool = True,
 ) -> SelfMotionVolumes:
     """Trace the loops of a run (:func:`trace_sample_loops`) and estimate the measures."""
     t0 = time.perf_counter()
-    loops = trace_sample_loops(engine, r_max, options, results, trace)
+    loops = trace_sample_loops(engine, r_max, options, results, trace, all_solutions=all_solutions)
     seconds = time.perf_counter() - t0
     measures = self_motion_estimates(loops, r_max, options, thresholds)
     return SelfMotionVolumes(loops, measures, seconds)
@@ -390,6 +612,8 @@ __all__ = [
     "LoopArrays",
     "SelfMotionVolumes",
     "loop_masks",
+    "on_loop",
+    "pose_solutions",
     "self_motion_convergence",
     "self_motion_estimates",
     "self_motion_volumes",

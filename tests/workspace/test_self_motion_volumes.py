@@ -15,6 +15,8 @@ from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.self_motion_volumes import (
     loop_masks,
+    on_loop,
+    pose_solutions,
     self_motion_convergence,
     self_motion_volumes,
     trace_sample_loops,
@@ -93,6 +95,79 @@ def test_independent_of_chunks_and_threads(robot1, run) -> None:  # type: ignore
     other = trace_sample_loops(engine, R_MAX, dataclasses.replace(OPTIONS, chunk=77), results)
     for a, b in zip(other, sm.loops, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_every_solution_adds_to_the_first(run) -> None:  # type: ignore[no-untyped-def]
+    """The first solution's loop is the same with or without the other solutions; K best grows."""
+    engine, results, _th, sm = run
+    first = trace_sample_loops(engine, R_MAX, OPTIONS, results, all_solutions=False)
+    for name in ("stop", "design", "k_start", "k_max", "k_min", "length", "size", "check"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(sm.loops, name))
+    traced = sm.loops.stop != tk.NOT_TRACED
+    np.testing.assert_array_equal(first.k_best[traced], first.k_max[traced])
+    assert np.all(first.loops[traced] == 1)
+    loops, sols = sm.loops.loops[traced], sm.loops.solutions[traced]
+    assert np.all(sm.loops.k_best[traced] >= sm.loops.k_max[traced])
+    assert np.all((loops >= 1) & (loops <= sols) & (sols <= OPTIONS.restarts + 1))
+    assert np.all(sm.loops.steps[traced] >= first.steps[traced])
+    assert np.any(loops > 1)  # some poses of Robot 1 have several separate loops
+    for value in (0.2, 0.1, 0.0):
+        more, _ = loop_masks(sm.loops, value, OPTIONS.k_floor)
+        fewer, _ = loop_masks(first, value, OPTIONS.k_floor)
+        assert not np.any(fewer & ~more)
+    assert sum(sm.loops_per_pose().values()) == int(traced.sum())
+    assert sum(sm.solutions_per_pose().values()) == int(traced.sum())
+
+
+def _wrapped_distances(q: np.ndarray, points: np.ndarray, wraps: np.ndarray) -> np.ndarray:
+    """Distances from ``q`` to each row of ``points`` [rad], full-turn joints modulo 2 pi."""
+    d = points - q
+    d = np.where(wraps, (d + np.pi) % (2 * np.pi) - np.pi, d)
+    return np.linalg.norm(d, axis=1)
+
+
+def test_distinct_loops_regrouped_in_numpy(run) -> None:  # type: ignore[no-untyped-def]
+    """Solutions grouped by the Python tracer's loops (numpy distances) give the stage's counts."""
+    engine, _results, _th, sm = run
+    wraps = engine.arm.wraps
+    step = 0.1  # the stage's tracer step (TraceOptions default)
+    several = np.flatnonzero(sm.loops.loops > 1)[:4]
+    assert several.size
+    for s in several:
+        sols = pose_solutions(engine, R_MAX, OPTIONS, int(s))
+        assert len(sols) == sm.loops.solutions[s]
+        traced = []
+        for q in sols:
+            if any(_wrapped_distances(q, loop.points, wraps).min() <= step for loop in traced):
+                continue
+            traced.append(trace_self_motion(engine, q, step))
+        assert len(traced) == sm.loops.loops[s]
+        assert traced[0].k_start == sm.loops.k_start[s]
+        assert max(loop.k_max for loop in traced) == pytest.approx(sm.loops.k_best[s], rel=1e-9)
+        for a in traced:  # each loop's start lies off every other loop
+            for b in traced:
+                if a is not b:
+                    assert _wrapped_distances(a.q, b.points, wraps).min() > step
+
+
+def test_on_loop_bound_holds_along_a_finer_trace(robot1) -> None:  # type: ignore[no-untyped-def]
+    """Every point of the same loop traced with a finer step is within 0.77 h of the h-trace."""
+    engine = BatchEngine(robot1)
+    h = 0.1
+    coarse = trace_self_motion(engine, robot1.design_q, h)
+    fine = trace_self_motion(engine, coarse.points[len(coarse.points) // 3], 0.013)
+    assert coarse.closed and fine.closed
+    pts = tk.new_trace_points(len(coarse.points), engine.n)
+    pts.q[:] = coarse.points
+    gaps = [_wrapped_distances(q, coarse.points, robot1.wraps).min() for q in fine.points]
+    assert max(gaps) <= 0.77 * h
+    assert all(on_loop(q, pts, len(coarse.points), h, robot1.wraps) for q in fine.points)
+    rng = np.random.default_rng(2)
+    near = coarse.points[rng.integers(len(coarse.points), size=200)]
+    near = near + rng.normal(scale=0.06, size=near.shape)  # some within h, some not
+    inside = [_wrapped_distances(q, coarse.points, robot1.wraps).min() <= h for q in near]
+    assert 20 < sum(inside) < 180
+    assert [on_loop(q, pts, len(coarse.points), h, robot1.wraps) for q in near] == inside
 
 
 def test_estimates_and_convergence(run) -> None:  # type: ignore[no-untyped-def]
