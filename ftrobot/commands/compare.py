@@ -26,7 +26,9 @@ def add_parser(sub: Any) -> None:
             "configuration (also with lengths scaled so that R_max = 1) and the critical "
             "joint; after a locked-joint failure (same samples, every joint at --failure-angles "
             "angles): the worst joint, the least retained fraction of the workspace and the "
-            "guaranteed workspace. With pa10 among the robots, also the tool-offset trend."
+            "guaranteed workspace; K at its best configuration on the design point's "
+            "self-motion loop (7-joint arms), and with --self-motion V_FT_best and V_FT_loop. "
+            "With pa10 among the robots, also the tool-offset trend."
         ),
     )
     p.add_argument("robots", nargs="+", metavar="ROBOT", help="bundled robot names or URDF paths")
@@ -61,6 +63,14 @@ def add_parser(sub: Any) -> None:
         metavar="N",
         help="lock angles per joint for the post-failure columns, plus the design angle "
         "(default 4; 0: no post-failure columns)",
+    )
+    p.add_argument(
+        "--self-motion",
+        action="store_true",
+        help="also trace the self-motion loops of every 6-D-reached sample of the 7-joint "
+        "arms: V_FT_best (some configuration on a loop of the pose has K > t) and V_FT_loop "
+        "(every configuration on the design-point solution's loop has K > t), as "
+        "'analyze --self-motion'; other arms get n/a",
     )
     add_options(
         p,
@@ -106,7 +116,13 @@ def run(args: argparse.Namespace) -> int:
         seen.add(name)
     inputs = {f"ROBOT {name}": robot_file(name) for name in args.robots}
     check_paths({"--json": args.json}, inputs, folders={"--plot": (args.plot, PLOTS)})
-    base = VolumeOptions(samples=args.samples, seed=args.seed, task=args.task, track_path=False)
+    base = VolumeOptions(
+        samples=args.samples,
+        seed=args.seed,
+        task=args.task,
+        track_path=False,
+        self_motion=args.self_motion,
+    )
     options = with_k_min(base, args)
     arms = load_robots(args.robots)
     check_k_min(args.k_min, arms, args.task)
@@ -126,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
             joint_samples=args.joint_samples,
             failure_angles=args.failure_angles,
             on_robot=on_robot,
-            on_checked=lambda: _compile(arms[0], options),
+            on_checked=lambda: _compile(arms, options),
         )
     finally:
         for bar in bars:
@@ -163,17 +179,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _compile(arm: Any, options: Any) -> None:
+def _compile(arms: Any, options: Any) -> None:
     """Compile the kernels (with the notice on a cold cache) before the progress bars start."""
     from .common import compile_kernels
 
-    compile_kernels(lambda: _warm_up(arm, options))
+    compile_kernels(lambda: _warm_up(arms, options))
 
 
-def _warm_up(arm: Any, options: Any) -> None:
-    """The kernels of :func:`ftrobot.studies.compare.compare` on one sample each."""
+def _warm_up(arms: Any, options: Any) -> None:
+    """The kernels of :func:`ftrobot.studies.compare.compare` on one sample each.
+
+    The self-motion kernels compile on the first arm that has a loop (7 joints).
+    """
+    from dataclasses import replace
+
     from ftrobot.kinematics.engine import BatchEngine
+    from ftrobot.kinematics.self_motion import trace_self_motion
+    from ftrobot.studies.compare import no_loop_reason
     from ftrobot.workspace.analysis import warm_up
 
-    warm_up(arm, options)
+    arm = arms[0]
+    looped = [a for a in arms if not no_loop_reason(a, options.task)]
+    warm_up(arm, replace(options, self_motion=options.self_motion and arm in looped[:1]))
+    if looped:
+        if options.self_motion and looped[0] is not arm:
+            warm_up(looped[0], options)
+        trace_self_motion(looped[0], looped[0].design_q)
     BatchEngine(arm).fault_tolerance(arm.design_q[None, :], options.task)

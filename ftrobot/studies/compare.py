@@ -4,16 +4,26 @@
 enough joints for the task, names that differ), then runs the profile of
 :mod:`ftrobot.studies.profile` on each; :class:`Comparison` holds them and
 prints them as one table, a column per robot.
+
+For each arm with one degree of redundancy in the 6-D task (``n = m + 1 = 7``)
+it also takes K at its best configuration on the design point's self-motion
+loop (:func:`~ftrobot.kinematics.self_motion.maximize_k`: the configuration a
+K-maximising redundancy resolution moves to without moving the tool), and,
+with :attr:`~ftrobot.workspace.options.VolumeOptions.self_motion`, the global
+``V_FT_best`` and ``V_FT_loop`` of :mod:`ftrobot.workspace.self_motion_volumes`.
+Any other arm, or the 3-D task, has no one-dimensional self-motion loop at a
+pose; its cells say "n/a" and :class:`DesignLoop` says why.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ftrobot.arm.model import TASKS, ArmModel
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
 from ftrobot.studies.profile import ProfileOptions, RobotProfile, check_arm, run_profile
 from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.options import VolumeOptions
@@ -32,11 +42,101 @@ def _cell(lo: float, value: float, hi: float) -> str:
     return f"{value:.2f} [{lo:.2f},{hi:.2f}]"
 
 
+#: Prefixes of the self-motion measures (their own rows, "n/a" for arms without a loop).
+SELF_MOTION_MEASURES = ("V_FT_best(", "V_FT_loop(")
+
+
+@dataclass(frozen=True)
+class DesignLoop:
+    """K at its best configuration on the design point's self-motion loop (6-D task).
+
+    Attributes:
+        robot: Robot name.
+        reason: Why there is no loop (``""`` when there is one): the arm has not
+            ``m + 1 = 7`` joints, or the task is the 3-D one.
+        note: The table's cell without a loop, ``"n/a (6 joints)"`` or ``"n/a (3-D task)"``.
+        k: Largest K (Eq. (3)) on the loop, refined (:func:`maximize_k`); NaN without a loop.
+        q: Its configuration [rad] (empty without a loop).
+        k_start: K at the design point.
+        closed: The trace closed.
+        length: Arc length of the loop [rad].
+    """
+
+    robot: str
+    reason: str
+    note: str = ""
+    k: float = float("nan")
+    q: tuple[float, ...] = ()
+    k_start: float = float("nan")
+    closed: bool = False
+    length: float = float("nan")
+
+    @property
+    def applies(self) -> bool:
+        """The arm has a one-dimensional self-motion loop in the task."""
+        return not self.reason
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"k_best", "q_rad", "k_design", "closed", "length_rad"}``, or ``{"n/a": reason}``."""
+        if not self.applies:
+            return {"n/a": self.reason}
+        return {
+            "k_best": self.k,
+            "q_rad": list(self.q),
+            "k_design": self.k_start,
+            "closed": self.closed,
+            "length_rad": self.length,
+        }
+
+
+def no_loop_reason(arm: ArmModel, task: str) -> str:
+    """Why ``arm`` has no one-dimensional self-motion loop in ``task`` (``""``: it has one)."""
+    if task != "pose":
+        return (
+            "the self-motion tracer follows the 6-D task (n = m + 1 = 7 joints); in the 3-D "
+            "task the self-motion has n - 3 dimensions"
+        )
+    if arm.n != 7:
+        return (
+            f"{arm.n} joints: a self-motion loop needs one degree of redundancy in the 6-D "
+            "task (n = m + 1 = 7)"
+        )
+    return ""
+
+
+def design_loop(arm: ArmModel, task: str) -> DesignLoop:
+    """The design point's self-motion loop and K at its best configuration on it."""
+    reason = no_loop_reason(arm, task)
+    if reason:
+        note = "n/a (3-D task)" if task != "pose" else f"n/a ({arm.n} joints)"
+        return DesignLoop(arm.name, reason, note)
+    loop = trace_self_motion(arm, arm.design_q)
+    best = maximize_k(arm, arm.design_q, loop=loop)
+    return DesignLoop(
+        arm.name,
+        "",
+        "",
+        float(best.k),
+        tuple(float(x) for x in best.q),
+        loop.k_start,
+        loop.closed,
+        loop.length,
+    )
+
+
 @dataclass(frozen=True)
 class Comparison:
-    """Profiles of several arms (:func:`compare`), in the order given."""
+    """Profiles of several arms (:func:`compare`), in the order given.
+
+    Attributes:
+        profiles: One per arm.
+        loops: The design point's self-motion loop of each arm (empty: not computed).
+        self_motion: ``V_FT_best`` and ``V_FT_loop`` were asked for.
+    """
 
     profiles: tuple[RobotProfile, ...]
+    loops: tuple[DesignLoop, ...] = ()
+    self_motion: bool = False
 
     def rows(self) -> list[tuple[str, list[str]]]:
         """The table's rows: a label and one cell per robot."""
@@ -46,6 +146,8 @@ class Comparison:
             ("R_max [m]", [f"{p.analysis.r_max:.3f}" for p in profs]),
         ]
         for name in profs[0].analysis.report.measures:
+            if name.startswith(SELF_MOTION_MEASURES):
+                continue
             cells = []
             for p in profs:
                 est = p.analysis.report.measures.get(name)
@@ -56,6 +158,15 @@ class Comparison:
             ("K best", [f"{p.best.k:.4f}" for p in profs]),
             ("K best, R_max = 1", [f"{p.best.k_scaled:.4f}" for p in profs]),
         ]
+        if self.loops:
+            rows.append(
+                (
+                    "K best on design loop",
+                    [f"{d.k:.4f}" if d.applies else d.note for d in self.loops],
+                )
+            )
+        if self.self_motion:
+            rows += self._self_motion_rows()
         for t in TASKS:
             label = "critical joint 6-D" if t == "pose" else "critical joint 3-D"
             cells = [
@@ -67,6 +178,27 @@ class Comparison:
             rows.append((label, cells))
         if any(p.failure is not None for p in profs):
             rows += _failure_rows(profs)
+        return rows
+
+    def _self_motion_rows(self) -> list[tuple[str, list[str]]]:
+        """``V_FT_best`` and ``V_FT_loop`` per threshold, percent +- standard error."""
+        names: list[str] = []
+        for p in self.profiles:
+            names += [
+                n
+                for n in p.analysis.report.measures
+                if n.startswith(SELF_MOTION_MEASURES) and n not in names
+            ]
+        rows = []
+        for name in names:
+            cells = []
+            for p, d in zip(self.profiles, self.loops, strict=True):
+                est = p.analysis.report.measures.get(name)
+                if est is not None:
+                    cells.append(f"{est.percent:.2f} +- {est.percent_stderr:.2f}")
+                else:
+                    cells.append(d.note or "-")
+            rows.append((f"{name} [%]", cells))
         return rows
 
     def table(self) -> str:
@@ -88,8 +220,17 @@ class Comparison:
         return "\n".join(lines)
 
     def to_json(self) -> list[dict[str, Any]]:
-        """One object per robot (:meth:`RobotProfile.to_json`)."""
-        return [p.to_json() for p in self.profiles]
+        """One object per robot (:meth:`RobotProfile.to_json`), plus ``design_loop``.
+
+        With :attr:`self_motion`, an arm without a loop gets
+        ``"self_motion": {"n/a": reason}`` (the others have the analysis's key).
+        """
+        out = [p.to_json() for p in self.profiles]
+        for obj, d in zip(out, self.loops, strict=False):
+            obj["design_loop"] = d.to_json()
+            if self.self_motion and not d.applies:
+                obj["self_motion"] = {"n/a": d.reason}
+        return out
 
 
 def _failure_rows(profs: Sequence[RobotProfile]) -> list[tuple[str, list[str]]]:
@@ -139,6 +280,9 @@ def compare(
             (``reach_samples``, ``joint_samples``, ``starts``, ``maxiter``), as
             :func:`~ftrobot.studies.profile.profile` takes them.
 
+    With ``options.self_motion`` the 7-joint arms also get ``V_FT_best`` and
+    ``V_FT_loop``; every other arm runs without them (its cells say "n/a").
+
     Raises:
         InvalidOptionError: No arm, a repeated name, too few joints for the
             task, or bad counts.
@@ -156,7 +300,11 @@ def compare(
     if on_checked is not None:
         on_checked()
     out = []
+    loops = []
     for arm in arms:
         progress = on_robot(arm.name) if on_robot is not None else None
-        out.append(run_profile(arm, opts, counts, progress))
-    return Comparison(tuple(out))
+        reason = no_loop_reason(arm, opts.task)
+        arm_opts = replace(opts, self_motion=False) if reason else opts
+        out.append(run_profile(arm, arm_opts, counts, progress))
+        loops.append(design_loop(arm, opts.task))
+    return Comparison(tuple(out), tuple(loops), opts.self_motion)
