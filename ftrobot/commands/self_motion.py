@@ -6,11 +6,28 @@ import argparse
 import sys
 from typing import Any
 
-from ftrobot.exceptions import InvalidOptionError
+from ftrobot import validate
+from ftrobot.exceptions import InvalidOptionError, OptionValueError
 
 #: The tracer's default largest step [rad], shown in the help; a test checks
 #: that it equals ``TraceOptions().step`` (not imported here: it loads numba).
 _DEFAULT_STEP_TEXT = "0.1"
+
+
+def positive_step(value: object, name: str = "--step") -> float:
+    """A largest tracer step [rad]: a finite number above 0.
+
+    Raises:
+        OptionValueError: Not a finite number, or not above 0.
+    """
+    want = "must be a finite number of radians above 0"
+    try:
+        step = validate.finite_float(value, name)
+    except OptionValueError:
+        raise OptionValueError(name, value, want) from None
+    if not step > 0.0:
+        raise OptionValueError(name, value, want)
+    return step
 
 
 def add_parser(sub: Any) -> None:
@@ -35,7 +52,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--step",
-        type=float,
+        type=validate.as_argtype(positive_step, "step"),
         default=None,
         metavar="RAD",
         help=f"largest arc-length step in joint space [rad] (default {_DEFAULT_STEP_TEXT})",

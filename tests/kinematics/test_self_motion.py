@@ -478,9 +478,13 @@ def test_help_default_step_is_the_tracers(capsys) -> None:  # type: ignore[no-un
     [
         (["--q", "1,2,3"], "needs 7 joint angles"),
         (["--q", "1,2,x,4,5,6,7"], "comma-separated angles"),
-        (["--step", "0"], "positive"),
-        (["--step", "-1"], "positive"),
-        (["--step", "abc"], "invalid float"),
+        (["--q=nan,1,1,1,1,1,1"], "each finite"),
+        (["--step", "0"], "--step: must be a finite number of radians above 0"),
+        (["--step=-1"], "--step: must be a finite number of radians above 0"),
+        (["--step", "abc"], "--step: must be a finite number of radians above 0"),
+        (["--step", "nan"], "--step: must be a finite number of radians above 0"),
+        (["--step", "inf"], "--step: must be a finite number of radians above 0"),
+        (["--step", "1e-9"], "must exceed min_step"),
     ],
 )
 def test_cli_bad_input_one_line_exit_2(argv, match, capsys) -> None:  # type: ignore[no-untyped-def]
