@@ -88,11 +88,18 @@ def test_loops_match_the_python_tracer(run) -> None:  # type: ignore[no-untyped-
 
 
 def test_independent_of_chunks_and_threads(robot1, run) -> None:  # type: ignore[no-untyped-def]
-    """Another chunk size gives the same per-sample loops, bit for bit."""
+    """Another chunk size, on one thread, gives the same per-sample loops, bit for bit."""
     engine, results, _th, sm = run
     import dataclasses
 
-    other = trace_sample_loops(engine, R_MAX, dataclasses.replace(OPTIONS, chunk=77), results)
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        other = trace_sample_loops(engine, R_MAX, dataclasses.replace(OPTIONS, chunk=77), results)
+    finally:
+        numba.set_num_threads(threads)
     for a, b in zip(other, sm.loops, strict=True):
         np.testing.assert_array_equal(a, b)
 
