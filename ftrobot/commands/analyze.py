@@ -58,8 +58,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--self-motion",
         action="store_true",
-        help="also trace the self-motion loop of every 6-D-reached sample: V_FT_best (some "
-        "configuration on the loop has K > t) and V_FT_loop (every one has), 7-joint arms",
+        help="also trace the self-motion loops of every 6-D-reached sample (one per distinct IK "
+        "solution): V_FT_best (some configuration on a loop of the pose has K > t) and "
+        "V_FT_loop (every one on the design-point solution's loop has), 7-joint arms",
     )
     add_options(p, seed="base seed (default 0)")
     p.add_argument(
