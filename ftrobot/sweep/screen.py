@@ -246,8 +246,9 @@ class ScreenState:
         error: The error ``a`` of each bound.
         status: Order -> ``"full"`` (has full measures), ``"dropped"`` or ``"pending"``.
         dropped_by: Order of a dropped design -> the design with full measures that beats it.
-        pending: Orders still to measure, most promising first (fewest designs
-            dominating them on the screen estimates, then by order).
+        pending: Orders still to measure, most promising first: fewest designs
+            dominating them on the screen estimates, then by seed (a hash of the
+            order, so that ties do not favour similar orders), then by order.
     """
 
     objectives: Objectives
@@ -298,5 +299,6 @@ def screen_state(designs: Sequence[Mapping[str, Any]], alpha: float, n_joints: i
         counts = dict(
             zip((d["order"] for d in screened), dominance_counts(points).tolist(), strict=True)
         )
-        pending = sorted((d["order"] for d in alive), key=lambda o: (counts[o], o))
+        seeds = {d["order"]: d.get("seed", 0) for d in alive}
+        pending = sorted((d["order"] for d in alive), key=lambda o: (counts[o], seeds[o], o))
     return ScreenState(objectives, a, status, dropped, pending)

@@ -156,7 +156,9 @@ def test_rule_with_a_known_answer() -> None:
     state = screen_state([f, d, e, g], alpha=0.05, n_joints=3)
     assert state.status == {"f": "full", "d": "dropped", "e": "pending", "g": "pending"}
     assert state.dropped_by == {"d": "f"}
-    assert state.pending == ["e", "g"]  # e and g: nothing dominates either on the estimates
+    assert state.pending == ["e", "g"]  # nothing dominates either on the estimates; seed ties
+    g["seed"] = -1
+    assert screen_state([f, d, e, g], alpha=0.05, n_joints=3).pending == ["g", "e"]
     assert state.counts() == {"full": 1, "dropped": 1, "pending": 2}
     assert state.error == pytest.approx(0.05 / (6 * 6))
 
