@@ -29,11 +29,13 @@ nav:
   - Reproduction: reproduction.md
   - Benchmarks: benchmarks.md
   - Permutation sweep: sweep.md
+  - Many machines (Dask): cluster.md
   - Comparing arms: compare.md
   - PA-10-like arm: pa10.md
   - After a failure: failure.md
   - Self-motion: self_motion.md
   - Design search: design_search.md
+  - Reliability: reliability.md
   - API reference: api.md
 
 plugins:

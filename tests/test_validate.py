@@ -17,6 +17,8 @@ from ftrobot import validate as v
 from ftrobot.exceptions import FtrobotError, InvalidOptionError, OptionValueError
 from ftrobot.jacobian.fault_tolerance import fault_tolerance
 
+from conftest import random_realizable_jacobian
+
 
 @pytest.mark.parametrize(
     ("text", "expected"),
@@ -58,7 +60,7 @@ def test_integer_accepts_whole_numbers_exactly(text: object, expected: int) -> N
     ],
 )
 def test_integer_refuses_what_is_not_a_whole_number(text: object) -> None:
-    with pytest.raises(OptionValueError, match=r"^--n must be a whole number; got ") as e:
+    with pytest.raises(OptionValueError, match=r"^--n must be an integer; got ") as e:
         v.integer(text, "--n")
     assert e.value.option == "--n" and e.value.value == text
 
@@ -68,7 +70,7 @@ def test_errors_are_invalid_option_errors_with_their_data() -> None:
         v.count("0", "--samples")
     assert isinstance(e.value, FtrobotError) and isinstance(e.value, ValueError)
     assert isinstance(e.value, OptionValueError)
-    assert e.value.requirement == "must be a whole number in 1..1000000000"
+    assert e.value.requirement == "must be a positive integer in 1..1000000000"
 
 
 def test_count_has_an_upper_bound_in_the_message() -> None:
@@ -96,7 +98,7 @@ def test_seeds_are_non_negative_and_fit_int64() -> None:
 def test_port_range() -> None:
     assert v.port("65535") == 65535 and v.port("1") == 1
     for bad in ("0", "65536", "-1", "80.5"):
-        with pytest.raises(OptionValueError, match=r"--port must be a whole number in 1\.\.65535"):
+        with pytest.raises(OptionValueError, match=r"--port must be an integer in 1\.\.65535"):
             v.port(bad)
 
 
@@ -137,7 +139,8 @@ def test_k_ceiling_bounds_k_of_any_jacobian(m: int, extra: int, seed: int, scale
     rng = np.random.default_rng(seed)
     jac = scale * rng.normal(size=(m, m + extra)) * rng.uniform(0, 2, size=m + extra)
     k = fault_tolerance(jac).k
-    assert k <= v.k_ceiling(np.linalg.norm(jac, axis=0), m) * (1 + 1e-12)
+    # m = 1 reaches the bound: allow the rounding of the SVD against the sum of squares.
+    assert k <= v.k_ceiling(np.linalg.norm(jac, axis=0), m) * (1 + 1e-9)
     # Looser column bounds give a looser ceiling, never a tighter one.
     assert v.k_ceiling(np.linalg.norm(jac, axis=0) * 1.5, m) >= v.k_ceiling(
         np.linalg.norm(jac, axis=0), m
@@ -175,6 +178,21 @@ def test_k_ceiling_holds_over_an_arms_configurations(robot1: Any) -> None:
         assert robot1.k(q) <= ceiling
 
 
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(7, 12), seed=st.integers(0, 2**32 - 1), scale=st.floats(1e-3, 1e3))
+def test_rotation_k_ceiling_bounds_k_of_revolute_jacobians(n: int, seed: int, scale: float) -> None:
+    """Columns [p x w; w] with unit w: K <= sqrt((n-1)/3), whatever the lengths."""
+    jac = random_realizable_jacobian(np.random.default_rng(seed), n, scale)
+    assert fault_tolerance(jac).k <= v.rotation_k_ceiling(n) * (1 + 1e-12)
+
+
+def test_rotation_k_ceiling_needs_a_redundant_arm() -> None:
+    assert v.rotation_k_ceiling(7) == pytest.approx(math.sqrt(2), rel=1e-15)
+    for bad in (6, 7.0, True):
+        with pytest.raises(OptionValueError, match="joints >= 7"):
+            v.rotation_k_ceiling(bad)  # type: ignore[arg-type]
+
+
 def test_k_ceiling_refuses_bad_shapes() -> None:
     for norms, m in (([1.0, 1.0], 2), ([1.0, np.nan, 1.0], 1), ([1.0, -1.0], 1), ([1.0], 0)):
         with pytest.raises(OptionValueError):
@@ -187,13 +205,19 @@ def test_csv_list() -> None:
     for bad in (",", "", " ", "1,,2", "1,", ",1"):
         with pytest.raises(OptionValueError, match=r"^--orders must be a comma-separated list"):
             v.csv_list(bad, "--orders", int, what="order")
-    with pytest.raises(OptionValueError, match=r"item 'a' is not a valid order; got '1,a'"):
+    with pytest.raises(
+        OptionValueError,
+        match=r"item 'a' of the comma-separated list is not a valid order; got '1,a'",
+    ):
         v.csv_list("1,a", "--orders", int, what="order")
 
     def sample_count(text: str) -> int:
         return v.count(text, "item")
 
-    with pytest.raises(OptionValueError, match=r"item '2\.5' must be a whole number in 1\.\."):
+    with pytest.raises(
+        OptionValueError,
+        match=r"item '2\.5' of the comma-separated list must be a positive integer in 1\.\.",
+    ):
         v.csv_list("1,2.5", "--samples", sample_count)
 
 
@@ -203,7 +227,9 @@ def test_input_file(tmp_path: Path) -> None:
     assert v.input_file(str(urdf), "ROBOT", "URDF file") == urdf
     with pytest.raises(OptionValueError, match=r"ROBOT is a directory, not a URDF file; got '"):
         v.input_file(str(tmp_path), "ROBOT", "URDF file")
-    with pytest.raises(OptionValueError, match=r"must be an existing URDF file \(no such file\)"):
+    with pytest.raises(
+        OptionValueError, match=r"must be an existing URDF file \(this one does not exist\)"
+    ):
         v.input_file(str(tmp_path / "none.urdf"), "ROBOT", "URDF file")
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
@@ -230,7 +256,7 @@ def test_identifier_refuses_others(name: str) -> None:
 
 def test_joint() -> None:
     assert v.joint("7", 7) == 7
-    with pytest.raises(OptionValueError, match=r"^--lock must be a whole number in 1\.\.7"):
+    with pytest.raises(OptionValueError, match=r"^--lock must be an integer in 1\.\.7"):
         v.joint("8", 7)
 
 
@@ -269,11 +295,17 @@ def test_argparse_adapters_convert(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--samples", "2.5e0"], "argument --samples: must be a whole number in 1..1000000000; "),
-        (["--samples", "1e99"], "argument --samples: must be a whole number in 1..1000000000; "),
-        (["--seed", "-1"], "argument --seed: must be a whole number in 0..9223372036854775807"),
-        (["--port", "65536"], "argument --port: must be a whole number in 1..65535"),
-        (["--k-min", "nan"], "argument --k-min: must be a finite number >= 0"),
+        (
+            ["--samples", "2.5e0"],
+            "argument --samples: must be a positive integer in 1..1000000000; ",
+        ),
+        (
+            ["--samples", "1e99"],
+            "argument --samples: must be a positive integer in 1..1000000000; ",
+        ),
+        (["--seed", "-1"], "argument --seed: must be an integer in 0..9223372036854775807"),
+        (["--port", "65536"], "argument --port: must be an integer in 1..65535"),
+        (["--k-min", "nan"], "argument --k-min: must be a K threshold: a finite number >= 0"),
         (["--k-min", "1e4"], "argument --k-min: must be a K threshold in 0..1000"),
         (["--gamma", "2"], "argument --gamma: must be a finite number in 0..1"),
         (["--orders", ","], "argument --orders: must be a comma-separated list of orders"),

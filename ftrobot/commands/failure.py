@@ -64,7 +64,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--workers", type=int, default=None, help="threads (default: every core)")
     p.add_argument("--chunk", type=positive_int, default=16384, help="samples per saved chunk")
     add_options(p, store="folder for saved chunks (default results/failure/<robot>-<hash>)")
-    p.add_argument("--resume", action="store_true", help="continue from saved chunks")
+    add_options(
+        p, resume=True, scheduler="run the chunks on this existing Dask scheduler (docs/cluster.md)"
+    )
     add_options(
         p,
         json="write results as JSON",
@@ -102,12 +104,14 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
 def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
+    from ftrobot.files import check_output_folder
+    from ftrobot.sweep.cluster import scheduler_chunks
     from ftrobot.workspace.analysis import run_params
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
 
-    from .common import progress_bar, set_workers, write_json
+    from .common import check_paths, progress_bar, robot_file, set_workers, write_json
 
     if args.restarts < 0:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
@@ -122,6 +126,11 @@ def run(args: argparse.Namespace) -> int:
         tasks=tasks,
     )
     grid = failure.grid(arm)  # bad joints and angles fail here, before any work
+    plots = [f"{arm.name}_failure_map.png", f"{arm.name}_failure_slice.png"]
+    inputs = {"ROBOT": robot_file(args.robot), "--store": args.store}
+    check_paths({"--json": args.json}, inputs, folders={"--plot": (args.plot, plots)})
+    if args.store is not None:
+        check_output_folder(args.store)  # the folder may be made here, its parent must exist
     options = VolumeOptions(
         samples=args.samples,
         seed=args.seed,
@@ -134,10 +143,15 @@ def run(args: argparse.Namespace) -> int:
     if store is None:
         from pathlib import Path
 
+        from ftrobot.files import make_folder
+
         digest = params_digest(run_params(arm, options, ik, args.reach_samples))
-        store = Path("results") / "failure" / f"{arm.name}-{digest}"
+        store = make_folder(Path("results") / "failure" / f"{arm.name}-{digest}", make_parents=True)
     total = args.samples * (len(grid) + 1)
-    with progress_bar(total, "samples", disable=args.no_progress) as bar:
+    with (
+        scheduler_chunks(args.scheduler),
+        progress_bar(total, "samples", disable=args.no_progress) as bar,
+    ):
 
         def on_lock(lock: Any) -> None:
             bar.set_description(f"joint {lock.joint} at {math.degrees(lock.angle):.1f} deg")

@@ -18,7 +18,7 @@ import numpy as np
 
 from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel
-from ftrobot.exceptions import FileFormatError, StoreError
+from ftrobot.files import file_sha256
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
 from ftrobot.workspace.estimate import Thresholds, VolumeReport, estimate_volumes
@@ -33,6 +33,11 @@ from ftrobot.workspace.reach import (
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, params_digest
 from ftrobot.workspace.sampling import workspace_positions
+from ftrobot.workspace.self_motion_volumes import (
+    SelfMotionVolumes,
+    self_motion_volumes,
+    trace_sample_loops,
+)
 from ftrobot.workspace.volumes import classify_samples, run_volumes
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
@@ -55,6 +60,9 @@ class Analysis:
         reach_seconds: Wall time of the reach part [s] (R_max and the wrist reach).
         wrist: Reach of the last two joint origins for the wrist test (None: no test).
         store: Folder the per-sample results were saved in (None: kept in memory only).
+        self_motion: The self-motion measures (None: not asked for,
+            :attr:`VolumeOptions.self_motion`); their estimates are also in
+            ``report.measures``.
     """
 
     robot: str
@@ -68,6 +76,7 @@ class Analysis:
     reach_seconds: float
     wrist: WristReach | None = None
     store: Path | None = None
+    self_motion: SelfMotionVolumes | None = None
 
     @property
     def r_max(self) -> float:
@@ -97,6 +106,8 @@ class Analysis:
             f"proven 6-D unreachable by the wrist test: {c['wrist_test_unreachable']}; "
             f"{self.seconds:.1f} s"
         )
+        if self.self_motion is not None:
+            lines.append(self.self_motion.summary_line())
         return "\n".join(lines)
 
     def readings_table(self) -> str:
@@ -127,8 +138,13 @@ class Analysis:
         }
 
     def to_json(self, workspace_limit: int = 2000) -> dict[str, Any]:
-        """The stable JSON form (documented in ``docs/cli.md``)."""
-        return {
+        """The stable JSON form (documented in ``docs/cli.md``).
+
+        With the self-motion measures, ``measures`` also holds ``V_FT_best(...)``
+        and ``V_FT_loop(...)`` and a ``self_motion`` key is added; without them
+        the keys are exactly those of a run before they existed.
+        """
+        out = {
             "robot": self.robot,
             "samples": self.options.samples,
             "seed": self.options.seed,
@@ -156,16 +172,20 @@ class Analysis:
             "algorithm_version": ALGORITHM_VERSION,
             "workspace_points": self.workspace_points(workspace_limit),
         }
+        if self.self_motion is not None:
+            out["self_motion"] = self.self_motion.to_json()
+        return out
 
 
 def run_params(
     arm: ArmModel, options: VolumeOptions, ik: IKOptions, reach_samples: int
 ) -> dict[str, Any]:
-    """Everything the per-sample results depend on."""
+    """Everything the per-sample results depend on (the URDF by path and by content)."""
     return {
         "algorithm_version": ALGORITHM_VERSION,
         "robot": arm.name,
         "urdf": str(arm.urdf_path) if arm.urdf_path else None,
+        "urdf_sha256": file_sha256(arm.urdf_path) if arm.urdf_path else None,
         "tip": arm.tip,
         "design_q": [float(x) for x in arm.design_q],
         "reach_samples": reach_samples,
@@ -209,15 +229,13 @@ def analyze(
     ik_opts = ik or IKOptions()
     params = run_params(arm, opts, ik_opts, reach_samples)
     folder = default_store(arm, params) if store is True else store or None
-    run_store = RunStore(folder, params) if folder is not None else None
+    run_store = RunStore(folder, params, make_parents=store is True) if folder else None
     # Read before any work: a store made with other parameters is refused here.
     manifest = run_store.read_manifest() if run_store is not None else None
     engine = BatchEngine(arm, ik_opts)
     t0 = time.perf_counter()
-    if resume and manifest is not None and "reach" in manifest:
-        reach = _stored_reach(manifest, run_store)
-    else:
-        reach = max_reach(engine, reach_samples, opts.seed)
+    stored = run_store.stored_reach(arm.tool_position) if resume and run_store else None
+    reach = stored or max_reach(engine, reach_samples, opts.seed)
     wrist = None
     if opts.wrist_test:
         wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), opts.seed)
@@ -238,6 +256,10 @@ def analyze(
     k_design = arm.k(arm.design_q, opts.task)
     thresholds = Thresholds.resolve(opts, k_design)
     report = estimate_volumes(results, reach.r_max, opts, thresholds)
+    loops = None
+    if opts.self_motion:
+        loops = self_motion_volumes(engine, reach.r_max, opts, results, thresholds)
+        report = VolumeReport({**report.measures, **loops.measures}, report.readings, report.counts)
     return Analysis(
         robot=arm.name,
         options=opts,
@@ -250,6 +272,7 @@ def analyze(
         reach_seconds=reach_seconds,
         wrist=wrist,
         store=None if folder is None else Path(folder),
+        self_motion=loops,
     )
 
 
@@ -265,6 +288,7 @@ def stored_volumes(
     progress: Callable[[int], None] | None,
     wrist: WristReach | None,
     asks: np.ndarray | None = None,
+    executor: Any | None = None,
 ) -> SampleResults:
     """:func:`~ftrobot.workspace.volumes.run_volumes` with every chunk saved in ``run_store``.
 
@@ -280,6 +304,9 @@ def stored_volumes(
         progress: Called with the number of samples finished by each chunk.
         wrist: Reach of the wrist points for the wrist test.
         asks: What to find out about each sample (default: everything).
+        executor: A ``distributed.Client`` to run the chunks on (default: the one
+            set by :func:`~ftrobot.workspace.volumes.chunks_on`, else this
+            process); the chunks are saved here, by the client, as they arrive.
     """
     done: dict[int, SampleResults] = {}
     if run_store is not None:
@@ -298,17 +325,16 @@ def stored_volumes(
         if progress is not None:
             progress(len(chunk))
 
-    return run_volumes(engine, r_max, options, done=done, on_chunk=on_chunk, wrist=wrist, asks=asks)
-
-
-def _stored_reach(manifest: dict[str, Any], run_store: RunStore | None) -> ReachResult:
-    try:
-        return ReachResult.from_dict(manifest["reach"])
-    except FileFormatError as e:
-        where = run_store.manifest_path if run_store is not None else "the manifest"
-        raise StoreError(
-            f"resume file {where} has a corrupt R_max entry ({e}); delete the folder to start over"
-        ) from e
+    return run_volumes(
+        engine,
+        r_max,
+        options,
+        done=done,
+        on_chunk=on_chunk,
+        wrist=wrist,
+        asks=asks,
+        executor=executor,
+    )
 
 
 def warm_up(
@@ -324,4 +350,6 @@ def warm_up(
     engine = BatchEngine(arm, ik or IKOptions())
     reach = max_reach(engine, 1, opts.seed, 1)
     wrist = WristReach(math.inf, math.inf) if opts.wrist_test else None
-    classify_samples(engine, reach.r_max, opts, 0, 1, wrist)
+    one = classify_samples(engine, reach.r_max, opts, 0, 1, wrist)
+    if opts.self_motion:
+        trace_sample_loops(engine, reach.r_max, opts, one)
