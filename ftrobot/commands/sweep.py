@@ -91,6 +91,13 @@ def add_parser(sub: Any) -> None:
         f"true Pareto front is at most this (default {DEFAULT_ALPHA})",
     )
     p.add_argument(
+        "--self-motion",
+        action="store_true",
+        help="with --measures full, also trace every 6-D-reached sample's self-motion loop, as "
+        "`ftrobot analyze --self-motion`: V_FT_best (the front's fault-tolerant objective) "
+        "and V_FT_loop",
+    )
+    p.add_argument(
         "--round",
         type=positive_int,
         default=DEFAULT_ROUND,
@@ -162,6 +169,11 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
 
     full = args.measures == "full"
     screened = args.screen_samples is not None
+    if args.self_motion and jacobian.shape[1] != 7:
+        raise InvalidOptionError(
+            f"--self-motion traces the one-dimensional self-motion of 7-joint arms; the "
+            f"Jacobian has {jacobian.shape[1]} columns"
+        )
     if not screened and (args.screen_angles is not None or args.alpha is not None):
         raise InvalidOptionError("--screen-angles and --alpha need --screen-samples")
     k_min = tuple(args.k_min) if args.k_min is not None else VolumeOptions.k_min
@@ -182,6 +194,7 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
             else None
         ),
         alpha=(DEFAULT_ALPHA if args.alpha is None else args.alpha) if screened else None,
+        self_motion=True if args.self_motion else None,
     )
 
 

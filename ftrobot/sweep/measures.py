@@ -10,8 +10,8 @@ keeps
 * ``V_r``, ``V_6d`` and ``V_FT(K>t)`` per threshold (Eq. (11)-(13)), as
   ``ftrobot analyze --json`` has them;
 * ``V_FT_best(K>t)``: the fault-tolerant volume with the best K on each pose's
-  self-motion loop, a place held for the volume kernel's measure (``None``
-  until :func:`~ftrobot.workspace.analysis.analyze` reports it);
+  self-motion loop, measured with ``self_motion`` (``ftrobot analyze
+  --self-motion``, with ``V_FT_loop(K>t)``), else held as ``None``;
 * ``failure``: per task the least retained fraction over every joint and lock
   angle of the grid (with the lock where it is least), the worst joint, the
   guaranteed workspace, and every lock's retained counts (for the screen's
@@ -48,12 +48,15 @@ def best_name(label: str) -> str:
     return f"V_FT_best({label})"
 
 
-def _volume_options(params: SweepParams, seed: int, samples: int, screen: bool) -> Any:
+def _volume_options(
+    params: SweepParams, seed: int, samples: int, screen: bool, self_motion: bool = False
+) -> Any:
     from ftrobot.workspace.options import VolumeOptions
 
     assert params.restarts is not None
-    # The path is not watched (as `ftrobot analyze` by default); the screen also skips
-    # the wrist test (a proof of unreachability: the same numbers, cheaper at few samples).
+    # The path is not watched (as `ftrobot analyze` by default); the screen's locks also
+    # skip the wrist test (a proof of unreachability: the same numbers, cheaper at few
+    # samples).
     return VolumeOptions(
         samples=samples,
         seed=seed,
@@ -61,6 +64,7 @@ def _volume_options(params: SweepParams, seed: int, samples: int, screen: bool) 
         k_min=params.k_min,
         track_path=False,
         wrist_test=not screen,
+        self_motion=self_motion,
     )
 
 
@@ -116,7 +120,7 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
 
     assert params.samples is not None and params.failure_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
-    options = _volume_options(params, seed, params.samples, screen=False)
+    options = _volume_options(params, seed, params.samples, False, bool(params.self_motion))
     pre = analyze(arm, options, reach_samples=params.reach_samples)
     failure = failure_analysis(
         arm,
@@ -173,8 +177,11 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     assert params.samples is not None and params.failure_angles is not None
     assert params.screen_samples is not None and params.screen_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
-    volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
-                      reach_samples=params.reach_samples)  # fmt: skip
+    volumes = analyze(
+        arm,
+        _volume_options(params, seed, params.samples, False, bool(params.self_motion)),
+        reach_samples=params.reach_samples,
+    )
     pre = analyze(arm, _volume_options(params, seed, params.screen_samples, screen=True),
                   reach_samples=params.reach_samples)  # fmt: skip
     retained: list[list[float]] = []

@@ -2,7 +2,8 @@
 
 The objectives (all maximised) are those of :class:`~ftrobot.sweep.screen.Objectives`:
 R_max [m], V_6d [% of the R_max sphere], the fault-tolerant volume
-(V_FT_best(K>t) once measured, V_FT(K>t) in its place until then) [%] and the
+(V_FT_best(K>t) in a sweep with ``--self-motion``, V_FT(K>t) in its place
+otherwise; the report says which) [%] and the
 least retained fraction of the pre-failure poses over every joint and lock
 angle [%]. A design is on the front when no other design with full measures is
 at least as good on every objective and better on one, comparing the
@@ -85,12 +86,14 @@ def front_table(designs: Sequence[Mapping[str, Any]], path: str = "the store") -
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
     best = recommended_index(values, mask, orders)
-    note = ""
     if objectives.ft.startswith("V_FT("):
         note = (
-            f" ({objectives.ft} stands in for V_FT_best, which the volume kernel does not "
-            "measure yet)"
+            f" ({objectives.ft} stands in for V_FT_best, which only a sweep with --self-motion "
+            "measures)"
         )
+    else:
+        base = "V_FT(" + objectives.ft[len("V_FT_best(") :]
+        note = f" ({objectives.ft}, the best K on each pose's self-motion loop, in place of {base})"
     lines = [
         f"Pareto front of {len(done)} designs with full measures: {int(mask.sum())} designs" + note,
         f"{'order':>8} {'R_max [m]':>9} {'V_6d [%]':>14} {objectives.ft + ' [%]':>20} "
@@ -131,6 +134,8 @@ def reproduce_args(
 ) -> dict[str, Any]:
     """The ``ftrobot analyze`` and ``ftrobot failure`` arguments that give a design's numbers.
 
+    ``analyze`` gets ``--self-motion`` when the sweep traced the loops.
+
     Args:
         design: A design of the store.
         params: The store's sweep parameters.
@@ -144,8 +149,9 @@ def reproduce_args(
         "--reach-samples", str(params["reach_samples"]),
     ]  # fmt: skip
     k_min = [a for k in params.get("k_min") or () for a in ("--k-min", f"{k:g}")]
+    loops = ["--self-motion"] if params.get("self_motion") else []
     return {
-        "analyze": ["analyze", *common, *k_min],
+        "analyze": ["analyze", *common, *k_min, *loops],
         "failure": ["failure", *common, "--angles", str(params["failure_angles"])],
     }
 

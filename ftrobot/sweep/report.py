@@ -116,7 +116,8 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
         f"{len(designs)} designs; measures {params.get('measures')}, reach samples "
         f"{params.get('reach_samples')}, ascent starts {params.get('ascent_starts')}, "
         f"base seed {params.get('base_seed')}"
-        + (f", samples {params.get('samples')}" if params.get("measures") == "full" else ""),
+        + (f", samples {params.get('samples')}" if params.get("measures") == "full" else "")
+        + (", self-motion loops (V_FT_best, V_FT_loop)" if params.get("self_motion") else ""),
     ]
     if not designs:
         return "\n".join([*lines, "the store holds no designs yet"])

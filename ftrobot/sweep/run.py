@@ -96,6 +96,9 @@ class SweepParams:
         screen_angles: Grid angles per joint the screen locks, besides the design angle.
         alpha: The screen's family-wise error: the probability that it drops
             any design of the true Pareto front is at most ``alpha``.
+        self_motion: Also trace every 6-D-reached sample's self-motion loop
+            (``ftrobot analyze --self-motion``): the volumes gain
+            ``V_FT_best(K>t)`` and ``V_FT_loop(K>t)`` (full sweeps; ``None``: off).
     """
 
     jacobian_sha256: str
@@ -110,6 +113,7 @@ class SweepParams:
     screen_samples: int | None = None
     screen_angles: int | None = None
     alpha: float | None = None
+    self_motion: bool | None = None
 
     def __post_init__(self) -> None:
         if self.measures not in ("rmax", "full"):
@@ -120,6 +124,8 @@ class SweepParams:
         if self.measures == "rmax":
             if self.failure_angles is not None or any(x is not None for x in screened):
                 raise InvalidOptionError("a screen and a failure grid need --measures full")
+            if self.self_motion:
+                raise InvalidOptionError("--self-motion needs --measures full")
             return
         if self.samples is None or self.samples < 1:
             raise InvalidOptionError("a full sweep needs samples >= 1")
@@ -154,14 +160,17 @@ class SweepParams:
     def to_json(self) -> dict[str, Any]:
         """JSON form, compared key by key when a store is reopened.
 
-        Parameters added with the failure measures and the screen appear only
-        when set, so that the parameters of an R_max sweep read as they always did.
+        Parameters added with the failure measures, the screen and the
+        self-motion stage appear only when set (``self_motion`` only when true),
+        so that the parameters of an earlier sweep read as they always did.
         """
         out = asdict(self)
         out["k_min"] = list(self.k_min)
         for key in ("failure_angles", "screen_samples", "screen_angles", "alpha"):
             if out[key] is None:
                 del out[key]
+        if not self.self_motion:
+            del out["self_motion"]
         return out
 
 

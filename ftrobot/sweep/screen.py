@@ -1,8 +1,8 @@
 """The screen of a sweep: which designs provably cannot reach the Pareto front.
 
 The front (:mod:`ftrobot.sweep.pareto`) is over four objectives, all to be
-maximised: R_max, V_6d, the fault-tolerant volume (V_FT_best(K>t) once the
-volume kernel measures it, V_FT(K>t) in its place until then) and the least
+maximised: R_max, V_6d, the fault-tolerant volume (V_FT_best(K>t) in a sweep
+with ``--self-motion``, V_FT(K>t) in its place otherwise) and the least
 retained fraction of the pre-failure poses over every joint and lock angle of
 the grid. Every design first gets cheap **screen** measures (few samples, a
 subset of the lock grid); designs get the **full** measures in rounds, the
@@ -17,7 +17,10 @@ dropped when some ``f`` has
 .. math:: L_{f,i} > U_{d,i} \\quad \\text{for every objective } i .
 
 R_max is computed identically in both stages (same samples, seed and ascents),
-so it enters as its value, ``R_f > R_d``. For the volumes, ``U`` and ``L`` are
+so it enters as its value, ``R_f > R_d``. The volumes, V_6d and the
+fault-tolerant one (V_FT_best with ``--self-motion``: its loops are traced in
+the screen stage too), are measured at the full stage's samples in both
+stages, so each has one estimator whichever stage it comes from. For them, ``U`` and ``L`` are
 one-sided Clopper-Pearson bounds of the binomial fraction at level
 ``1 - a``. For the least retained fraction ``min_s rho_s`` over the locks
 ``s``: ``L_f = min_s L_{f,s}`` over the full grid, each at level ``1 - a``
@@ -105,9 +108,10 @@ def interval_error(alpha: float, designs: int) -> float:
 def ft_measure(designs: Sequence[Mapping[str, Any]]) -> str:
     """The fault-tolerant objective, at the sweep's first threshold.
 
-    ``V_FT_best(K>t)`` if every design has it, else ``V_FT(K>t)``:
-    ``V_FT_best`` is held as ``None`` until the volume kernel measures it, and
-    then replaces V_FT (the best K on each pose's self-motion loop).
+    ``V_FT_best(K>t)`` (the best K on each pose's self-motion loop) if every
+    design has it, else ``V_FT(K>t)``: a sweep with ``self_motion`` measures
+    it, in both stages (the screen's volumes are the full stage's), and
+    without it the store holds it as ``None``.
 
     Raises:
         InvalidOptionError: No design has full or screen measures.

@@ -1,4 +1,9 @@
-"""A design's full and screen measures equal `ftrobot analyze` and `ftrobot failure` of its URDF."""
+"""A design's full and screen measures equal `ftrobot analyze` and `ftrobot failure` of its URDF.
+
+The fast case is Robot 2 with ``--self-motion`` (``V_FT_best``, ``V_FT_loop`` against
+``ftrobot analyze --self-motion``); the slow one a second order without it (the best-K
+places held as null).
+"""
 
 from __future__ import annotations
 
@@ -37,33 +42,48 @@ def cli_json(argv: list[str], out: Path) -> dict[str, Any]:
     return dict(json.loads(out.read_text()))
 
 
-@pytest.fixture(scope="module", params=["7642315", pytest.param("3157264", marks=pytest.mark.slow)])
+@pytest.fixture(
+    scope="module",
+    params=[("7642315", True), pytest.param(("3157264", False), marks=pytest.mark.slow)],
+    ids=["robot2-self-motion", "3157264"],
+)
 def measured(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    """A design's sweep row, and `ftrobot analyze` / `ftrobot failure` of its URDF."""
-    order = request.param
+    """A design's sweep row, `ftrobot analyze [--self-motion]` and `ftrobot failure` of its URDF."""
+    order, self_motion = request.param
     tmp = tmp_path_factory.mktemp(f"design{order}")
-    row = evaluate_design(PAPER_JACOBIAN, [int(c) for c in order], params(), tmp)
+    extra = {"self_motion": True} if self_motion else {}
+    row = evaluate_design(PAPER_JACOBIAN, [int(c) for c in order], params(**extra), tmp)
     urdf = tmp / f"{order}.urdf"
     assert main(["design", "--order", order, "--urdf", str(urdf)]) == 0
     common = [str(urdf), "--samples", str(SAMPLES), "--seed", str(row["seed"])]
     common += ["--restarts", "2", "--reach-samples", str(REACH)]
-    analysis = cli_json(["analyze", *common], tmp / "analyze.json")
+    flag = ["--self-motion"] if self_motion else []
+    analysis = cli_json(["analyze", *common, *flag], tmp / "analyze.json")
     failure = cli_json(["failure", *common, "--angles", str(ANGLES)], tmp / "failure.json")
-    return order, row, analysis, failure, urdf
+    return order, row, analysis, failure, urdf, extra
 
 
 def test_volumes_equal_analyze(measured) -> None:  # type: ignore[no-untyped-def]
-    _, row, analysis, failure, _ = measured
+    _, row, analysis, failure, _, extra = measured
     m = row["measures"]
     assert row["r_max_m"] == analysis["r_max_m"] == failure["r_max_m"]
     for name, est in analysis["measures"].items():
         assert m[name] == est, name
     assert m["V_6d"] == failure["pre"]["V_6d"] and m["V_r"] == failure["pre"]["V_r"]
-    assert m["V_FT_best(K>0.2)"] is None and m["V_FT_best(K>0)"] is None  # held for the kernel
+    names = {k for k in m if k not in ("failure", "cost")}
+    if extra:  # every self-motion measure of `analyze --self-motion`, and no other volume
+        assert names == set(analysis["measures"])
+        for t in ("K>0.2", "K>0"):
+            loop, ft, best = (m[f"{n}({t})"]["count"] for n in ("V_FT_loop", "V_FT", "V_FT_best"))
+            assert loop <= ft <= best <= m["V_6d"]["count"]
+        assert m["V_FT_best(K>0.2)"]["count"] > 0  # a measured volume, not a placeholder
+    else:
+        assert m["V_FT_best(K>0.2)"] is None and m["V_FT_best(K>0)"] is None
+        assert names == set(analysis["measures"]) | {"V_FT_best(K>0.2)", "V_FT_best(K>0)"}
 
 
 def test_post_failure_measures_equal_failure(measured) -> None:  # type: ignore[no-untyped-def]
-    _, row, _, failure, _ = measured
+    _, row, _, failure, _, _ = measured
     f = row["measures"]["failure"]
     assert f["locks"] == len(failure["locks"]) and f["angles_per_joint"] == ANGLES
     for key, task in (("r", "retained_r"), ("6d", "retained_6d")):
@@ -87,8 +107,8 @@ def test_post_failure_measures_equal_failure(measured) -> None:  # type: ignore[
 def test_screen_and_full_stage_agree_with_the_design_stage(measured, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     """The full stage of a screened sweep gives the same numbers; the screen's volumes are the
     full stage's, its locks a subset of the full grid with the design angle of each joint."""
-    order, row, _, _, urdf = measured
-    p = params(screen_samples=100, screen_angles=1, alpha=0.05)
+    order, row, _, _, urdf, extra = measured
+    p = params(screen_samples=100, screen_angles=1, alpha=0.05, **extra)
     q = [int(c) for c in order]
     full = evaluate_design(PAPER_JACOBIAN, q, p, tmp_path, "full")
     strip = {k: v for k, v in row["measures"].items() if k != "cost"}
@@ -98,8 +118,8 @@ def test_screen_and_full_stage_agree_with_the_design_stage(measured, tmp_path: P
     assert screen["seed"] == row["seed"] and screen["r_max_m"] == row["r_max_m"]
     assert screen["measures"] is None
     s = screen["screen"]
-    for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)"):
-        assert s[name] == row["measures"][name]
+    for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)", "V_FT_best(K>0.2)", "V_FT_best(K>0)"):
+        assert s[name] == row["measures"][name]  # the front's objectives: equal in both stages
     arm = load_robot(str(urdf))
     locks = {(j, a) for j, a, *_ in row["measures"]["failure"]["retained"]}
     for joint in range(1, arm.n + 1):
@@ -112,7 +132,7 @@ def test_screen_and_full_stage_agree_with_the_design_stage(measured, tmp_path: P
 
 
 def test_least_retained_is_the_least_lock(measured) -> None:  # type: ignore[no-untyped-def]
-    _, row, _, _, _ = measured
+    _, row, _, _, _, _ = measured
     f = row["measures"]["failure"]
     fractions = [c / n for *_, c, n in f["retained"] if n]
     assert math.isclose(f["least_retained_6d"]["fraction"], min(fractions), rel_tol=0, abs_tol=0)
