@@ -1,0 +1,117 @@
+"""Markdown tables of a sweep store for docs/design_search.md: designs side by side, the front.
+
+Every measure of the chosen designs (full measures) as ``value ± standard
+error [95% interval]``, one row per measure and one column per design, and
+the Pareto front (:mod:`ftrobot.sweep.pareto`) with its recommended design.
+
+Usage::
+
+    python benchmarks/ranking_table.py results/ranking.sqlite 1234567 7642315 ORDER ...
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ftrobot.sweep.pareto import pareto_front, recommended_index
+from ftrobot.sweep.report import NAMED
+from ftrobot.sweep.store import SweepStore
+
+#: (label, where in a design's measures, scale to percent).
+ROWS: tuple[tuple[str, tuple[str, ...], float], ...] = (
+    ("V_r [% of the sphere]", ("V_r",), 1.0),
+    ("V_6d [%]", ("V_6d",), 1.0),
+    ("V_FT(K>0.2) [%] (paper's Eq. 13)", ("V_FT(K>0.2)",), 1.0),
+    ("V_FT(K>0) [%]", ("V_FT(K>0)",), 1.0),
+    ("V_FT_best(K>0.2) [%]", ("V_FT_best(K>0.2)",), 1.0),
+    ("V_FT_best(K>0) [%]", ("V_FT_best(K>0)",), 1.0),
+    ("V_FT_loop(K>0.2) [%]", ("V_FT_loop(K>0.2)",), 1.0),
+    ("least retained, position [% of V_r]", ("failure", "least_retained_r"), 100.0),
+    ("least retained, 6-D [% of V_6d]", ("failure", "least_retained_6d"), 100.0),
+    ("guaranteed V_r [%]", ("failure", "guaranteed_V_r"), 1.0),
+    ("guaranteed V_6d [%]", ("failure", "guaranteed_V_6d"), 1.0),
+)
+
+
+def _cell(entry: Mapping[str, Any] | None, scale: float) -> str:
+    if entry is None:
+        return "-"
+    if "percent" in entry:
+        v, se, (lo, hi) = entry["percent"], entry["percent_stderr"], entry["ci95_percent"]
+    else:
+        v, se, (lo, hi) = entry["fraction"], entry["stderr"], entry["ci95"]
+        v, se, lo, hi = (scale * x for x in (v, se, lo, hi))
+    return f"{v:.2f} ± {se:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def _entry(design: Mapping[str, Any], path: Sequence[str]) -> Any:
+    x: Any = design["measures"]
+    for key in path:
+        x = (x or {}).get(key)
+    return x
+
+
+def side_by_side(designs: Sequence[Mapping[str, Any]], orders: Sequence[str]) -> str:
+    """Markdown table: one column per order."""
+    by = {d["order"]: d for d in designs}
+    head = [f"{o} ({NAMED[o]})" if o in NAMED else o for o in orders]
+    lines = ["| measure | " + " | ".join(head) + " |", "|---" * (len(orders) + 1) + "|"]
+    lines.append("| R_max [m] | " + " | ".join(f"{by[o]['r_max_m']:.3f}" for o in orders) + " |")
+    k = " | ".join(f"{by[o]['k_design']:.4f}" for o in orders)
+    lines.append(f"| K at the design point | {k} |")
+    for label, path, scale in ROWS:
+        cells = [_cell(_entry(by[o], path), scale) for o in orders]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    for key in ("r", "6d"):
+        cells = []
+        for o in orders:
+            f = by[o]["measures"]["failure"]
+            lk = f[f"least_retained_{key}_lock"]
+            cells.append(f"joint {lk['joint']} at {np.degrees(lk['angle_rad']):.0f} deg")
+        lines.append(f"| least retained {key} at | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def front(designs: Sequence[Mapping[str, Any]]) -> str:
+    """Markdown table of the front, largest R_max first, the recommended design marked."""
+    objectives, done, values, mask = pareto_front(designs)
+    orders = [d["order"] for d in done]
+    best = recommended_index(values, mask, orders)
+    lines = [
+        f"Front objective for fault tolerance: {objectives.ft}; "
+        f"{int(mask.sum())} of {len(done)} designs on the front.",
+        "",
+        "| order | R_max [m] | V_6d [%] | " + objectives.ft + " [%] | least retained 6-D [%] | |",
+        "|---|---|---|---|---|---|",
+    ]
+    for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
+        m = done[i]["measures"]
+        tags = [NAMED[orders[i]]] if orders[i] in NAMED else []
+        tags += ["**recommended**"] if i == best else []
+        lines.append(
+            f"| {orders[i]} | {values[i, 0]:.3f} "
+            f"| {_cell(m['V_6d'], 1.0)} | {_cell(m[objectives.ft], 1.0)} "
+            f"| {_cell(m['failure']['least_retained_6d'], 100.0)} | {', '.join(tags)} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("store")
+    ap.add_argument("orders", nargs="*", help="designs to set side by side")
+    args = ap.parse_args()
+    with SweepStore.read(args.store) as store:
+        designs = [d for d in store.designs() if d.get("measures")]
+    print(front(designs))
+    if args.orders:
+        print()
+        print(side_by_side(designs, args.orders))
+
+
+if __name__ == "__main__":
+    main()
