@@ -33,7 +33,7 @@ list, one object per design in lexicographic order, with
   ``V_FT(K>t)`` per threshold, each as ``ftrobot analyze --json`` has them
   (``value``, ``unit``, ``stderr``, ``percent``, ``percent_stderr``,
   ``ci95_percent``, ``count``, ``samples``, ...), ``V_FT_best(K>t)`` (null
-  until the volume kernel measures it), ``failure`` and ``cost``
+  without ``--self-motion``; with it also ``V_FT_loop(K>t)``), ``failure`` and ``cost``
   (:mod:`ftrobot.sweep.measures`);
 * ``screen`` (screened sweeps only): the screen measures, same layout;
 * ``status``, ``dropped_by`` (screened sweeps) and ``pareto`` (with
