@@ -20,7 +20,11 @@ keeps
 **Screen measures** (:func:`screen_measures`) are the volumes at the full
 stage's samples and the retained fractions of a subset of the lock grid
 (:func:`screen_angles`: each joint's design angle and a few grid angles evenly
-spread) at fewer samples. Their estimands are the full measures' (same R_max,
+spread) at fewer samples; with ``self_motion``, ``V_FT_best(K>t)`` and
+``V_FT_loop(K>t)`` are also at the screen's samples (their loops are traced
+for those samples only: at the full samples the stage costs about half as
+much as the whole post-failure grid, and V_FT_best, tens of percent of the sphere, needs
+no more to be bounded). Their estimands are the full measures' (same R_max,
 restarts, IK and sample stream, the screen's samples being the first of the
 full stage's), except the least retained fraction: the least over a subset of
 the grid is at least the least over the whole grid, which is the direction
@@ -164,7 +168,8 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     one per lock), so the screen measures them at the full stage's samples,
     whose bounds a rare measure such as V_FT(K>0.2) needs; only the locks of
     :func:`screen_angles` run at ``params.screen_samples`` (over an analysis at
-    those samples, the first of the same stream).
+    those samples, the first of the same stream), and so, with
+    ``params.self_motion``, do ``V_FT_best(K>t)`` and ``V_FT_loop(K>t)``.
 
     Args:
         arm: The design's arm.
@@ -177,12 +182,10 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     assert params.samples is not None and params.failure_angles is not None
     assert params.screen_samples is not None and params.screen_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
-    volumes = analyze(
-        arm,
-        _volume_options(params, seed, params.samples, False, bool(params.self_motion)),
-        reach_samples=params.reach_samples,
-    )
-    pre = analyze(arm, _volume_options(params, seed, params.screen_samples, screen=True),
+    loops = bool(params.self_motion)
+    volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
+                      reach_samples=params.reach_samples)  # fmt: skip
+    pre = analyze(arm, _volume_options(params, seed, params.screen_samples, True, loops),
                   reach_samples=params.reach_samples)  # fmt: skip
     retained: list[list[float]] = []
     for joint in range(1, arm.n + 1):
@@ -196,6 +199,10 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
         )
         retained += lock_counts(failure)
     out = volume_measures(volumes)
+    if loops:  # the self-motion measures at the screen's samples (see the module docstring)
+        for name, est in pre.report.measures.items():
+            if name.startswith(("V_FT_best(", "V_FT_loop(")):
+                out[name] = est.to_dict()
     out["failure"] = {
         "samples": params.screen_samples,
         "angles_per_joint": params.screen_angles,

@@ -118,8 +118,16 @@ def test_screen_and_full_stage_agree_with_the_design_stage(measured, tmp_path: P
     assert screen["seed"] == row["seed"] and screen["r_max_m"] == row["r_max_m"]
     assert screen["measures"] is None
     s = screen["screen"]
-    for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)", "V_FT_best(K>0.2)", "V_FT_best(K>0)"):
-        assert s[name] == row["measures"][name]  # the front's objectives: equal in both stages
+    for name in ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)"):
+        assert s[name] == row["measures"][name]
+    if extra:  # the self-motion measures at the screen's samples: `analyze --self-motion` there
+        common = [str(urdf), "--samples", "100", "--seed", str(row["seed"]), "--restarts", "2"]
+        small = cli_json(["analyze", *common, "--reach-samples", str(REACH), "--self-motion"],
+                         tmp_path / "small.json")  # fmt: skip
+        for name in ("V_FT_best(K>0.2)", "V_FT_best(K>0)", "V_FT_loop(K>0.2)", "V_FT_loop(K>0)"):
+            assert s[name] == small["measures"][name] and s[name]["samples"] == 100
+    else:
+        assert s["V_FT_best(K>0.2)"] is None and "V_FT_loop(K>0.2)" not in s
     arm = load_robot(str(urdf))
     locks = {(j, a) for j, a, *_ in row["measures"]["failure"]["retained"]}
     for joint in range(1, arm.n + 1):
