@@ -4,7 +4,8 @@ Reads an ``ftrobot sweep --measures rmax`` store of all n! orders of a Jacobian
 and writes, one order per line and most important first (an interrupted run
 has measured the first ones):
 
-1. the paper's Robot 1 (1234567) and Robot 2 (7642315), and the reverse of each;
+1. the orders of the paper's Robot 1 (1234567) and Robot 2 (7642315), and the
+   reverse of each (for another Jacobian: the same orders, other robots);
 2. the ``--top`` orders of largest R_max, interleaved with ``--random`` orders
    drawn uniformly without replacement from the rest (``--seed``), so that a
    run stopped early still holds both kinds in about equal numbers.
@@ -61,7 +62,7 @@ def main() -> None:
     rmax = {format_order([int(c) for c in r["order"]]): float(r["r_max_m"]) for r in rows}
     orders = ranking_orders(rmax, args.top, args.random, args.seed)
     lines = [
-        f"# {len(orders)} orders: Robot 1, Robot 2 and their reverses; "
+        f"# {len(orders)} orders: 1234567, 7642315 (Robot 1, Robot 2 of Eq. 6) and their reverses; "
         f"top {args.top} by R_max interleaved with {args.random} random (seed {args.seed})"
     ]
     lines += [f"{o}  # R_max {rmax[o]:.4f} m" for o in orders]
