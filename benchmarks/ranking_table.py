@@ -17,8 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from ftrobot import PAPER_JACOBIAN
 from ftrobot.sweep.pareto import pareto_front, recommended_index
 from ftrobot.sweep.report import NAMED
+from ftrobot.sweep.run import jacobian_digest
 from ftrobot.sweep.store import SweepStore
 
 #: (label, where in a design's measures, scale to percent).
@@ -55,10 +57,12 @@ def _entry(design: Mapping[str, Any], path: Sequence[str]) -> Any:
     return x
 
 
-def side_by_side(designs: Sequence[Mapping[str, Any]], orders: Sequence[str]) -> str:
-    """Markdown table: one column per order."""
+def side_by_side(
+    designs: Sequence[Mapping[str, Any]], orders: Sequence[str], names: Mapping[str, str]
+) -> str:
+    """Markdown table: one column per order (``names``: labels of some orders)."""
     by = {d["order"]: d for d in designs}
-    head = [f"{o} ({NAMED[o]})" if o in NAMED else o for o in orders]
+    head = [f"{o} ({names[o]})" if o in names else o for o in orders]
     lines = ["| measure | " + " | ".join(head) + " |", "|---" * (len(orders) + 1) + "|"]
     lines.append("| R_max [m] | " + " | ".join(f"{by[o]['r_max_m']:.3f}" for o in orders) + " |")
     k = " | ".join(f"{by[o]['k_design']:.4f}" for o in orders)
@@ -76,7 +80,7 @@ def side_by_side(designs: Sequence[Mapping[str, Any]], orders: Sequence[str]) ->
     return "\n".join(lines)
 
 
-def front(designs: Sequence[Mapping[str, Any]]) -> str:
+def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str]) -> str:
     """Markdown table of the front, largest R_max first, the recommended design marked."""
     objectives, done, values, mask = pareto_front(designs)
     orders = [d["order"] for d in done]
@@ -90,7 +94,7 @@ def front(designs: Sequence[Mapping[str, Any]]) -> str:
     ]
     for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
         m = done[i]["measures"]
-        tags = [NAMED[orders[i]]] if orders[i] in NAMED else []
+        tags = [names[orders[i]]] if orders[i] in names else []
         tags += ["**recommended**"] if i == best else []
         lines.append(
             f"| {orders[i]} | {values[i, 0]:.3f} "
@@ -107,10 +111,12 @@ def main() -> None:
     args = ap.parse_args()
     with SweepStore.read(args.store) as store:
         designs = [d for d in store.designs() if d.get("measures")]
-    print(front(designs))
+        paper = store.params.get("jacobian_sha256") == jacobian_digest(PAPER_JACOBIAN)
+    names = NAMED if paper else {}  # Robot 1 and 2 are orders of Eq. (6) only
+    print(front(designs, names))
     if args.orders:
         print()
-        print(side_by_side(designs, args.orders))
+        print(side_by_side(designs, args.orders, names))
 
 
 if __name__ == "__main__":
