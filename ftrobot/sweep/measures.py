@@ -22,8 +22,8 @@ stage's samples and the retained fractions of a subset of the lock grid
 (:func:`screen_angles`: each joint's design angle and a few grid angles evenly
 spread) at fewer samples; with ``self_motion``, ``V_FT_best(K>t)`` and
 ``V_FT_loop(K>t)`` are also at the screen's samples (their loops are traced
-for those samples only: at the full samples the stage costs about half as
-much as the whole post-failure grid, and V_FT_best, tens of percent of the sphere, needs
+for those samples only: at the full samples the stage costs about a third
+of the whole post-failure grid, and V_FT_best, tens of percent of the sphere, needs
 no more to be bounded). Their estimands are the full measures' (same R_max,
 restarts, IK and sample stream, the screen's samples being the first of the
 full stage's), except the least retained fraction: the least over a subset of
