@@ -117,6 +117,7 @@ def _best(args: argparse.Namespace, jacobian: Any) -> int:
 
     from ftrobot.exceptions import InvalidOptionError
     from ftrobot.sweep.pareto import front_table, write_front
+    from ftrobot.sweep.report import named_designs
     from ftrobot.sweep.store import SweepStore
 
     from .common import write_json
@@ -128,7 +129,7 @@ def _best(args: argparse.Namespace, jacobian: Any) -> int:
         )
     with SweepStore.read(args.best) as store:
         designs, meta = store.designs(), store.meta
-    print(front_table(designs, args.best))
+    print(front_table(designs, args.best, named_designs(meta.get("params", {}))))
     if args.urdf is None and args.json is None:
         return 0
     folder = Path(args.urdf) if args.urdf else None

@@ -349,7 +349,7 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
 
     from ftrobot.files import atomic_write_text
     from ftrobot.plots.sweep import plot_fig3
-    from ftrobot.sweep.report import annotated, ranking_csv, summary
+    from ftrobot.sweep.report import annotated, named_designs, ranking_csv, summary
 
     from .common import write_json
 
@@ -357,10 +357,11 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
     to_stdout = args.json == "-"  # the JSON goes to stdout, the summary to stderr
     text = sys.stderr if to_stdout else sys.stdout
     front = None
+    named = named_designs(store.meta.get("params", {}))
     if args.pareto:
         from ftrobot.sweep.pareto import front_table
 
-        front = front_table(designs, str(store.path))  # no full measures: StoreError, exit 2
+        front = front_table(designs, str(store.path), named)  # no full measures: StoreError, exit 2
     print(summary(designs, store.meta, top=args.top), file=text)
     if front is not None:
         print("", file=text)
@@ -370,12 +371,13 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
         if not to_stdout:
             print(f"wrote {args.json}")
     if args.csv:
-        atomic_write_text(args.csv, ranking_csv(designs))
+        atomic_write_text(args.csv, ranking_csv(designs, named))
         print(f"wrote {args.csv}")
     if args.plot and designs:
-        png = plot_fig3(designs, Path(args.plot) / PLOTS[0])
+        png = plot_fig3(designs, Path(args.plot) / PLOTS[0], named=named)
         print(f"wrote {png}", file=text)
         if args.pareto:
             from ftrobot.plots.pareto import plot_pareto
 
-            print(f"wrote {plot_pareto(designs, Path(args.plot) / PLOTS[1])}", file=text)
+            pareto_png = plot_pareto(designs, Path(args.plot) / PLOTS[1], named=named)
+            print(f"wrote {pareto_png}", file=text)

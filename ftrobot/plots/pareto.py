@@ -22,7 +22,10 @@ from ftrobot.sweep.report import NAMED, stderr_of
 
 
 def plot_pareto(
-    designs: Sequence[Mapping[str, Any]], path: str | Path, title: str | None = None
+    designs: Sequence[Mapping[str, Any]],
+    path: str | Path,
+    title: str | None = None,
+    named: Mapping[str, str] = NAMED,
 ) -> Path:
     """Six panels, one per pair of objectives; the front in colour, the recommended arm starred.
 
@@ -30,6 +33,8 @@ def plot_pareto(
         designs: Records of a sweep store (:meth:`ftrobot.sweep.store.SweepStore.designs`).
         path: Output image (``.png``, ``.pdf``, ``.svg``).
         title: Figure title (default: how many designs and front designs).
+        named: Order -> name marked on the panels (the paper's robots by default;
+            :func:`ftrobot.sweep.report.named_designs` gives a store's).
 
     Raises:
         StoreError: No design has full measures.
@@ -59,10 +64,10 @@ def plot_pareto(
         )
         ax.plot(values[best, i], values[best, j], "*", ms=14, color="tab:red", label="recommended")
         for k, order in enumerate(orders):
-            if order in NAMED:
+            if order in named:
                 ax.plot(values[k, i], values[k, j], "s", ms=7, mfc="none", color="k")
                 ax.annotate(
-                    NAMED[order], (values[k, i], values[k, j]), xytext=(4, 4),
+                    named[order], (values[k, i], values[k, j]), xytext=(4, 4),
                     textcoords="offset points", fontsize=8,
                 )  # fmt: skip
         ax.set_xlabel(objectives.labels[i])

@@ -69,7 +69,10 @@ def plot_reach_sorted(
 
 
 def plot_fig3(
-    designs: Sequence[dict[str, Any]], path: str | Path, title: str | None = None
+    designs: Sequence[dict[str, Any]],
+    path: str | Path,
+    title: str | None = None,
+    named: Mapping[str, str] = NAMED,
 ) -> Path:
     """Fig. 3 of a sweep: R_max of every design in increasing order, Robot 1 and 2 marked.
 
@@ -77,6 +80,8 @@ def plot_fig3(
         designs: Records of a sweep store (``order`` and ``r_max_m`` [m] each).
         path: Output image.
         title: Figure title (default: the number of column orders).
+        named: Order -> name marked on the curve (the paper's robots by default;
+            :func:`ftrobot.sweep.report.named_designs` gives a store's).
 
     Raises:
         InvalidOptionError: No designs.
@@ -86,7 +91,7 @@ def plot_fig3(
     ranked = ascending(designs, "r_max_m")
     marks = {
         f"{label} ({d['order']})": float(d["r_max_m"])
-        for order, label in NAMED.items()
+        for order, label in named.items()
         for d in ranked
         if d["order"] == order
     }

@@ -79,9 +79,20 @@ def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str
     return min(candidates, key=lambda i: (-scaled[i].min(), -scaled[i].sum(), orders[i]))
 
 
-def front_table(designs: Sequence[Mapping[str, Any]], path: str = "the store") -> str:
-    """The front as text: one line per design, largest R_max first, with standard errors."""
+def front_table(
+    designs: Sequence[Mapping[str, Any]],
+    path: str = "the store",
+    named: Mapping[str, str] | None = None,
+) -> str:
+    """The front as text: one line per design, largest R_max first, with standard errors.
+
+    ``named``: order -> name tag (default :data:`ftrobot.sweep.report.NAMED`, the
+    paper's robots; :func:`~ftrobot.sweep.report.named_designs` gives a store's).
+    """
     from ftrobot.sweep.report import NAMED
+
+    if named is None:
+        named = NAMED
 
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
@@ -102,7 +113,7 @@ def front_table(designs: Sequence[Mapping[str, Any]], path: str = "the store") -
     for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
         m = done[i]["measures"]
         least = {**m["failure"]["least_retained_6d"], **m["failure"]["least_retained_6d_lock"]}
-        tags = [NAMED[orders[i]]] if orders[i] in NAMED else []
+        tags = [named[orders[i]]] if orders[i] in named else []
         if i == best:
             tags.append("recommended")
         lines.append(

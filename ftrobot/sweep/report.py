@@ -14,15 +14,30 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER, format_order
 
-#: The paper's named designs.
+#: The paper's named designs (orders of the paper's Jacobian, Eq. (6)).
 NAMED = {format_order(ROBOT1_ORDER): "Robot 1", format_order(ROBOT2_ORDER): "Robot 2"}
+
+
+def named_designs(params: Mapping[str, Any]) -> dict[str, str]:
+    """The names of :data:`NAMED` for a store swept from the paper's Jacobian (Eq. (6)).
+
+    Another Jacobian's orders 1234567 and 7642315 are other robots: no names.
+
+    Args:
+        params: The store's parameters (``meta["params"]``, with ``jacobian_sha256``).
+    """
+    from ftrobot.jacobian.matrix import PAPER_JACOBIAN
+    from ftrobot.sweep.run import jacobian_digest
+
+    same = params.get("jacobian_sha256") == jacobian_digest(PAPER_JACOBIAN)
+    return dict(NAMED) if same else {}
 
 
 #: Post-failure measures: name -> (key in ``measures["failure"]``, scale to percent).
@@ -112,6 +127,7 @@ def _label(name: str) -> str:
 def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 5) -> str:
     """Text summary: parameters, R_max statistics, Robot 1/2 ranks, best and worst designs."""
     params = meta.get("params", {})
+    named = named_designs(params)
     lines = [
         f"{len(designs)} designs; measures {params.get('measures')}, reach samples "
         f"{params.get('reach_samples')}, ascent starts {params.get('ascent_starts')}, "
@@ -127,7 +143,7 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
         f"R_max [m]: min {r.min():.4f}  median {np.median(r):.4f}  max {r.max():.4f}; "
         f"K at the design point: {k.min():.4f} .. {k.max():.4f}"
     )
-    for order, label in NAMED.items():
+    for order, label in named.items():
         pos = rank_of(designs, order)
         if pos is not None:
             d = next(x for x in designs if x["order"] == order)
@@ -152,7 +168,7 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
                 lines.append("    ...")
                 continue
             d = ranked[i]
-            tag = f"  {NAMED[d['order']]}" if d["order"] in NAMED else ""
+            tag = f"  {named[d['order']]}" if d["order"] in named else ""
             lines.append(f"  {i + 1:>5}. {d['order']}  {value_of(d, name):10.4f}{tag}")
     return "\n".join(lines)
 
@@ -210,7 +226,7 @@ def annotated(
     return out
 
 
-def ranking_csv(designs: Sequence[dict[str, Any]]) -> str:
+def ranking_csv(designs: Sequence[dict[str, Any]], named: Mapping[str, str] = NAMED) -> str:
     """CSV, best R_max first: order, K, each measure and its rank (1 = largest).
 
     Empty cells: a measure the design does not have (or that is null).
@@ -229,7 +245,7 @@ def ranking_csv(designs: Sequence[dict[str, Any]]) -> str:
             header.append(f"{name}_percent_stderr")
     writer.writerow(header)
     for d in ascending(designs, "r_max_m")[::-1]:
-        row: list[Any] = [d["order"], NAMED.get(d["order"], ""), f"{d['k_design']:.6f}"]
+        row: list[Any] = [d["order"], named.get(d["order"], ""), f"{d['k_design']:.6f}"]
         for name in names:
             value = value_of(d, name)
             row += [_cell(value), ranks[name][d["order"]] if not math.isnan(value) else ""]

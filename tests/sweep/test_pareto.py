@@ -13,7 +13,9 @@ import pytest
 from ftrobot import PAPER_JACOBIAN, load_robot
 from ftrobot.cli import main
 from ftrobot.exceptions import StoreError
-from ftrobot.sweep.pareto import front_mask, pareto_front, recommended_index
+from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER, format_order
+from ftrobot.sweep.pareto import front_mask, front_table, pareto_front, recommended_index
+from ftrobot.sweep.report import named_designs, ranking_csv
 from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
 from ftrobot.sweep.store import SweepStore
 
@@ -208,3 +210,22 @@ def test_screened_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ign
             {k: v for k, v in d.items() if k not in ("status", "dropped_by", "pareto")}
             for d in data
         ]
+
+
+def test_the_papers_names_only_for_the_papers_jacobian(store: Path) -> None:
+    """Orders 1234567 and 7642315 are Robot 1 and 2 of Eq. (6) only; another Jacobian's are
+    other robots, and the reports must not name them so."""
+    with SweepStore.read(store) as s:
+        designs, params = s.designs(), s.meta["params"]
+    assert named_designs(params) == {format_order(ROBOT1_ORDER): "Robot 1",
+                                     format_order(ROBOT2_ORDER): "Robot 2"}  # fmt: skip
+    other = dict(params, jacobian_sha256=jacobian_digest(PAPER_JACOBIAN[:, ::-1].copy()))
+    assert named_designs(other) == {}
+
+    def names(named: dict[str, str]) -> dict[str, str]:
+        rows = ranking_csv(designs, named).splitlines()[1:]
+        return {r.split(",")[0]: r.split(",")[1] for r in rows}
+
+    assert names(named_designs(params))[format_order(ROBOT1_ORDER)] == "Robot 1"
+    assert set(names(named_designs(other)).values()) == {""}
+    assert "Robot" not in front_table(designs, named=named_designs(other))
