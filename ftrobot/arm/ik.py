@@ -1,13 +1,20 @@
 """Damped-least-squares IK on the Pinocchio model: the reference single-query solver.
 
 Each step solves ``(J J^T + lambda I) y = e``, ``dq = J^T y`` with the error
-``e = [(p* - p) / L; log3(R* R^T)]`` (position-only: the first three rows),
-``lambda = mu |e|^2 + lambda_0`` and ``mu`` adapted Levenberg-Marquardt
-style (divided by 3 after an accepted step, multiplied by 8 after a
-rejected one). Steps are clamped to ``max_step`` per joint and projected
-onto the joint limits (full-turn joints wrap, the others clamp). The solve
-stops on convergence, after ``max_iter`` steps, when the damping blows up,
-or after ``stall_iters`` steps without relative progress (stagnation).
+``e = [(p* - p) / L; log3(R* R^T)]`` (position-only: the first three rows)
+and ``lambda = mu |e|^2 + lambda_0``. The step is cut to a bound on
+``max |dq_i|`` and projected onto the joint limits (full-turn joints wrap,
+the others clamp); it is accepted if it lowers ``|e|^2``. ``mu`` follows
+Nielsen's Levenberg-Marquardt rule on the gain ratio ``rho``, the actual
+over the predicted decrease of ``|e|^2``: after an accepted step it is
+multiplied by ``max(1/3, 1 - (2 rho - 1)^3)``, after a rejected one by
+``nu``, which starts at 2 and doubles with every rejection in a row. The
+step bound starts at ``max_step``, grows by 1.5 (up to ``2 max_step``) after
+an accepted step that was cut to it with ``rho > 0.75`` and shrinks by 1.5
+(down to ``max_step``) after a rejected step. The solve stops on
+convergence, after ``max_iter`` steps, when the damping blows up, or after
+``stall_iters`` steps without relative progress (stagnation). The compiled
+solver :func:`ftrobot.kinematics.ik_kernel.ik_solve` runs the same method.
 
 Failing to converge is a result (``IKResult.success`` is False); malformed
 input raises.
@@ -35,7 +42,8 @@ class IKParams(NamedTuple):
         max_iter: Most steps per solve.
         tol_pos: Position tolerance [m] (already times the length scale).
         tol_rot: Orientation tolerance [rad].
-        max_step: Largest joint change per step [rad].
+        max_step: Bound on the largest joint change of a step [rad] at the start of a
+            solve; it adapts between this and twice it.
         mu0: Initial damping factor.
         lambda0: Damping floor.
         stall_iters: Steps without relative progress before giving up.
@@ -62,7 +70,8 @@ class IKOptions:
         max_iter: Most steps per solve.
         tol_pos: Position tolerance as a fraction of the arm's length scale.
         tol_rot: Orientation tolerance [rad].
-        max_step: Largest joint change per step [rad].
+        max_step: Bound on the largest joint change of a step [rad] at the start of a
+            solve; it adapts between this and twice it.
         mu0: Initial damping factor (``lambda = mu |e|^2 + lambda0``).
         lambda0: Damping floor.
         stall_iters: Steps without relative progress before giving up.
@@ -223,6 +232,7 @@ def _solve_once(
     e, pos_err, rot_err, jac = _errors(arm, q, tp, tr, pose, inv_len)
     err2 = float(e @ e)
     mu, stall, it, reason = opts.mu0, 0, 0, "max_iterations"
+    nu, bound = 2.0, opts.max_step
 
     def converged(pe: float, re: float) -> bool:
         return pe * length <= opts.tol_pos * length and re <= opts.tol_rot
@@ -237,17 +247,25 @@ def _solve_once(
         y = np.linalg.solve(jw @ jw.T + lam * np.eye(rows), e)
         dq = jw.T @ y
         big = float(np.abs(dq).max())
-        if big > opts.max_step:
-            dq *= opts.max_step / big
-        q_new = arm.clip_to_limits(q + dq)
+        scale = bound / big if big > bound else 1.0
+        q_new = arm.clip_to_limits(q + scale * dq)
         e_new, pe_new, re_new, jac_new = _errors(arm, q_new, tp, tr, pose, inv_len)
         err2_new = float(e_new @ e_new)
         if err2_new < err2:
+            # the linear model's error after the step: (1 - scale) e + scale lam y
+            left = (1.0 - scale) * e + scale * lam * y
+            predicted = err2 - float(left @ left)
+            rho = (err2 - err2_new) / predicted if predicted > 0.0 else 0.0
             stall = stall + 1 if err2 - err2_new < opts.stall_rtol * err2 else 0
             q, e, pos_err, rot_err, jac, err2 = q_new, e_new, pe_new, re_new, jac_new, err2_new
-            mu = max(mu / 3.0, 1e-9)
+            mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9)
+            nu = 2.0
+            if rho > 0.75 and scale < 1.0:
+                bound = min(bound * 1.5, 2.0 * opts.max_step)
         else:
-            mu *= 8.0
+            mu *= nu
+            nu *= 2.0
+            bound = max(bound / 1.5, opts.max_step)
             stall += 1
             if mu > 1e12:
                 reason = "stagnated"

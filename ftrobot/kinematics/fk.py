@@ -54,7 +54,12 @@ def sincos(x):
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _placement(r, p, m, t):
-    """``(R, p) @ (m, t)``: the frame ``(R, p)`` moved by a placement; returns ``(R', p')``."""
+    """``(R, p) @ (m, t)``: the frame ``(R, p)`` moved by a placement; returns ``(R', p')``.
+
+    A rotation ``m`` about the x axis (as in every Denavit-Hartenberg chain)
+    turns only the y and z columns of ``R``: the same values as the full
+    product, whose other terms are exact zeros, in 12 products instead of 27.
+    """
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
     tx, ty, tz = t[0], t[1], t[2]
     p = (
@@ -62,6 +67,20 @@ def _placement(r, p, m, t):
         p[1] + r10 * tx + r11 * ty + r12 * tz,
         p[2] + r20 * tx + r21 * ty + r22 * tz,
     )
+    if m[0, 0] == 1.0 and m[0, 1] == 0.0 and m[0, 2] == 0.0 and m[1, 0] == 0.0 and m[2, 0] == 0.0:
+        m11, m12, m21, m22 = m[1, 1], m[1, 2], m[2, 1], m[2, 2]
+        r = (
+            r00,
+            r01 * m11 + r02 * m21,
+            r01 * m12 + r02 * m22,
+            r10,
+            r11 * m11 + r12 * m21,
+            r11 * m12 + r12 * m22,
+            r20,
+            r21 * m11 + r22 * m21,
+            r21 * m12 + r22 * m22,
+        )
+        return r, p
     r = (
         r00 * m[0, 0] + r01 * m[1, 0] + r02 * m[2, 0],
         r00 * m[0, 1] + r01 * m[1, 1] + r02 * m[2, 1],

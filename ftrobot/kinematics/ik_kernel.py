@@ -50,6 +50,14 @@ STAGNATED = 2
 #: Largest damping factor before a solve counts as stagnated.
 _MU_MAX = 1e12
 
+#: The step bound: it grows by :data:`_TRUST_GROWTH` after an accepted step
+#: that was cut to it and did at least :data:`_GOOD_RATIO` of the decrease the
+#: linear model predicted, up to :data:`_TRUST_MAX` times ``max_step``; it
+#: shrinks by the same factor (down to ``max_step``) after a rejected step.
+_TRUST_GROWTH = 1.5
+_TRUST_MAX = 2.0
+_GOOD_RATIO = 0.75
+
 
 class IKTarget(NamedTuple):
     """What a solve must reach.
@@ -113,7 +121,6 @@ class IKBuffers(NamedTuple):
         q2: Trial configuration [rad].
         e: Error at the current ``q`` (6; position IK uses the first 3).
         e2: Error at the trial step.
-        a: 6 x 6 damped normal matrix, then its Cholesky factor.
         y: 6, the solution of the damped system.
         dq: n, the joint step [rad].
     """
@@ -127,7 +134,6 @@ class IKBuffers(NamedTuple):
     q2: np.ndarray
     e: np.ndarray
     e2: np.ndarray
-    a: np.ndarray
     y: np.ndarray
     dq: np.ndarray
 
@@ -145,8 +151,7 @@ def new_ik_buffers(n):
         np.empty(n),
         np.zeros(6),
         np.zeros(6),
-        np.empty((6, 6)),
-        np.empty(6),
+        np.zeros(6),
         np.empty(n),
     )
 
@@ -184,57 +189,144 @@ def _error(mode, tp, tr, p, r, inv_len, e):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _damped_normal_matrix(jac, m, inv_len, lam, a):
-    """``a[:m, :m] = J_w J_w^T + lam I``, the position rows of ``jac`` divided by the length."""
-    n = jac.shape[1]
-    for i in range(m):
-        si = inv_len if i < 3 else 1.0
-        for j in range(i, m):
-            sj = inv_len if j < 3 else 1.0
-            s = 0.0
-            for k in range(n):
-                s += jac[i, k] * jac[j, k]
-            s *= si * sj
-            if i == j:
-                s += lam
-            a[i, j] = s
-            a[j, i] = s
+def _solve6(jac, inv_len, lam, e, y):
+    """``y = (J_w J_w^T + lam I)^-1 e`` for the first 6 rows, by Cholesky in registers.
+
+    The 6 x 6 normal matrix is summed column by column of ``J`` and
+    factorised unrolled, so that nothing goes through memory. Returns False
+    (``y`` left as it was) when the matrix is not positive definite.
+    """
+    a00 = a10 = a11 = a20 = a21 = a22 = a30 = a31 = a32 = a33 = 0.0
+    a40 = a41 = a42 = a43 = a44 = a50 = a51 = a52 = a53 = a54 = a55 = 0.0
+    for k in range(jac.shape[1]):
+        j0, j1, j2 = jac[0, k] * inv_len, jac[1, k] * inv_len, jac[2, k] * inv_len
+        j3, j4, j5 = jac[3, k], jac[4, k], jac[5, k]
+        a00 += j0 * j0
+        a10 += j1 * j0
+        a11 += j1 * j1
+        a20 += j2 * j0
+        a21 += j2 * j1
+        a22 += j2 * j2
+        a30 += j3 * j0
+        a31 += j3 * j1
+        a32 += j3 * j2
+        a33 += j3 * j3
+        a40 += j4 * j0
+        a41 += j4 * j1
+        a42 += j4 * j2
+        a43 += j4 * j3
+        a44 += j4 * j4
+        a50 += j5 * j0
+        a51 += j5 * j1
+        a52 += j5 * j2
+        a53 += j5 * j3
+        a54 += j5 * j4
+        a55 += j5 * j5
+    e0, e1, e2, e3, e4, e5 = e[0], e[1], e[2], e[3], e[4], e[5]
+    s = a00 + lam
+    if s <= 0.0:
+        return False
+    d0 = 1.0 / math.sqrt(s)
+    l10 = (a10) * d0
+    l20 = (a20) * d0
+    l30 = (a30) * d0
+    l40 = (a40) * d0
+    l50 = (a50) * d0
+    s = a11 + lam - l10 * l10
+    if s <= 0.0:
+        return False
+    d1 = 1.0 / math.sqrt(s)
+    l21 = (a21 - l20 * l10) * d1
+    l31 = (a31 - l30 * l10) * d1
+    l41 = (a41 - l40 * l10) * d1
+    l51 = (a51 - l50 * l10) * d1
+    s = a22 + lam - l20 * l20 - l21 * l21
+    if s <= 0.0:
+        return False
+    d2 = 1.0 / math.sqrt(s)
+    l32 = (a32 - l30 * l20 - l31 * l21) * d2
+    l42 = (a42 - l40 * l20 - l41 * l21) * d2
+    l52 = (a52 - l50 * l20 - l51 * l21) * d2
+    s = a33 + lam - l30 * l30 - l31 * l31 - l32 * l32
+    if s <= 0.0:
+        return False
+    d3 = 1.0 / math.sqrt(s)
+    l43 = (a43 - l40 * l30 - l41 * l31 - l42 * l32) * d3
+    l53 = (a53 - l50 * l30 - l51 * l31 - l52 * l32) * d3
+    s = a44 + lam - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+    if s <= 0.0:
+        return False
+    d4 = 1.0 / math.sqrt(s)
+    l54 = (a54 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * d4
+    s = a55 + lam - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+    if s <= 0.0:
+        return False
+    d5 = 1.0 / math.sqrt(s)
+    z0 = (e0) * d0
+    z1 = (e1 - l10 * z0) * d1
+    z2 = (e2 - l20 * z0 - l21 * z1) * d2
+    z3 = (e3 - l30 * z0 - l31 * z1 - l32 * z2) * d3
+    z4 = (e4 - l40 * z0 - l41 * z1 - l42 * z2 - l43 * z3) * d4
+    z5 = (e5 - l50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) * d5
+    y5 = (z5) * d5
+    y4 = (z4 - l54 * y5) * d4
+    y3 = (z3 - l43 * y4 - l53 * y5) * d3
+    y2 = (z2 - l32 * y3 - l42 * y4 - l52 * y5) * d2
+    y1 = (z1 - l21 * y2 - l31 * y3 - l41 * y4 - l51 * y5) * d1
+    y0 = (z0 - l10 * y1 - l20 * y2 - l30 * y3 - l40 * y4 - l50 * y5) * d0
+    y[0], y[1], y[2], y[3], y[4], y[5] = y0, y1, y2, y3, y4, y5
+    return True
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _cholesky_solve(a, m, e, y):
-    """``y = A^-1 e`` for the symmetric ``A = a[:m, :m]`` by Cholesky, ``A = L L^T``.
+def _solve3(jac, inv_len, lam, e, y):
+    """``y = (J_w J_w^T + lam I)^-1 e`` for the first 3 rows, by Cholesky in registers.
 
-    ``L`` overwrites the lower triangle of ``a``. Returns False (and leaves
-    ``y``) when ``A`` is not positive definite.
+    The 3 x 3 normal matrix is summed column by column of ``J`` and
+    factorised unrolled, so that nothing goes through memory. Returns False
+    (``y`` left as it was) when the matrix is not positive definite.
     """
-    ok = True
-    for j in range(m):
-        s = a[j, j]
-        for k in range(j):
-            s -= a[j, k] * a[j, k]
-        if s <= 0.0:
-            ok = False
-            break
-        d = math.sqrt(s)
-        a[j, j] = d
-        for i in range(j + 1, m):
-            s = a[i, j]
-            for k in range(j):
-                s -= a[i, k] * a[j, k]
-            a[i, j] = s / d
-    if ok:
-        for i in range(m):
-            s = e[i]
-            for k in range(i):
-                s -= a[i, k] * y[k]
-            y[i] = s / a[i, i]
-        for i in range(m - 1, -1, -1):
-            s = y[i]
-            for k in range(i + 1, m):
-                s -= a[k, i] * y[k]
-            y[i] = s / a[i, i]
-    return ok
+    a00 = a10 = a11 = a20 = a21 = a22 = 0.0
+    for k in range(jac.shape[1]):
+        j0, j1, j2 = jac[0, k] * inv_len, jac[1, k] * inv_len, jac[2, k] * inv_len
+        a00 += j0 * j0
+        a10 += j1 * j0
+        a11 += j1 * j1
+        a20 += j2 * j0
+        a21 += j2 * j1
+        a22 += j2 * j2
+    e0, e1, e2 = e[0], e[1], e[2]
+    s = a00 + lam
+    if s <= 0.0:
+        return False
+    d0 = 1.0 / math.sqrt(s)
+    l10 = (a10) * d0
+    l20 = (a20) * d0
+    s = a11 + lam - l10 * l10
+    if s <= 0.0:
+        return False
+    d1 = 1.0 / math.sqrt(s)
+    l21 = (a21 - l20 * l10) * d1
+    s = a22 + lam - l20 * l20 - l21 * l21
+    if s <= 0.0:
+        return False
+    d2 = 1.0 / math.sqrt(s)
+    z0 = (e0) * d0
+    z1 = (e1 - l10 * z0) * d1
+    z2 = (e2 - l20 * z0 - l21 * z1) * d2
+    y2 = (z2) * d2
+    y1 = (z1 - l21 * y2) * d1
+    y0 = (z0 - l10 * y1 - l20 * y2) * d0
+    y[0], y[1], y[2] = y0, y1, y2
+    return True
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _damped_solve(jac, m, inv_len, lam, e, y):
+    """``y = (J_w J_w^T + lam I)^-1 e``, ``m`` = 6 (pose) or 3 (position) rows; False: singular."""
+    if m == 6:
+        return _solve6(jac, inv_len, lam, e, y)
+    return _solve3(jac, inv_len, lam, e, y)
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -252,17 +344,37 @@ def _joint_step(jac, m, inv_len, y, dq):
     return big
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _gain_ratio(e, y, m, scale, lam, err2, err2_new):
+    """Actual over predicted decrease of ``|e|^2`` for the step ``scale J_w^T y``.
+
+    The linear model predicts the error ``e - scale J_w J_w^T y =
+    (1 - scale) e + scale lam y`` after the step (``J_w J_w^T y = e - lam y``).
+    """
+    left = 0.0
+    for i in range(m):
+        t = (1.0 - scale) * e[i] + scale * lam * y[i]
+        left += t * t
+    predicted = err2 - left
+    return (err2 - err2_new) / predicted if predicted > 0.0 else 0.0
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def ik_solve(q, target, chain, params, buffers, watch):
     """Damped-least-squares IK from ``q`` [rad] (modified in place) to ``target``.
 
-    Each step solves the damped system of the module docstring by Cholesky
-    (:func:`_damped_normal_matrix`, :func:`_cholesky_solve`, :func:`_joint_step`),
-    clamps ``max |dq_i|`` to ``max_step`` and projects onto the joint limits;
-    the step is accepted if it lowers ``|e|^2`` (then ``mu`` is divided by 3,
-    else multiplied by 8). The solve stops on convergence, after ``max_iter``
-    steps, when the damping blows up, or after ``stall_iters`` steps without
-    relative progress (stagnation).
+    Each step solves the damped system of the module docstring by a Cholesky
+    factorisation (:func:`_damped_solve`, :func:`_joint_step`), cuts
+    ``max |dq_i|`` to the step bound and projects onto the joint limits; the
+    step is accepted if it lowers ``|e|^2``. The damping factor ``mu``
+    follows Nielsen's rule on the gain ratio ``rho`` (actual over predicted
+    decrease, :func:`_gain_ratio`): after an accepted step ``mu`` is
+    multiplied by ``max(1/3, 1 - (2 rho - 1)^3)``, after a rejected one by
+    ``nu``, which starts at 2 and doubles with every rejection in a row. The
+    step bound starts at ``max_step`` and adapts (:data:`_TRUST_GROWTH`). The
+    solve stops on convergence, after ``max_iter`` steps, when the damping
+    blows up, or after ``stall_iters`` steps without relative progress
+    (stagnation).
 
     Args:
         q (np.ndarray): Start configuration [rad], overwritten with the last
@@ -284,7 +396,7 @@ def ik_solve(q, target, chain, params, buffers, watch):
     """
     # Every tuple is unpacked once: the loop reads locals, not tuple fields.
     tp, tr, mode = target
-    p, r, jac, p2, r2, jac2, q2, e, e2, a, y, dq = buffers
+    p, r, jac, p2, r2, jac2, q2, e, e2, y, dq = buffers
     watch_mode, task, tb = watch
     max_iter, tol_pos, tol_rot, max_step, mu, lam0, stall_iters, stall_rtol, length = params
     n = q.shape[0]
@@ -302,23 +414,27 @@ def ik_solve(q, target, chain, params, buffers, watch):
     stall = 0
     status = MAX_ITERATIONS
     it = 0
+    nu = 2.0
+    bound = max_step
+    bound_max = _TRUST_MAX * max_step
     while it < max_iter:
         if pos_err * length <= tol_pos and rot_err <= tol_rot:
             status = CONVERGED
             break
         it += 1
-        _damped_normal_matrix(jac, m, inv_len, mu * err2 + lam0, a)
-        if not _cholesky_solve(a, m, e, y):
+        lam = mu * err2 + lam0
+        if not _damped_solve(jac, m, inv_len, lam, e, y):
             status = STAGNATED
             break
         big = _joint_step(jac, m, inv_len, y, dq)
-        scale = max_step / big if big > max_step else 1.0
+        scale = bound / big if big > bound else 1.0
         for k in range(n):
             q2[k] = q[k] + scale * dq[k]
         project_limits(q2, chain)
         fk_jac(q2, chain, r2, p2, jac2)
         err2n, pos_n, rot_n = _error(mode, tp, tr, p2, r2, inv_len, e2)
         if err2n < err2:  # accepted: the trial point becomes the current one
+            rho = _gain_ratio(e, y, m, scale, lam, err2, err2n)
             if err2 - err2n < stall_rtol * err2:
                 stall += 1
             else:
@@ -334,11 +450,16 @@ def ik_solve(q, target, chain, params, buffers, watch):
                 for k in range(n):
                     jac[i, k] = jac2[i, k]
             err2, pos_err, rot_err = err2n, pos_n, rot_n
-            mu = max(mu / 3.0, 1e-9)
+            mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9)
+            nu = 2.0
+            if rho > _GOOD_RATIO and scale < 1.0:
+                bound = min(bound * _TRUST_GROWTH, bound_max)
             if watch_mode != TRACK_OFF and crossed != 1:
                 kmin, crossed = track_step(jac, task, tb, kmin, crossed)
         else:
-            mu *= 8.0
+            mu *= nu
+            nu *= 2.0
+            bound = max(bound / _TRUST_GROWTH, max_step)
             stall += 1
             if mu > _MU_MAX:
                 status = STAGNATED

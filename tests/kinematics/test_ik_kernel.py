@@ -24,8 +24,8 @@ from ftrobot.kinematics.ik_kernel import (
     TRACK_ON,
     IKTarget,
     PathWatch,
-    _cholesky_solve,
-    _damped_normal_matrix,
+    _damped_solve,
+    _gain_ratio,
     _joint_step,
     ik_solve,
     new_ik_buffers,
@@ -81,9 +81,8 @@ def test_params_keep_integers_and_scale_the_position_tolerance() -> None:
 
 
 @nb.njit(cache=False)
-def _damped_step(jac, m, inv_len, lam, e, a, y, dq):  # type: ignore[no-untyped-def]
-    _damped_normal_matrix(jac, m, inv_len, lam, a)
-    ok = _cholesky_solve(a, m, e, y)
+def _damped_step(jac, m, inv_len, lam, e, y, dq):  # type: ignore[no-untyped-def]
+    ok = _damped_solve(jac, m, inv_len, lam, e, y)
     return ok, _joint_step(jac, m, inv_len, y, dq)
 
 
@@ -98,25 +97,48 @@ def test_damped_step_matches_numpy(m: int) -> None:
         jac = arm.jacobian(q)
         e = rng.normal(size=6)
         lam = 10.0 ** rng.uniform(-10, 0)
-        a, y, dq = np.empty((6, 6)), np.empty(6), np.empty(7)
-        ok, big = _damped_step(jac, m, 1 / length, lam, e, a, y, dq)
+        y, dq = np.empty(6), np.empty(7)
+        ok, big = _damped_step(jac, m, 1 / length, lam, e, y, dq)
         jw = jac[:m] * weights[:, None]
-        ref = jw.T @ np.linalg.solve(jw @ jw.T + lam * np.eye(m), e[:m])
+        ref_y = np.linalg.solve(jw @ jw.T + lam * np.eye(m), e[:m])
+        ref = jw.T @ ref_y
         assert ok
+        np.testing.assert_allclose(y[:m], ref_y, rtol=1e-8, atol=1e-10 * np.abs(ref_y).max())
         np.testing.assert_allclose(dq, ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
         assert big == pytest.approx(np.abs(ref).max(), rel=1e-8)
 
 
-def test_cholesky_refuses_an_indefinite_matrix() -> None:
-    @nb.njit(cache=False)
-    def solve(a, m, e, y):  # type: ignore[no-untyped-def]
-        return _cholesky_solve(a, m, e, y)
+@pytest.mark.parametrize("m", [3, 6])
+def test_damped_solve_refuses_a_singular_system(m: int) -> None:
+    """No damping and a rank-deficient Jacobian: not positive definite, ``y`` left as it was."""
+    jac = np.zeros((6, 7))
+    jac[0, 0] = jac[3, 1] = 1.0  # every other row is zero
+    y = np.full(6, 7.0)
+    assert not _damped_solve(jac, m, 1.0, 0.0, np.ones(6), y)
+    assert np.all(y == 7.0)
+    # damped, the same system is solvable: (J J^T + lam I) y = e row by row
+    assert _damped_solve(jac, m, 1.0, 1e-12, np.ones(6), y)
+    expected = np.array([1 / (1 + 1e-12)] + [1e12] * 5)[:m]
+    expected[3 if m == 6 else 0] = 1 / (1 + 1e-12)
+    np.testing.assert_allclose(y[:m], expected, rtol=1e-9)
 
-    e, y = np.ones(6), np.zeros(6)
-    assert not solve(np.diag([1.0, -1.0, 2.0, 0, 0, 0]), 3, e, y)
-    assert np.all(y == 0.0)  # left as it was
-    assert solve(np.diag([1.0, 1e-12, 2.0, 0, 0, 0]), 3, e, y)
-    np.testing.assert_allclose(y[:3], [1.0, 1e12, 0.5], rtol=1e-12)
+
+def test_gain_ratio_of_a_linear_model_is_one() -> None:
+    """For a linear error the actual decrease is the predicted one: rho = 1, cut or not."""
+    rng = np.random.default_rng(5)
+    for m in (3, 6):
+        jw = rng.normal(size=(m, 7))
+        e = rng.normal(size=6)
+        lam = 0.3
+        y = np.zeros(6)
+        y[:m] = np.linalg.solve(jw @ jw.T + lam * np.eye(m), e[:m])
+        for scale in (1.0, 0.4):
+            e_new = e[:m] - scale * jw @ (jw.T @ y[:m])
+            err2, err2_new = float(e[:m] @ e[:m]), float(e_new @ e_new)
+            assert _gain_ratio(e, y, m, scale, lam, err2, err2_new) == pytest.approx(1.0, rel=1e-9)
+            # half the predicted decrease: rho = 1/2
+            half = err2 - 0.5 * (err2 - err2_new)
+            assert _gain_ratio(e, y, m, scale, lam, err2, half) == pytest.approx(0.5, rel=1e-9)
 
 
 @pytest.mark.parametrize("mode", ["position", "pose"])
