@@ -4,7 +4,8 @@ The targets are the forward kinematics of ``--targets`` seeded random joint
 vectors of Robot 1. Every method starts from the design point and is timed in
 CPU time on one thread:
 
-* one search each: the batched engine (``BatchEngine.ik``), the per-sample
+* one search each: the batched engine (``BatchEngine.ik``, with the classic
+  and with the adaptive step rule of :class:`ftrobot.arm.ik.IKOptions`), the per-sample
   Pinocchio loop in Python (``ftrobot.arm.ik.solve_ik``, at most 400 targets)
   and Robotics Toolbox for Python's C++ ``ETS.ik_LM`` (``slimit=1``);
 * with restarts: the batched engine with up to 20 random restarts for the
@@ -33,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from ftrobot import load_robot
-from ftrobot.arm.ik import solve_ik
+from ftrobot.arm.ik import IKOptions, solve_ik
 from ftrobot.arm.model import ArmModel
 from ftrobot.kinematics.chain import Chain
 from ftrobot.kinematics.engine import BatchEngine
@@ -134,16 +135,18 @@ def bench_ik(targets: int, seed: int) -> list[Row]:
         ets = None
     for restarts in (0, RESTARTS):
         label = "one search" if restarts == 0 else f"<= {restarts} restarts"
-        dt, q, ok, steps = _batched(engine, pos, rots, restarts, seed)
-        rows.append(
-            Row(
-                f"ftrobot BatchEngine.ik, {label}",
-                dt / targets * 1e6,
-                float(ok.mean()),
-                rate(q, targets),
-                steps / targets,
+        for rule in ("classic", "adaptive"):
+            engine.options = IKOptions(adaptive=rule == "adaptive")
+            dt, q, ok, steps = _batched(engine, pos, rots, restarts, seed)
+            rows.append(
+                Row(
+                    f"ftrobot BatchEngine.ik ({rule} rule), {label}",
+                    dt / targets * 1e6,
+                    float(ok.mean()),
+                    rate(q, targets),
+                    steps / targets,
+                )
             )
-        )
         t = time.process_time()
         sols = [
             solve_ik(arm, poses[i], restarts=restarts, rng=np.random.default_rng(i))
@@ -189,21 +192,24 @@ def bench_ik(targets: int, seed: int) -> list[Row]:
 
 
 def print_rows(rows: list[Row]) -> None:
-    """The table, then every method's time over the batched engine's at the same budget."""
+    """The table, then each method's time over the adaptive batched engine's, same budget."""
     print(f"{'method':<72} {'us/solve':>9} {'success':>8} {'verified':>9} {'steps':>6}")
     for row in rows:
         print(
             f"{row.name:<72} {row.us:>9.2f} {row.success:>8.4f} {row.verified:>9.4f} "
             f"{row.steps:>6.1f}"
         )
-    ours = {row.name.split(", ")[1]: row.us for row in rows if row.name.startswith("ftrobot")}
+    ours = {
+        row.name.split(", ")[1]: row.us
+        for row in rows
+        if row.name.startswith("ftrobot") and "adaptive" in row.name
+    }
     for row in rows:
-        if row.name.startswith("ftrobot"):
+        if "adaptive" in row.name:
             continue
-        base = ours["one search"] if "1 search" in row.name or "one search" in row.name else None
-        if base is None:
-            base = next(v for k, v in ours.items() if k != "one search")
-        print(f"ratio {row.name} / ftrobot: {row.us / base:.1f}x")
+        one = "one search" in row.name or "1 search" in row.name
+        base = ours["one search"] if one else ours[f"<= {RESTARTS} restarts"]
+        print(f"ratio {row.name} / ftrobot adaptive: {row.us / base:.2f}x")
 
 
 def main() -> None:

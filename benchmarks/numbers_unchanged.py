@@ -8,11 +8,13 @@ interface), the reference set of issue 10:
 * ``ftrobot compare robot1 pa10 xarm7``.
 
 ``--record`` writes their JSON, with timing fields removed, to
-``benchmarks/numbers/``; without it the same runs are compared against those
-files, value for value (floats compared exactly), and every difference is
-printed. Keys that exist only after the change (a new measure) are listed but
-are not differences: what is checked is that every stored number is still
-there with the same value. Exit status 0 when everything is identical, 1 otherwise.
+``benchmarks/numbers/``, first printing every value that changes against the
+files it replaces (for the commit message of a deliberate change); without
+it the same runs are compared against those files, value for value (floats
+compared exactly), and every difference is printed. Keys that exist only
+after the change (a new measure) are listed but are not differences: what is
+checked is that every stored number is still there with the same value. Exit
+status 0 when everything is identical, 1 otherwise.
 
     python benchmarks/numbers_unchanged.py --record   # before a change
     python benchmarks/numbers_unchanged.py            # after it
@@ -140,6 +142,12 @@ def cli(argv: list[str] | None = None) -> int:
     if args.record:
         STORED.mkdir(exist_ok=True)
         for name, data in results.items():
+            before = STORED / f"{name}.json"
+            if before.exists():  # say what the new record changes
+                diff = differences(json.loads(before.read_text()), json.loads(json.dumps(data)))
+                print(f"{name}: {len(diff)} values change")
+                for line in diff:
+                    print(f"  {line}")
             (STORED / f"{name}.json").write_text(json.dumps(data, indent=1, sort_keys=True))
         print(f"recorded {len(results)} runs in {STORED}")
         return 0

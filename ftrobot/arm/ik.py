@@ -4,17 +4,24 @@ Each step solves ``(J J^T + lambda I) y = e``, ``dq = J^T y`` with the error
 ``e = [(p* - p) / L; log3(R* R^T)]`` (position-only: the first three rows)
 and ``lambda = mu |e|^2 + lambda_0``. The step is cut to a bound on
 ``max |dq_i|`` and projected onto the joint limits (full-turn joints wrap,
-the others clamp); it is accepted if it lowers ``|e|^2``. ``mu`` follows
-Nielsen's Levenberg-Marquardt rule on the gain ratio ``rho``, the actual
-over the predicted decrease of ``|e|^2``: after an accepted step it is
-multiplied by ``max(1/3, 1 - (2 rho - 1)^3)``, after a rejected one by
-``nu``, which starts at 2 and doubles with every rejection in a row. The
-step bound starts at ``max_step``, grows by 1.5 (up to ``2 max_step``) after
-an accepted step that was cut to it with ``rho > 0.75`` and shrinks by 1.5
-(down to ``max_step``) after a rejected step. The solve stops on
-convergence, after ``max_iter`` steps, when the damping blows up, or after
-``stall_iters`` steps without relative progress (stagnation). The compiled
-solver :func:`ftrobot.kinematics.ik_kernel.ik_solve` runs the same method.
+the others clamp); it is accepted if it lowers ``|e|^2``. Two rules adapt
+``mu`` and the bound (:attr:`IKOptions.adaptive`):
+
+* classic (the default): ``mu`` is divided by 3 after an accepted step and
+  multiplied by 8 after a rejected one; the bound is ``max_step``;
+* adaptive: ``mu`` follows Nielsen's Levenberg-Marquardt rule on the gain
+  ratio ``rho``, the actual over the predicted decrease of ``|e|^2``: after
+  an accepted step it is multiplied by ``max(1/3, 1 - (2 rho - 1)^3)``, after
+  a rejected one by ``nu``, which starts at 2 and doubles with every
+  rejection in a row. The bound starts at ``max_step``, grows by 1.5 (up to
+  ``2 max_step``) after an accepted step that was cut to it with
+  ``rho > 0.75`` and shrinks by 1.5 (down to ``max_step``) after a rejected
+  step. Fewer steps per solve (``docs/benchmarks.md``).
+
+The solve stops on convergence, after ``max_iter`` steps, when the damping
+blows up, or after ``stall_iters`` steps without relative progress
+(stagnation). The compiled solver
+:func:`ftrobot.kinematics.ik_kernel.ik_solve` runs the same method.
 
 Failing to converge is a result (``IKResult.success`` is False); malformed
 input raises.
@@ -42,13 +49,14 @@ class IKParams(NamedTuple):
         max_iter: Most steps per solve.
         tol_pos: Position tolerance [m] (already times the length scale).
         tol_rot: Orientation tolerance [rad].
-        max_step: Bound on the largest joint change of a step [rad] at the start of a
-            solve; it adapts between this and twice it.
+        max_step: Bound on the largest joint change of a step [rad] (adaptive: at the
+            start of a solve; it adapts between this and twice it).
         mu0: Initial damping factor.
         lambda0: Damping floor.
         stall_iters: Steps without relative progress before giving up.
         stall_rtol: Relative decrease of ``|e|^2`` that counts as progress.
         length_scale: Length [m] dividing the position error.
+        adaptive: 1 for the adaptive step rule, 0 for the classic one.
     """
 
     max_iter: int
@@ -60,6 +68,7 @@ class IKParams(NamedTuple):
     stall_iters: int
     stall_rtol: float
     length_scale: float
+    adaptive: int
 
 
 @dataclass(frozen=True)
@@ -70,12 +79,16 @@ class IKOptions:
         max_iter: Most steps per solve.
         tol_pos: Position tolerance as a fraction of the arm's length scale.
         tol_rot: Orientation tolerance [rad].
-        max_step: Bound on the largest joint change of a step [rad] at the start of a
-            solve; it adapts between this and twice it.
+        max_step: Bound on the largest joint change of a step [rad] (adaptive: at the
+            start of a solve; it adapts between this and twice it).
         mu0: Initial damping factor (``lambda = mu |e|^2 + lambda0``).
         lambda0: Damping floor.
         stall_iters: Steps without relative progress before giving up.
         stall_rtol: Relative decrease of ``|e|^2`` that counts as progress.
+        adaptive: The adaptive step rule (Nielsen's damping update on the gain
+            ratio and an adaptive step bound; fewer steps per solve) instead of
+            the classic one (see the module docstring). The classic rule is the
+            default: what the IK reaches from the design point defines V_FT.
     """
 
     max_iter: int = 100
@@ -86,6 +99,7 @@ class IKOptions:
     lambda0: float = 1e-10
     stall_iters: int = 12
     stall_rtol: float = 1e-3
+    adaptive: bool = False
 
     def __post_init__(self) -> None:
         if self.max_iter < 1:
@@ -113,6 +127,7 @@ class IKOptions:
             stall_iters=int(self.stall_iters),
             stall_rtol=float(self.stall_rtol),
             length_scale=float(length_scale),
+            adaptive=int(bool(self.adaptive)),
         )
 
 
@@ -258,14 +273,20 @@ def _solve_once(
             rho = (err2 - err2_new) / predicted if predicted > 0.0 else 0.0
             stall = stall + 1 if err2 - err2_new < opts.stall_rtol * err2 else 0
             q, e, pos_err, rot_err, jac, err2 = q_new, e_new, pe_new, re_new, jac_new, err2_new
-            mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9)
-            nu = 2.0
-            if rho > 0.75 and scale < 1.0:
-                bound = min(bound * 1.5, 2.0 * opts.max_step)
+            if opts.adaptive:
+                mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9)
+                nu = 2.0
+                if rho > 0.75 and scale < 1.0:
+                    bound = min(bound * 1.5, 2.0 * opts.max_step)
+            else:
+                mu = max(mu / 3.0, 1e-9)
         else:
-            mu *= nu
-            nu *= 2.0
-            bound = max(bound / 1.5, opts.max_step)
+            if opts.adaptive:
+                mu *= nu
+                nu *= 2.0
+                bound = max(bound / 1.5, opts.max_step)
+            else:
+                mu *= 8.0
             stall += 1
             if mu > 1e12:
                 reason = "stagnated"

@@ -50,7 +50,7 @@ STAGNATED = 2
 #: Largest damping factor before a solve counts as stagnated.
 _MU_MAX = 1e12
 
-#: The step bound: it grows by :data:`_TRUST_GROWTH` after an accepted step
+#: The adaptive rule's step bound: it grows by :data:`_TRUST_GROWTH` after an accepted step
 #: that was cut to it and did at least :data:`_GOOD_RATIO` of the decrease the
 #: linear model predicted, up to :data:`_TRUST_MAX` times ``max_step``; it
 #: shrinks by the same factor (down to ``max_step``) after a rejected step.
@@ -366,15 +366,17 @@ def ik_solve(q, target, chain, params, buffers, watch):
     Each step solves the damped system of the module docstring by a Cholesky
     factorisation (:func:`_damped_solve`, :func:`_joint_step`), cuts
     ``max |dq_i|`` to the step bound and projects onto the joint limits; the
-    step is accepted if it lowers ``|e|^2``. The damping factor ``mu``
-    follows Nielsen's rule on the gain ratio ``rho`` (actual over predicted
-    decrease, :func:`_gain_ratio`): after an accepted step ``mu`` is
-    multiplied by ``max(1/3, 1 - (2 rho - 1)^3)``, after a rejected one by
-    ``nu``, which starts at 2 and doubles with every rejection in a row. The
-    step bound starts at ``max_step`` and adapts (:data:`_TRUST_GROWTH`). The
-    solve stops on convergence, after ``max_iter`` steps, when the damping
-    blows up, or after ``stall_iters`` steps without relative progress
-    (stagnation).
+    step is accepted if it lowers ``|e|^2``. With the classic rule
+    (``params.adaptive`` 0) ``mu`` is divided by 3 after an accepted step and
+    multiplied by 8 after a rejected one, and the bound is ``max_step``. With
+    the adaptive rule ``mu`` follows Nielsen's rule on the gain ratio ``rho``
+    (actual over predicted decrease, :func:`_gain_ratio`): after an accepted
+    step it is multiplied by ``max(1/3, 1 - (2 rho - 1)^3)``, after a
+    rejected one by ``nu``, which starts at 2 and doubles with every rejection
+    in a row; the bound starts at ``max_step`` and adapts
+    (:data:`_TRUST_GROWTH`). The solve stops on convergence, after
+    ``max_iter`` steps, when the damping blows up, or after ``stall_iters``
+    steps without relative progress (stagnation).
 
     Args:
         q (np.ndarray): Start configuration [rad], overwritten with the last
@@ -398,7 +400,9 @@ def ik_solve(q, target, chain, params, buffers, watch):
     tp, tr, mode = target
     p, r, jac, p2, r2, jac2, q2, e, e2, y, dq = buffers
     watch_mode, task, tb = watch
-    max_iter, tol_pos, tol_rot, max_step, mu, lam0, stall_iters, stall_rtol, length = params
+    max_iter, tol_pos, tol_rot, max_step, mu, lam0, stall_iters, stall_rtol, length, adaptive = (
+        params
+    )
     n = q.shape[0]
     inv_len = 1.0 / length
     m = 6 if mode == POSE else 3
@@ -434,7 +438,7 @@ def ik_solve(q, target, chain, params, buffers, watch):
         fk_jac(q2, chain, r2, p2, jac2)
         err2n, pos_n, rot_n = _error(mode, tp, tr, p2, r2, inv_len, e2)
         if err2n < err2:  # accepted: the trial point becomes the current one
-            rho = _gain_ratio(e, y, m, scale, lam, err2, err2n)
+            rho = _gain_ratio(e, y, m, scale, lam, err2, err2n) if adaptive else 1.0
             if err2 - err2n < stall_rtol * err2:
                 stall += 1
             else:
@@ -450,16 +454,22 @@ def ik_solve(q, target, chain, params, buffers, watch):
                 for k in range(n):
                     jac[i, k] = jac2[i, k]
             err2, pos_err, rot_err = err2n, pos_n, rot_n
-            mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9)
-            nu = 2.0
-            if rho > _GOOD_RATIO and scale < 1.0:
-                bound = min(bound * _TRUST_GROWTH, bound_max)
+            if adaptive:
+                mu = max(mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-9)
+                nu = 2.0
+                if rho > _GOOD_RATIO and scale < 1.0:
+                    bound = min(bound * _TRUST_GROWTH, bound_max)
+            else:
+                mu = max(mu / 3.0, 1e-9)
             if watch_mode != TRACK_OFF and crossed != 1:
                 kmin, crossed = track_step(jac, task, tb, kmin, crossed)
         else:
-            mu *= nu
-            nu *= 2.0
-            bound = max(bound / _TRUST_GROWTH, max_step)
+            if adaptive:
+                mu *= nu
+                nu *= 2.0
+                bound = max(bound / _TRUST_GROWTH, max_step)
+            else:
+                mu *= 8.0
             stall += 1
             if mu > _MU_MAX:
                 status = STAGNATED

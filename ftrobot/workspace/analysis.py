@@ -41,7 +41,7 @@ from ftrobot.workspace.self_motion_volumes import (
 from ftrobot.workspace.volumes import classify_samples, run_volumes
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
-ALGORITHM_VERSION = "2"
+ALGORITHM_VERSION = "3"
 
 
 @dataclass(frozen=True)

@@ -12,11 +12,12 @@ from ftrobot.arm.model import Task
 from ftrobot.exceptions import InvalidOptionError
 
 #: IK options of the restarts. A restart starts far from its solution, so its
-#: steps may be longer (up to 1 rad, not 0.5) and it gives up sooner (after 6
-#: steps without progress, not 12): fewer IK steps for the same V_6d (measured
-#: in ``docs/benchmarks.md`` with ``benchmarks/restart_budget.py``). The
-#: design-point attempt, which decides V_FT, keeps the engine's own options.
-RESTART_IK = IKOptions(max_step=1.0, stall_iters=6)
+#: steps may be longer (a step bound of 1 rad, not 0.5), it takes the adaptive
+#: step rule (:attr:`~ftrobot.arm.ik.IKOptions.adaptive`) and it gives up
+#: sooner (after 4 steps without progress, not 12): fewer IK steps for the same
+#: V_6d (measured in ``docs/benchmarks.md`` with ``benchmarks/restart_budget.py``).
+#: The design-point attempt, which decides V_FT, keeps the engine's own options.
+RESTART_IK = IKOptions(max_step=1.0, stall_iters=4, adaptive=True)
 
 #: Relative margin on the reach of the wrist points in the wrist test
 #: (:func:`ftrobot.workspace.classify.wrist_unreachable`): the test stays a proof of

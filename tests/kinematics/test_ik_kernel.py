@@ -76,8 +76,10 @@ def test_params_keep_integers_and_scale_the_position_tolerance() -> None:
     params = options.params(1.5)
     assert isinstance(params, IKParams)
     assert type(params.max_iter) is int and type(params.stall_iters) is int
-    assert params == IKParams(40, 2e-6 * 1.5, 1e-6, 0.5, 1e-2, 1e-10, 7, 1e-3, 1.5)
-    assert all(type(v) is float for v in params[1:6] + params[7:])
+    assert params == IKParams(40, 2e-6 * 1.5, 1e-6, 0.5, 1e-2, 1e-10, 7, 1e-3, 1.5, 0)
+    assert IKOptions(adaptive=True).params(1.0).adaptive == 1
+    assert all(type(v) is float for v in params[1:6] + params[7:9])
+    assert type(params.adaptive) is int
 
 
 @nb.njit(cache=False)
@@ -141,16 +143,20 @@ def test_gain_ratio_of_a_linear_model_is_one() -> None:
             assert _gain_ratio(e, y, m, scale, lam, err2, half) == pytest.approx(0.5, rel=1e-9)
 
 
+@pytest.mark.parametrize("adaptive", [False, True])
 @pytest.mark.parametrize("mode", ["position", "pose"])
-def test_first_steps_match_the_reference_solver(mode: str) -> None:
-    """One, two and three steps from the design point: the same q as the Pinocchio solver."""
+def test_first_steps_match_the_reference_solver(mode: str, adaptive: bool) -> None:
+    """One, two and three steps from the design point: the same q as the Pinocchio solver.
+
+    Both step rules (:attr:`IKOptions.adaptive`).
+    """
     arm = load_robot("robot1")
     engine = BatchEngine(arm)
     rng = np.random.default_rng(3)
     qs = arm.random_configurations(40, rng)
     rots, pos, _ = engine.fk_jacobian(qs)
     for steps in (1, 2, 3):
-        options = IKOptions(max_iter=steps)
+        options = IKOptions(max_iter=steps, adaptive=adaptive)
         engine.options = options
         res = engine.ik(pos, rots, mode=mode)  # type: ignore[arg-type]
         for i in range(40):
@@ -180,6 +186,24 @@ def test_ik_successes_are_genuine(engine: BatchEngine, mode: str) -> None:
         m = arm.forward_kinematics(res.q[i])
         assert np.linalg.norm(m.translation - pos[i]) <= tol_p * (1 + 1e-6)
         assert res.position_error[i] <= tol_p
+        if mode == "pose":
+            assert np.linalg.norm(pin.log3(rots[i] @ m.rotation.T)) <= engine.options.tol_rot * 1.01
+        assert arm.within_limits(res.q[i])
+
+
+@pytest.mark.parametrize("mode", ["position", "pose"])
+def test_adaptive_rule_solutions_are_verified_by_pinocchio(mode: str) -> None:
+    """The adaptive step rule on reachable targets of Robot 1 from the design point."""
+    arm = load_robot("robot1")
+    engine = BatchEngine(arm, IKOptions(adaptive=True))
+    qs = arm.random_configurations(300, np.random.default_rng(8))
+    rots, pos, _ = engine.fk_jacobian(qs)
+    res = engine.ik(pos, rots, mode=mode)  # type: ignore[arg-type]
+    assert res.success.mean() > 0.6
+    tol_p = engine.options.tol_pos * engine.length_scale
+    for i in np.flatnonzero(res.success):
+        m = arm.forward_kinematics(res.q[i])
+        assert np.linalg.norm(m.translation - pos[i]) <= tol_p * (1 + 1e-6)
         if mode == "pose":
             assert np.linalg.norm(pin.log3(rots[i] @ m.rotation.T)) <= engine.options.tol_rot * 1.01
         assert arm.within_limits(res.q[i])
