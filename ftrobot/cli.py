@@ -39,6 +39,7 @@ COMMANDS: dict[str, str] = {
     "view": "view",
     "self-motion": "self_motion",
     "optimize-jacobian": "optimize_jacobian",
+    "compile": "compile",
 }
 
 
