@@ -6,6 +6,10 @@ between the helpers as scalars, a rotation as the 9-tuple
 ``(r00, r01, r02, r10, ..., r22)`` (row by row) and a position as a 3-tuple,
 so that the compiled loop keeps them in registers.
 
+Every kernel lets the compiler fuse a product and a sum into one
+fused multiply-add (``fastmath={"contract"}``, no other fast-math
+licence): one rounding instead of two, and faster.
+
 Conventions: the Jacobian is ``[v; w]`` (6 x n) at the tip point in the base
 frame's axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``); orientation errors are
 ``log3(R_target R^T)`` in the base frame. ``tests/kinematics/test_fk.py``
@@ -30,7 +34,7 @@ _C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015
 _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def sincos(x):
     """``(cos x, sin x)`` for joint angles (|x| below about 1e6), to 5e-16 of libm.
 
@@ -52,7 +56,7 @@ def sincos(x):
     return (1.0 - 2.0 * (((k + 1) >> 1) & 1)) * c, (1.0 - 2.0 * (k >> 1)) * s
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _placement(r, p, m, t):
     """``(R, p) @ (m, t)``: the frame ``(R, p)`` moved by a placement; returns ``(R', p')``.
 
@@ -95,7 +99,7 @@ def _placement(r, p, m, t):
     return r, p
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _axis_rotation(k, c, s):
     """``Rot(k, angle)`` about a general unit axis ``k``; ``(c, s)`` are the angle's cos and sin."""
     kx, ky, kz = k[0], k[1], k[2]
@@ -113,7 +117,7 @@ def _axis_rotation(k, c, s):
     )
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _turn(a, b, c, s):
     """Columns ``a`` and ``b`` (3-tuples) of a rotation turned about the third axis.
 
@@ -125,7 +129,7 @@ def _turn(a, b, c, s):
     )
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _joint(r, kind, k, angle):
     """``R @ Rot(axis, angle)``; ``kind`` 0/1/2 is the x/y/z axis, 3 a general unit axis ``k``.
 
@@ -157,7 +161,7 @@ def _joint(r, kind, k, angle):
     return (x[0], y[0], z[0], x[1], y[1], z[1], x[2], y[2], z[2])
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _store_pose(r, p, out_r, out_p):
     """Write the scalar frame ``(r, p)`` into the 3 x 3 ``out_r`` and the 3-vector ``out_p``."""
     out_p[0], out_p[1], out_p[2] = p
@@ -166,7 +170,7 @@ def _store_pose(r, p, out_r, out_p):
     out_r[2, 0], out_r[2, 1], out_r[2, 2] = r[6], r[7], r[8]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def fk_jac(q, chain, out_r, out_p, jac):
     """Tip pose (``out_r`` 3 x 3, ``out_p`` [m]) and the 6 x n Jacobian ``jac`` at ``q`` [rad].
 
@@ -196,7 +200,7 @@ def fk_jac(q, chain, out_r, out_p, jac):
         jac[2, i] = wx * dy - wy * dx
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def fk_position(q, chain, out_p):
     """Tip position ``out_p`` [m] at ``q`` [rad] only (no rotation, no Jacobian)."""
     rot, trans, axes, kinds = chain.rot, chain.trans, chain.axes, chain.kinds
@@ -211,7 +215,7 @@ def fk_position(q, chain, out_p):
     out_p[2] = p[2] + r[6] * t[0] + r[7] * t[1] + r[8] * t[2]
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _axis_near_pi(m):
     """Rotation axis of ``M`` (a 9-tuple, angle near pi), unnormalised, and its norm.
 
@@ -240,7 +244,7 @@ def _axis_near_pi(m):
     return ux, uy, uz, math.sqrt(ux * ux + uy * uy + uz * uz)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def log3_error(rt, r, out, offset):
     """``out[offset:offset+3] = log3(rt @ r.T)``, a rotation vector [rad]; returns its angle [rad].
 

@@ -14,6 +14,9 @@ solves
 with ``e = [(p* - p) / L; log3(R* R^T)]`` and ``J_w`` the Jacobian with its
 position rows divided by ``L`` (position IK: the first three rows only).
 
+As in :mod:`ftrobot.kinematics.fk`, the compiler may fuse products and sums
+into fused multiply-adds (``fastmath={"contract"}``).
+
 What a solve takes and gives travels in named tuples: the target
 (:class:`IKTarget`), the options (:class:`ftrobot.arm.ik.IKParams`), what to
 watch along the path (:class:`PathWatch`) and the outcome (:class:`IKOutcome`).
@@ -138,7 +141,7 @@ class IKBuffers(NamedTuple):
     dq: np.ndarray
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def new_ik_buffers(n):
     """Allocate :class:`IKBuffers` for an n-joint arm."""
     return IKBuffers(
@@ -156,7 +159,7 @@ def new_ik_buffers(n):
     )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def project_limits(q, chain):
     """Bring ``q`` [rad] within the chain's joint limits in place; values within them are unchanged.
 
@@ -175,7 +178,7 @@ def project_limits(q, chain):
             q[i] = upper[i]
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _error(mode, tp, tr, p, r, inv_len, e):
     """The error ``e`` at the tip pose ``(p, r)``; returns ``(|e|^2, |e_pos|, angle [rad])``."""
     e[0] = (tp[0] - p[0]) * inv_len
@@ -188,7 +191,7 @@ def _error(mode, tp, tr, p, r, inv_len, e):
     return pos2 + theta * theta, math.sqrt(pos2), theta
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _solve6(jac, inv_len, lam, e, y):
     """``y = (J_w J_w^T + lam I)^-1 e`` for the first 6 rows, by Cholesky in registers.
 
@@ -278,7 +281,7 @@ def _solve6(jac, inv_len, lam, e, y):
     return True
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _solve3(jac, inv_len, lam, e, y):
     """``y = (J_w J_w^T + lam I)^-1 e`` for the first 3 rows, by Cholesky in registers.
 
@@ -321,7 +324,7 @@ def _solve3(jac, inv_len, lam, e, y):
     return True
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _damped_solve(jac, m, inv_len, lam, e, y):
     """``y = (J_w J_w^T + lam I)^-1 e``, ``m`` = 6 (pose) or 3 (position) rows; False: singular."""
     if m == 6:
@@ -329,7 +332,7 @@ def _damped_solve(jac, m, inv_len, lam, e, y):
     return _solve3(jac, inv_len, lam, e, y)
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _joint_step(jac, m, inv_len, y, dq):
     """``dq = J_w^T y``; returns ``max |dq_i|`` [rad]."""
     big = 0.0
@@ -344,7 +347,7 @@ def _joint_step(jac, m, inv_len, y, dq):
     return big
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _gain_ratio(e, y, m, scale, lam, err2, err2_new):
     """Actual over predicted decrease of ``|e|^2`` for the step ``scale J_w^T y``.
 
@@ -359,7 +362,7 @@ def _gain_ratio(e, y, m, scale, lam, err2, err2_new):
     return (err2 - err2_new) / predicted if predicted > 0.0 else 0.0
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def ik_solve(q, target, chain, params, buffers, watch):
     """Damped-least-squares IK from ``q`` [rad] (modified in place) to ``target``.
 
