@@ -6,8 +6,8 @@ runs ``analyze`` (with and without ``--self-motion``), ``failure``,
 process and in a temporary folder, so that every kernel is compiled for the
 argument types of the real commands. Later processes load the kernels from the cache (numba's
 ``__pycache__`` folders next to the sources, or ``NUMBA_CACHE_DIR``). Run it
-again after upgrading ftrobot or numba; with the cache warm it takes a few
-seconds.
+again after upgrading ftrobot or numba; with the cache warm it only loads the
+kernels and runs the tiny commands (``docs/benchmarks.md`` has the times).
 """
 
 from __future__ import annotations
