@@ -18,6 +18,7 @@ import io
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -90,7 +91,12 @@ def run(args: argparse.Namespace) -> int:
         for name, argv in tiny_runs(Path(tmp)).items():
             t = time.perf_counter()
             out, err = io.StringIO(), io.StringIO()
-            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            with (
+                contextlib.redirect_stdout(out),
+                contextlib.redirect_stderr(err),
+                warnings.catch_warnings(),
+            ):
+                warnings.simplefilter("ignore")  # the tiny runs' output is not the user's
                 status = main(argv)
             if status != 0:
                 print(f"ftrobot compile: {name} failed: {err.getvalue().strip()}", file=sys.stderr)
