@@ -106,12 +106,19 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.arm.robots import load_robot
     from ftrobot.files import check_output_folder
     from ftrobot.sweep.cluster import scheduler_chunks
-    from ftrobot.workspace.analysis import run_params
+    from ftrobot.workspace.analysis import run_params, warm_up
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
 
-    from .common import check_paths, progress_bar, robot_file, set_workers, write_json
+    from .common import (
+        check_paths,
+        compile_kernels,
+        progress_bar,
+        robot_file,
+        set_workers,
+        write_json,
+    )
 
     if args.restarts < 0:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
@@ -148,25 +155,25 @@ def run(args: argparse.Namespace) -> int:
         digest = params_digest(run_params(arm, options, ik, args.reach_samples))
         store = make_folder(Path("results") / "failure" / f"{arm.name}-{digest}", make_parents=True)
     total = args.samples * (len(grid) + 1)
-    with (
-        scheduler_chunks(args.scheduler),
-        progress_bar(total, "samples", disable=args.no_progress) as bar,
-    ):
+    with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
+        # the locked arms run the same kernels, on chains of the same types
+        compile_kernels(lambda: warm_up(arm, options, ik))
+        with progress_bar(total, "samples", disable=args.no_progress) as bar:
 
-        def on_lock(lock: Any) -> None:
-            bar.set_description(f"joint {lock.joint} at {math.degrees(lock.angle):.1f} deg")
+            def on_lock(lock: Any) -> None:
+                bar.set_description(f"joint {lock.joint} at {math.degrees(lock.angle):.1f} deg")
 
-        result = failure_analysis(
-            arm,
-            options,
-            failure,
-            reach_samples=args.reach_samples,
-            ik=ik,
-            store=store,
-            resume=args.resume,
-            progress=bar.update,
-            on_lock=on_lock,
-        )
+            result = failure_analysis(
+                arm,
+                options,
+                failure,
+                reach_samples=args.reach_samples,
+                ik=ik,
+                store=store,
+                resume=args.resume,
+                progress=bar.update,
+                on_lock=on_lock,
+            )
     print(result.table())
     print(f"chunks saved in {store}")
     if args.json:

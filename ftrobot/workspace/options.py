@@ -45,8 +45,8 @@ class VolumeOptions:
         wrist_test: Skip the pose IK of samples whose wrist points are out of
             reach (a proof that the pose is unreachable; the numbers are the
             same with and without it, only faster).
-        self_motion: Also trace the self-motion loop of every 6-D-reached
-            sample and estimate V_FT_best and V_FT_loop
+        self_motion: Also trace the self-motion loops of every 6-D-reached
+            sample (one per distinct IK solution) and estimate V_FT_best and V_FT_loop
             (:mod:`ftrobot.workspace.self_motion_volumes`; 7-joint arms, 6-D task).
             It reads the per-sample results and changes none of them.
     """
