@@ -147,15 +147,16 @@ def run(args: argparse.Namespace) -> int:
     )
     ik = IKOptions()
     store = args.store
-    if store is None:
-        from pathlib import Path
-
-        from ftrobot.files import make_folder
-
-        digest = params_digest(run_params(arm, options, ik, args.reach_samples))
-        store = make_folder(Path("results") / "failure" / f"{arm.name}-{digest}", make_parents=True)
     total = args.samples * (len(grid) + 1)
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
+        if store is None:  # made once the scheduler answered: a refused run writes nothing
+            from pathlib import Path
+
+            from ftrobot.files import make_folder
+
+            digest = params_digest(run_params(arm, options, ik, args.reach_samples))
+            folder = Path("results") / "failure" / f"{arm.name}-{digest}"
+            store = make_folder(folder, make_parents=True)
         # the locked arms run the same kernels, on chains of the same types
         compile_kernels(lambda: warm_up(arm, options, ik))
         with progress_bar(total, "samples", disable=args.no_progress) as bar:

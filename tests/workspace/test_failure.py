@@ -256,3 +256,15 @@ def test_volumes_that_cannot_depend_on_the_lock_angle(robot1: ArmModel) -> None:
     # ... and the last joint does matter for positions: the tool point is 1 m off its axis
     a, b = (lk.measures["position"] for lk in result.locks if lk.lock.joint == 7)
     assert abs(a.value - b.value) > 4 * math.hypot(a.stderr, b.stderr)
+
+
+def test_unreachable_scheduler_writes_nothing(tmp_path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A run refused for its scheduler makes no default store folder (found by the CLI
+    property test): one line, exit 2, the working folder as it was."""
+    monkeypatch.chdir(tmp_path)
+    argv = ["failure", "robot1", "--joints", "1", "--angles", "1", "--samples", "1"]
+    argv += ["--reach-samples", "10", "--scheduler", "tcp://127.0.0.1:1", "--no-progress"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach Dask scheduler" in err[0], err
+    assert list(tmp_path.iterdir()) == []
