@@ -76,11 +76,12 @@ def test_design_loop_is_maximize_k(run: Any) -> None:
         assert loop["k_best"] == best.k
         assert loop["q_rad"] == best.q.tolist()
         assert loop["k_best"] >= loop["k_design"]
-        # The tracer's K is the compiled k_measure (eigenvalues of J J^T), compare's the SVD:
-        # a singular value near 0 from an eigenvalue carries an absolute error of order
-        # sqrt(eps) sigma_max, about 1e-8 (the PA-10's K is 0 in exact arithmetic), the
-        # bound test_k_kernel.py uses for a zero K.
-        assert loop["k_design"] == pytest.approx(d["k_design"], abs=1e-7)
+        # The tracer's K is the compiled k_measure (eigenvalues of J J^T), compare's the SVD.
+        # They agree to 1e-12 where K > 0; where K = 0 in exact arithmetic (the PA-10), a
+        # singular value from an eigenvalue carries an absolute error of order
+        # sqrt(eps) sigma_max, about 1e-8: the bound test_k_kernel.py uses for a zero K.
+        zero = d["k_design"] < 1e-6
+        assert loop["k_design"] == pytest.approx(d["k_design"], abs=1e-7 if zero else 1e-12)
         assert math.isfinite(loop["length_rad"]) and loop["length_rad"] > 0
     assert data[0]["design_loop"]["closed"]
 
