@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -11,6 +12,9 @@ from hypothesis import strategies as st
 
 from ftrobot import load_robot
 from ftrobot.arm.model import ArmModel
+
+if TYPE_CHECKING:
+    from ftrobot.sweep.run import SweepParams
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -77,6 +81,26 @@ def table_i_urdf(folder: Path, name: str, scale: float = 1.0, joints: int = 7) -
     path = folder / f"{name}.urdf"
     path.write_text(dh_to_urdf(table, name))
     return path
+
+
+def small_full_sweep_params(self_motion: bool = False) -> SweepParams:
+    """``SweepParams`` of a full-measure sweep at the smallest counts the sweep tests use
+    (the paper's Jacobian, 300 samples, 2 restarts, 1 lock angle per joint)."""
+    from ftrobot import PAPER_JACOBIAN
+    from ftrobot.sweep.run import SweepParams, jacobian_digest
+
+    return SweepParams(
+        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
+        measures="full",
+        reach_samples=1000,
+        ascent_starts=8,
+        base_seed=0,
+        samples=300,
+        k_min=(0.2, 0.0),
+        restarts=2,
+        failure_angles=1,
+        self_motion=True if self_motion else None,
+    )
 
 
 def assert_nontrivial_png(path: Path) -> None:

@@ -19,7 +19,7 @@ from ftrobot.sweep.report import named_designs, ranking_csv
 from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
 from ftrobot.sweep.store import SweepStore
 
-from conftest import assert_nontrivial_png
+from conftest import assert_nontrivial_png, small_full_sweep_params
 
 ORDERS = ["1234567", "7642315", "2654137"]
 
@@ -46,17 +46,7 @@ def test_recommended_is_the_maximin_of_the_scaled_objectives() -> None:
 def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A full-measure store of three designs at small counts, written without Dask."""
     tmp = tmp_path_factory.mktemp("pareto")
-    p = SweepParams(
-        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
-        measures="full",
-        reach_samples=1000,
-        ascent_starts=8,
-        base_seed=0,
-        samples=300,
-        k_min=(0.2, 0.0),
-        restarts=2,
-        failure_angles=1,
-    )
+    p = small_full_sweep_params()
     path = tmp / "full.sqlite"
     with SweepStore.open(path, p.to_json()) as s:
         for order in ORDERS:

@@ -17,8 +17,10 @@ import pytest
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.cli import main
 from ftrobot.sweep.pareto import pareto_front
-from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
+from ftrobot.sweep.run import SweepParams, evaluate_design
 from ftrobot.sweep.store import SweepStore
+
+from conftest import small_full_sweep_params
 
 ORDERS = ["1234567", "7642315"]
 
@@ -28,18 +30,7 @@ def sha(path: Path) -> str:
 
 
 def params(self_motion: bool) -> SweepParams:
-    return SweepParams(
-        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
-        measures="full",
-        reach_samples=1000,
-        ascent_starts=8,
-        base_seed=0,
-        samples=300,
-        k_min=(0.2, 0.0),
-        restarts=2,
-        failure_angles=1,
-        self_motion=True if self_motion else None,
-    )
+    return small_full_sweep_params(self_motion)
 
 
 def sweep_argv(store: Path, self_motion: bool) -> list[str]:
