@@ -103,6 +103,19 @@ def small_full_sweep_params(self_motion: bool = False) -> SweepParams:
     )
 
 
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    """``ftrobot ARGV`` in this process: exit status, stdout, stderr."""
+    import contextlib
+    import io
+
+    from ftrobot.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
 def assert_nontrivial_png(path: Path) -> None:
     """A PNG that PIL reads, of reasonable size with many colours (so something was drawn)."""
     from PIL import Image

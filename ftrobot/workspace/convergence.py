@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from ftrobot.workspace.estimate import Thresholds, estimate_volumes
+from ftrobot.workspace.estimate import Thresholds, VolumeEstimate, estimate_volumes
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.results import SampleResults
 
@@ -40,6 +41,15 @@ def sample_counts(total: int, points: int = 24, first: int = 1000) -> list[int]:
     return [int(g) for g in grid]
 
 
+def points_at(n: int, measures: Mapping[str, VolumeEstimate]) -> list[ConvergencePoint]:
+    """The convergence points of ``measures`` estimated from the first ``n`` samples."""
+    out = []
+    for name, est in measures.items():
+        lo, hi = est.ci95_value()
+        out.append(ConvergencePoint(name, n, est.value, lo, hi, est.percent, est.unit))
+    return out
+
+
 def convergence(
     results: SampleResults,
     r_max: float,
@@ -50,10 +60,7 @@ def convergence(
     """Every default-reading estimate with its 95% interval at growing sample counts."""
     out = []
     for n in counts or sample_counts(len(results)):
-        report = estimate_volumes(results, r_max, options, thresholds, upto=n)
-        for name, est in report.measures.items():
-            lo, hi = est.ci95_value()
-            out.append(ConvergencePoint(name, n, est.value, lo, hi, est.percent, est.unit))
+        out += points_at(n, estimate_volumes(results, r_max, options, thresholds, upto=n).measures)
     return out
 
 

@@ -85,7 +85,7 @@ from ftrobot.workspace.classify import (
     _set_start,
     _Work,
 )
-from ftrobot.workspace.convergence import ConvergencePoint, sample_counts
+from ftrobot.workspace.convergence import ConvergencePoint, points_at, sample_counts
 from ftrobot.workspace.estimate import Thresholds, VolumeEstimate
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.results import SampleResults
@@ -602,9 +602,7 @@ def self_motion_convergence(
     """The self-motion measures with their 95% intervals at growing sample counts (Fig. 2)."""
     out = []
     for n in counts or sample_counts(loops.stop.shape[0]):
-        for name, est in self_motion_estimates(loops, r_max, options, thresholds, n).items():
-            lo, hi = est.ci95_value()
-            out.append(ConvergencePoint(name, n, est.value, lo, hi, est.percent, est.unit))
+        out += points_at(n, self_motion_estimates(loops, r_max, options, thresholds, n))
     return out
 
 

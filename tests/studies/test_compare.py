@@ -9,8 +9,6 @@ interval 0.25-0.66 % of the R_max sphere) and the PA-10-like arm none
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 from pathlib import Path
@@ -18,25 +16,17 @@ from typing import Any
 
 import pytest
 
-from ftrobot.cli import main
 from ftrobot.studies.k_histogram import K_BINS
 
-from conftest import table_i_urdf
+from conftest import run_cli, table_i_urdf
 
 MEASURES = ("V_r", "V_6d", "V_FT(K>0.2)", "V_FT(K>0)")
-
-
-def _run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(argv)
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, list[dict[str, Any]]]:
     folder = tmp_path_factory.mktemp("compare")
-    code, out, err = _run(
+    code, out, err = run_cli(
         [
             "compare",
             "robot1",
@@ -148,7 +138,7 @@ def test_table_trend_and_plots(run_dir: Any) -> None:
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv: list[str], needle: str) -> None:
-    code, out, err = _run(argv)
+    code, out, err = run_cli(argv)
     assert code == 2
     assert err.count("\n") == 1 and needle in err
     assert out == ""
@@ -156,7 +146,7 @@ def test_bad_input_exits_2_with_one_line(argv: list[str], needle: str) -> None:
 
 def test_six_joint_robot_gets_a_clear_message(tmp_path: Path) -> None:
     path = table_i_urdf(tmp_path, "six_joint", joints=6)
-    code, out, err = _run(["compare", "robot1", str(path)])
+    code, out, err = run_cli(["compare", "robot1", str(path)])
     assert code == 2 and out == ""
     assert err.count("\n") == 1
     assert "six_joint has 6 joints" in err and "--task position" in err
@@ -164,7 +154,7 @@ def test_six_joint_robot_gets_a_clear_message(tmp_path: Path) -> None:
 
 def test_six_joint_robot_in_the_position_task(tmp_path: Path) -> None:
     path = table_i_urdf(tmp_path, "six_joint", joints=6)
-    code, _out, err = _run(
+    code, _out, err = run_cli(
         [
             "compare",
             str(path),

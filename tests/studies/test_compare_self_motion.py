@@ -8,8 +8,6 @@ numbers copied from a run.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 from pathlib import Path
@@ -18,28 +16,20 @@ from typing import Any
 import pytest
 
 from ftrobot.arm.robots import load_robot
-from ftrobot.cli import main
 from ftrobot.kinematics.self_motion import maximize_k
 from ftrobot.studies.compare import design_loop, no_loop_reason
 
-from conftest import table_i_urdf
+from conftest import run_cli, table_i_urdf
 
 SMALL = ["--samples", "300", "--reach-samples", "2000", "--joint-samples", "300"]
 QUICK = [*SMALL, "--failure-angles", "0", "--no-progress"]
-
-
-def _run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(argv)
-    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, list[dict[str, Any]]]:
     folder = tmp_path_factory.mktemp("compare_sm")
     path = folder / "c.json"
-    code, out, err = _run(
+    code, out, err = run_cli(
         ["compare", "robot1", "pa10", "--self-motion", *QUICK, "--json", str(path)]
     )
     assert code == 0, err
@@ -89,7 +79,7 @@ def test_design_loop_is_maximize_k(run: Any) -> None:
 def test_without_self_motion_no_volume_columns(tmp_path: Path) -> None:
     """Without --self-motion: no V_FT_best rows or keys; the design-loop K is there."""
     path = tmp_path / "c.json"
-    code, out, err = _run(["compare", "robot1", *QUICK, "--json", str(path)])
+    code, out, err = run_cli(["compare", "robot1", *QUICK, "--json", str(path)])
     assert code == 0, err
     assert "V_FT_best" not in out and "K best on design loop" in out
     (d,) = json.loads(path.read_text())
@@ -110,7 +100,7 @@ def test_arms_without_a_loop_get_na(tmp_path: Path) -> None:
     assert design_loop(load_robot("robot1"), "position").note == "n/a (3-D task)"
     path = tmp_path / "six.json"
     argv = ["compare", str(tmp_path / "six_joint.urdf"), "--task", "position", *QUICK]
-    code, out, err = _run([*argv, "--json", str(path)])
+    code, out, err = run_cli([*argv, "--json", str(path)])
     assert code == 0, err
     assert "n/a (3-D task)" in out
     (obj,) = json.loads(path.read_text())
@@ -118,6 +108,6 @@ def test_arms_without_a_loop_get_na(tmp_path: Path) -> None:
 
 
 def test_self_motion_in_the_3d_task_is_refused() -> None:
-    code, out, err = _run(["compare", "robot1", "--self-motion", "--task", "position", *QUICK])
+    code, out, err = run_cli(["compare", "robot1", "--self-motion", "--task", "position", *QUICK])
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and "6-D task" in err
