@@ -13,7 +13,10 @@ Modules, in the order they build on each other:
 * :mod:`~ftrobot.kinematics.dispatch`: each kernel over many rows on all
   cores (numba threads);
 * :mod:`~ftrobot.kinematics.engine`: :class:`BatchEngine`, the Python API of
-  the batched kernels.
+  the batched kernels;
+* :mod:`~ftrobot.kinematics.kernel_cache`: one freshness stamp over every
+  kernel source for numba's on-disk caches (an edit of one kernel file
+  recompiles the kernels that inline it).
 
 The kernel modules (``fk``, ``k_kernel``, ``ik_kernel``, ``dispatch``) are
 compiled with numba and allocate nothing in their inner loops.

@@ -30,6 +30,7 @@ from ftrobot.kinematics.ik_kernel import (
     new_ik_buffers,
 )
 from ftrobot.kinematics.k_kernel import TaskRows, k_measure, new_k_buffers, new_track_buffers
+from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 #: Rows per parallel task.
 TASK = 64
@@ -172,3 +173,7 @@ def batch_ik(starts, targets, chain, params, out):
     """
     for t in nb.prange(task_count(starts.shape[0])):
         _ik_task(t, starts, targets, chain, params, out)
+
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

@@ -22,6 +22,8 @@ import math
 
 import numba as nb
 
+from ftrobot.kinematics.kernel_cache import stamp_kernels
+
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 _ORIGIN = (0.0, 0.0, 0.0)
 
@@ -276,3 +278,7 @@ def log3_error(rt, r, out, offset):
         out[offset + 1] = theta * uy / norm
         out[offset + 2] = theta * uz / norm
     return theta
+
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

@@ -33,6 +33,7 @@ import numpy as np
 
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.k_kernel import TaskRows, TrackBuffers, is_square, track_start, track_step
+from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 #: Target modes (:attr:`IKTarget.mode`): match the tip position, or the whole pose.
 POSITION = 0
@@ -483,3 +484,7 @@ def ik_solve(q, target, chain, params, buffers, watch):
     if status != CONVERGED and pos_err * length <= tol_pos and rot_err <= tol_rot:
         status = CONVERGED
     return IKOutcome(status, it, pos_err * length, rot_err, kmin, crossed)
+
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

@@ -23,6 +23,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from ftrobot.kinematics.kernel_cache import stamp_kernels
+
 
 class TaskRows(NamedTuple):
     """The m rows of the task in a ``[v; w]`` Jacobian: ``first .. first + m - 1``."""
@@ -320,3 +322,7 @@ def track_step(jac, task, tb, kmin, crossed):
     if kq < kmin:
         kmin = kq
     return kmin, crossed
+
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

@@ -41,6 +41,7 @@ import numpy as np
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.ik_kernel import project_limits
 from ftrobot.kinematics.k_kernel import TaskRows, det_signs, k_measure
+from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 #: The 6-D task: every row of the ``[v; w]`` Jacobian.
 POSE_ROWS = TaskRows(0, 6)
@@ -702,3 +703,7 @@ def point_on_loop(qa, ta, h, chain, params, tb, kb):
         return False, np.nan
     k, _worst = k_measure(tb.jac, POSE_ROWS, kb.k)
     return True, k
+
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

@@ -59,6 +59,7 @@ from ftrobot.kinematics.k_kernel import (
     new_track_buffers,
     track_start,
 )
+from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 #: Bit flags of :attr:`SampleArrays.flags`.
 INSIDE = 1
@@ -343,3 +344,7 @@ def _volume_parallel(samples, cuts, out, chain, q_design, design_ik, restart_ik,
     for t in nb.prange(task_count(samples.positions.shape[0])):
         plan = Plan(chain, q_design, design_ik, restart_ik, task, track)
         _volume_task(t, samples, cuts, plan, out)
+
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

@@ -74,6 +74,7 @@ from ftrobot.kinematics.ik_kernel import (
     new_ik_buffers,
 )
 from ftrobot.kinematics.k_kernel import new_track_buffers
+from ftrobot.kinematics.kernel_cache import stamp_kernels
 from ftrobot.kinematics.self_motion import TraceOptions
 from ftrobot.workspace.classify import (
     ASK_ALL,
@@ -617,3 +618,6 @@ __all__ = [
     "self_motion_volumes",
     "trace_sample_loops",
 ]
+
+# Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
+stamp_kernels(globals())

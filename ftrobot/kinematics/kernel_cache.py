@@ -1,0 +1,93 @@
+"""One freshness stamp for every compiled kernel of ftrobot.
+
+numba's ``cache=True`` keys each function's on-disk cache on the modification
+time and size of the one source file that defines it. A kernel in
+``workspace/classify.py`` that calls ``kinematics/fk.fk_jac`` inlines the
+callee's machine code, so after an edit of ``fk.py`` alone (a ``git pull``
+into an editable install, a branch switch) numba would load the old compiled
+``classify`` kernel, with the old ``fk_jac`` inside it, and give silently old
+numbers.
+
+:func:`stamp_kernels` closes that hole: each kernel module calls it once, at
+the end of its import, and it makes the freshness stamp of every cached
+dispatcher in the module the pair (numba's own stamp, :func:`sources_digest`),
+the SHA-256 of the sources of **all** of ftrobot's kernel modules. Any edit of
+any kernel source then makes every ftrobot cache index stale, and numba
+recompiles (once) instead of loading old code. An installed (non-editable)
+package is unaffected: its sources do not change under it.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+#: The package's root folder (``ftrobot/``).
+PACKAGE = Path(__file__).resolve().parent.parent
+#: A module is a kernel module when its source holds this text (numba's on-disk cache).
+CACHE_MARK = "cache=True"
+
+
+def kernel_sources(package: Path = PACKAGE) -> list[Path]:
+    """The source files of ``package`` that define cached numba kernels, sorted."""
+    out = []
+    for path in sorted(package.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        if CACHE_MARK in path.read_text(encoding="utf-8"):
+            out.append(path)
+    return out
+
+
+@functools.lru_cache(maxsize=4)
+def sources_digest(package: Path = PACKAGE) -> str:
+    """SHA-256 over the relative paths and bytes of :func:`kernel_sources` (hex)."""
+    h = hashlib.sha256()
+    for path in kernel_sources(package):
+        h.update(path.relative_to(package).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def cached_dispatchers(namespace: Mapping[str, Any]) -> list[Any]:
+    """The numba dispatchers of a module's namespace that cache to disk."""
+    out = []
+    for value in namespace.values():
+        cache = getattr(value, "_cache", None)
+        if cache is not None and hasattr(getattr(cache, "_cache_file", None), "_source_stamp"):
+            out.append(value)
+    return out
+
+
+def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
+    """Tie the cache of every kernel in ``namespace`` to the sources of all kernel modules.
+
+    Call it at the end of a kernel module: ``stamp_kernels(globals())``.
+    Idempotent. Returns the number of dispatchers stamped. It uses numba's
+    cache index internals (``Dispatcher._cache._cache_file._source_stamp``,
+    numba 0.5x-0.6x); a dispatcher without them is left as it is.
+
+    Args:
+        namespace: The module's globals.
+        package: Root folder whose kernel sources make the digest.
+    """
+    digest = sources_digest(package)
+    count = 0
+    for dispatcher in cached_dispatchers(namespace):
+        cache_file = dispatcher._cache._cache_file
+        stamp = cache_file._source_stamp
+        if isinstance(stamp, tuple) and len(stamp) == 2 and stamp[1] == digest:
+            count += 1
+            continue
+        base = dispatcher._cache._impl.locator.get_source_stamp()
+        cache_file._source_stamp = (base, digest)
+        count += 1
+    return count
+
+
+__all__ = ["cached_dispatchers", "kernel_sources", "sources_digest", "stamp_kernels"]
