@@ -53,6 +53,10 @@ MAX_LENGTH = 3
 MAX_STEPS = 4
 SINGULAR_START = 5
 NOT_TRACED = -1
+
+# Bits of TraceBuffers.limit: the joint limit a JOINT_LIMIT stop reached.
+AT_LOWER = 1
+AT_UPPER = 2
 STOP_REASONS = ("closed", "joint_limit", "singular", "max_length", "max_steps", "singular_start")
 
 # Indices of the parameter vector (ftrobot.kinematics.self_motion.TraceOptions.params).
@@ -110,7 +114,15 @@ class TraceBuffers(NamedTuple):
     """Scratch and per-trace state of :func:`trace_loop` (see :func:`new_trace_buffers`).
 
     ``q_kmin``, ``q_kmax`` (configurations of least and largest K, within the
-    limits) and ``ranges`` (the range each joint sweeps [rad]) are results.
+    limits), ``ranges`` (the range each joint sweeps [rad]), ``lo``, ``hi``
+    (the least and largest value of each joint along the trace, unwrapped [rad])
+    and ``limit`` are results. ``limit[f]`` says which limit of a joint that
+    does not turn fully a direction that stopped with ``JOINT_LIMIT`` reached:
+    :data:`AT_LOWER` and / or :data:`AT_UPPER` (bits), when that joint alone
+    left its limits at the last, rejected, corrected point; the loop then
+    passes through the limit between the last accepted point and that point
+    (less than ``2 min_step`` apart along the loop), so the joint's value range
+    along the loop reaches the limit itself.
     """
 
     p: np.ndarray
@@ -138,6 +150,7 @@ class TraceBuffers(NamedTuple):
     sig0: np.ndarray
     ref: np.ndarray
     ref0: np.ndarray
+    limit: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -169,6 +182,7 @@ def new_trace_buffers(n):
         np.empty(n),
         np.empty(n, np.int64),
         np.empty(n, np.int64),
+        np.zeros(n, np.int64),
     )
 
 
@@ -475,6 +489,33 @@ def _orientation(t, signs):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _mark_limit(x, chain, limit):
+    """Set the :data:`AT_LOWER` / :data:`AT_UPPER` bit of the one joint ``x`` has beyond its limits.
+
+    ``x`` is the corrected point a ``JOINT_LIMIT`` stop rejected. When several
+    joints are beyond their limits none is marked (which of them the loop meets
+    first is not known).
+    """
+    beyond = -1
+    bit = 0
+    for i in range(x.shape[0]):
+        if chain.wraps[i]:
+            continue
+        if x[i] < chain.lower[i]:
+            b = AT_LOWER
+        elif x[i] > chain.upper[i]:
+            b = AT_UPPER
+        else:
+            continue
+        if beyond >= 0:
+            return
+        beyond = i
+        bit = b
+    if beyond >= 0:
+        limit[beyond] |= bit
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
     """Follow the loop from ``tb.q0`` along ``sign * tb.t0``; returns ``(stop code, idx)``.
 
@@ -538,7 +579,10 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
             summary[S_REJECTED] += 1
             h = min(h, abs(hs)) * 0.5 if closing else h * 0.5
             if h < h_min:
-                return (JOINT_LIMIT if outcome == _LIMIT else SINGULAR), idx
+                if outcome != _LIMIT:
+                    return SINGULAR, idx
+                _mark_limit(tb.x, chain, tb.limit)
+                return JOINT_LIMIT, idx
             continue
         # accept: arc length of the step from its chord and the tangent turn
         chord2 = 0.0
@@ -610,7 +654,8 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
     Follows the loop forward from ``q0``; unless it closes or a budget
     (``max_length``, ``max_steps``) runs out, traces backward from ``q0`` too
     and orders the points along the whole arc. Writes the summary (indices
-    ``S_*``), ``tb.ranges``, ``tb.q_kmin`` and ``tb.q_kmax``. A start where
+    ``S_*``), ``tb.ranges``, ``tb.lo``, ``tb.hi``, ``tb.limit``, ``tb.q_kmin``
+    and ``tb.q_kmax``. A start where
     ``sigma_6 / sigma_1`` of ``J`` is below ``rank_tol`` stops at once with
     ``SINGULAR_START``.
 
@@ -634,6 +679,7 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
         tb.qa[i] = q0[i]
         tb.lo[i] = q0[i]
         tb.hi[i] = q0[i]
+        tb.limit[i] = 0
     set_target(q0, chain, tb)
     k0, worst0, rank0 = _evaluate(chain, tb, kb, summary, True)
     summary[S_RANK_START] = rank0

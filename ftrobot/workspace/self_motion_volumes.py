@@ -33,6 +33,11 @@ loop already traced at that pose (:func:`on_loop`), so that ``V_FT_best``
 counts a pose if any of its traced loops has K > t. ``V_FT_loop`` stays the
 loop of the design-point solution.
 
+Each traced loop also leaves, per joint, the interval of values the joint
+takes on it (:attr:`LoopArrays.lo`, :attr:`LoopArrays.hi`, :func:`joint_intervals`):
+with joint ``f`` locked at ``theta`` the arm still reaches the pose when
+``theta`` lies in one of them (:mod:`ftrobot.workspace.failure_loops`).
+
 When a solution "lies on" a traced loop: its distance to some recorded point
 of that loop, with full-turn joints compared modulo 2 pi, is at most the
 tracer's largest step ``h`` (``TraceOptions.step``). Consecutive recorded
@@ -117,6 +122,12 @@ class LoopArrays(NamedTuple):
         k_best: Largest K over every loop traced at the pose.
         loops: Loops traced at the pose (distinct solutions' loops).
         solutions: Converged pose-IK attempts (0 where not traced).
+        lo: ``samples x (restarts + 1) x n``: per traced loop (in the order
+            traced, :attr:`loops` of them), the least value of each joint on
+            it [rad] (:func:`joint_intervals`; NaN for loops not traced).
+        hi: The same shape: the largest value of each joint on it [rad].
+        loop_stop: ``samples x (restarts + 1)``: each traced loop's stop code
+            (``NOT_TRACED`` beyond :attr:`loops`).
     """
 
     stop: np.ndarray
@@ -131,10 +142,13 @@ class LoopArrays(NamedTuple):
     k_best: np.ndarray
     loops: np.ndarray
     solutions: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    loop_stop: np.ndarray
 
 
-def empty_loop_arrays(count: int) -> LoopArrays:
-    """Outputs for ``count`` samples, all "not traced"."""
+def empty_loop_arrays(count: int, loops: int = 1, n: int = 7) -> LoopArrays:
+    """Outputs for ``count`` samples, all "not traced", with room for ``loops`` loops of n joints."""
     return LoopArrays(
         np.full(count, tk.NOT_TRACED, np.int64),
         np.full(count, -1, np.int64),
@@ -148,6 +162,9 @@ def empty_loop_arrays(count: int) -> LoopArrays:
         np.full(count, np.nan),
         np.zeros(count, np.int64),
         np.zeros(count, np.int64),
+        np.full((count, loops, n), np.nan),
+        np.full((count, loops, n), np.nan),
+        np.full((count, loops), tk.NOT_TRACED, np.int64),
     )
 
 
@@ -181,6 +198,35 @@ def on_loop(q, pts, count, bound, wraps):
         if d2 <= b2:
             return True
     return False
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def joint_intervals(tb, chain, lo, hi):
+    """Each joint's interval of values on the loop just traced into ``lo``, ``hi`` [rad].
+
+    From the tracer's ``tb.lo``, ``tb.hi`` (unwrapped, widened by the cubic
+    Hermite extremes between steps) and ``tb.limit``: a full-turn joint whose
+    range is a full turn (``tb.ranges`` = 2 pi) gets ``[-inf, inf]``, the whole
+    circle; any other full-turn joint keeps its unwrapped interval (compare
+    modulo 2 pi); a limited joint's interval is clipped to its limits and its
+    end moved to the limit a ``JOINT_LIMIT`` stop reached.
+    """
+    two_pi = 2.0 * math.pi
+    for f in range(lo.shape[0]):
+        if chain.wraps[f]:
+            if tb.ranges[f] >= two_pi:
+                lo[f] = -np.inf
+                hi[f] = np.inf
+            else:
+                lo[f] = tb.lo[f]
+                hi[f] = tb.hi[f]
+            continue
+        lo[f] = max(tb.lo[f], chain.lower[f])
+        hi[f] = min(tb.hi[f], chain.upper[f])
+        if tb.limit[f] & tk.AT_LOWER:
+            lo[f] = chain.lower[f]
+        if tb.limit[f] & tk.AT_UPPER:
+            hi[f] = chain.upper[f]
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -240,6 +286,8 @@ def _loop_sample(s, samples, plan, flags, iterations, params, every, work, found
             continue
         points = tk.trace_loop(found.q[j], plan.chain, params, tb, kb, pts, summary)
         found.loop[j] = loops
+        joint_intervals(tb, plan.chain, out.lo[s, loops], out.hi[s, loops])
+        out.loop_stop[s, loops] = int(summary[tk.S_STOP])
         total_steps += int(summary[tk.S_STEPS])
         k_best = max(k_best, summary[tk.S_K_MAX])
         if j == 0:
@@ -372,7 +420,7 @@ def trace_sample_loops(
     restart_ik = options.restart_ik.params(engine.length_scale)
     q_design = np.asarray(engine.arm.design_q, float)
     params = trace.params(engine.length_scale)
-    out = empty_loop_arrays(len(results))
+    out = empty_loop_arrays(len(results), options.restarts + 1, engine.n)
     for start in range(0, len(results), options.chunk):
         stop = min(start + options.chunk, len(results))
         block = workspace_samples(
@@ -380,7 +428,7 @@ def trace_sample_loops(
         )
         asks = np.full(stop - start, ASK_ALL, np.int8)
         samples = Samples(block.positions, block.rotations, block.restarts, asks)
-        part = empty_loop_arrays(stop - start)
+        part = empty_loop_arrays(stop - start, options.restarts + 1, engine.n)
         loop_samples(
             samples,
             c.arrays,
@@ -608,6 +656,7 @@ def self_motion_convergence(
 
 __all__ = [
     "LoopArrays",
+    "joint_intervals",
     "SelfMotionVolumes",
     "loop_masks",
     "on_loop",
