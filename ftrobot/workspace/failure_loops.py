@@ -251,9 +251,7 @@ class LoopFailure:
     def table(self) -> str:
         """:meth:`FailureAnalysis.table`, the method of each task and the continuum minima."""
         lines = [self.result.table()]
-        lines.append(
-            "methods: " + ", ".join(f"{task} by {m}" for task, m in self.methods.items())
-        )
+        lines.append("methods: " + ", ".join(f"{task} by {m}" for task, m in self.methods.items()))
         lines.append("V_6d: least retained over each joint's whole range (self-motion loops):")
         for c in self.continuum:
             p = c.retained
@@ -283,7 +281,9 @@ def check_loops(arm: ArmModel, pre: Analysis) -> None:
         )
 
 
-def loop_failure(arm: ArmModel, pre: Analysis, failure: FailureOptions | None = None) -> LoopFailure:
+def loop_failure(
+    arm: ArmModel, pre: Analysis, failure: FailureOptions | None = None
+) -> LoopFailure:
     """The post-failure 6-D workspaces of ``failure``'s grid from ``pre``'s loops.
 
     Args:
@@ -343,9 +343,10 @@ def with_position(loops: LoopFailure, position: FailureAnalysis) -> LoopFailure:
         InvalidOptionError: ``position`` has no position task or another grid.
     """
     grid = [(lk.lock.joint, lk.lock.angle) for lk in loops.result.locks]
-    if "position" not in position.tasks or [
-        (lk.lock.joint, lk.lock.angle) for lk in position.locks
-    ] != grid:
+    if (
+        "position" not in position.tasks
+        or [(lk.lock.joint, lk.lock.angle) for lk in position.locks] != grid
+    ):
         raise InvalidOptionError(
             "the position task to add must be measured on the same grid of locks"
         )

@@ -148,7 +148,7 @@ class LoopArrays(NamedTuple):
 
 
 def empty_loop_arrays(count: int, loops: int = 1, n: int = 7) -> LoopArrays:
-    """Outputs for ``count`` samples, all "not traced", with room for ``loops`` loops of n joints."""
+    """Outputs for ``count`` samples, all "not traced" (room for ``loops`` loops of n joints)."""
     return LoopArrays(
         np.full(count, tk.NOT_TRACED, np.int64),
         np.full(count, -1, np.int64),
@@ -656,8 +656,8 @@ def self_motion_convergence(
 
 __all__ = [
     "LoopArrays",
-    "joint_intervals",
     "SelfMotionVolumes",
+    "joint_intervals",
     "loop_masks",
     "on_loop",
     "pose_solutions",
