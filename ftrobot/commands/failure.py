@@ -21,7 +21,10 @@ def add_parser(sub: Any) -> None:
             "joint f locked at theta, over the same samples as `ftrobot analyze` with the same "
             "seed, the retained fraction of the pre-failure workspace (binomial, 95% "
             "Clopper-Pearson interval), per joint the least / mean / largest retained fraction, "
-            "and the guaranteed workspace reached after any single failure of the grid."
+            "and the guaranteed workspace reached after any single failure of the grid. With "
+            "--method loops the pose task comes from the self-motion loops of the pre-failure "
+            "run instead (7-joint arms), with each joint's least retained fraction over its "
+            "whole range."
         ),
     )
     p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
@@ -53,6 +56,14 @@ def add_parser(sub: Any) -> None:
         choices=("position", "pose", "both"),
         default="both",
         help="V_r (position), V_6d (pose) or both (default)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("ik", "loops"),
+        default="ik",
+        help="pose task by the locked arm's IK per lock (ik, default) or from the pre-failure "
+        "self-motion loops, every lock angle at once (loops: 7-joint arms; the position task "
+        "stays by IK)",
     )
     add_options(
         p,
@@ -101,13 +112,69 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
     return joints
 
 
+#: The file in a ``ftrobot failure`` store that says which ``--method`` made it.
+METHOD_FILE = "method.json"
+
+
+def check_store_method(store: Any, method: str) -> None:
+    """Refuse a store made with the other ``--method`` (nothing in it is touched).
+
+    A store without :data:`METHOD_FILE` was made by the IK method if it holds
+    lock folders (the method before the option existed).
+
+    Raises:
+        StoreError: The store was made with the other method, or its method file is corrupt.
+    """
+    import json
+    from pathlib import Path
+
+    from ftrobot.exceptions import StoreError
+
+    folder = Path(store)
+    marker = folder / METHOD_FILE
+    if marker.is_file():
+        try:
+            made = json.loads(marker.read_text())["method"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise StoreError(
+                f"{marker} is not a failure store's method file; give another --store"
+            ) from e
+    elif method == "loops" and folder.is_dir() and any(folder.glob("lock*")):
+        made = "ik"
+    else:
+        return
+    if made != method:
+        raise StoreError(
+            f"the store {folder} was made with --method {made}; use --method {made} or "
+            "another --store"
+        )
+
+
+def _write_method(store: Any, method: str) -> None:
+    from pathlib import Path
+
+    from ftrobot.files import atomic_write_json
+
+    marker = Path(store) / METHOD_FILE
+    if not marker.exists():
+        atomic_write_json(marker, {"method": method})
+
+
 def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
     from ftrobot.files import check_output_folder
     from ftrobot.sweep.cluster import scheduler_chunks
-    from ftrobot.workspace.analysis import run_params, warm_up
+    from ftrobot.workspace.analysis import analyze, run_params, warm_up
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
+    from ftrobot.workspace.failure_loops import (
+        check_loop_arm,
+        check_loops,
+        loop_failure,
+        with_position,
+    )
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
 
@@ -124,6 +191,9 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
     set_workers(args.workers)
     arm = load_robot(args.robot)
+    loops = args.method == "loops"
+    if loops:
+        check_loop_arm(arm)
     both = args.failure_task == "both"
     tasks: tuple[Any, ...] = ("position", "pose") if both else (args.failure_task,)
     failure = FailureOptions(
@@ -138,16 +208,19 @@ def run(args: argparse.Namespace) -> int:
     check_paths({"--json": args.json}, inputs, folders={"--plot": (args.plot, plots)})
     if args.store is not None:
         check_output_folder(args.store)  # the folder may be made here, its parent must exist
+        check_store_method(args.store, args.method)
     options = VolumeOptions(
         samples=args.samples,
         seed=args.seed,
         restarts=args.restarts,
         chunk=args.chunk,
         task="pose" if arm.n >= 7 else "position",  # K of the pre-failure table only
+        self_motion=loops,
     )
     ik = IKOptions()
     store = args.store
-    total = args.samples * (len(grid) + 1)
+    by_ik = tasks if not loops else tuple(t for t in tasks if t == "position")
+    total = args.samples * (len(grid) * bool(by_ik) + 1)
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
         if store is None:  # made once the scheduler answered: a refused run writes nothing
             from pathlib import Path
@@ -155,7 +228,9 @@ def run(args: argparse.Namespace) -> int:
             from ftrobot.files import make_folder
 
             digest = params_digest(run_params(arm, options, ik, args.reach_samples))
-            folder = Path("results") / "failure" / f"{arm.name}-{digest}"
+            name = f"{arm.name}-loops-{digest}" if loops else f"{arm.name}-{digest}"
+            folder = Path("results") / "failure" / name
+            check_store_method(folder, args.method)
             store = make_folder(folder, make_parents=True)
         # the locked arms run the same kernels, on chains of the same types
         compile_kernels(lambda: warm_up(arm, options, ik))
@@ -164,21 +239,53 @@ def run(args: argparse.Namespace) -> int:
             def on_lock(lock: Any) -> None:
                 bar.set_description(f"joint {lock.joint} at {math.degrees(lock.angle):.1f} deg")
 
-            result = failure_analysis(
-                arm,
-                options,
-                failure,
-                reach_samples=args.reach_samples,
-                ik=ik,
-                store=store,
-                resume=args.resume,
-                progress=bar.update,
-                on_lock=on_lock,
-            )
-    print(result.table())
+            from ftrobot.files import make_folder
+
+            store = make_folder(store)
+            _write_method(store, args.method)
+            pre = None
+            if loops:
+                bar.set_description("pre-failure run and its self-motion loops")
+                pre = analyze(
+                    arm,
+                    options,
+                    reach_samples=args.reach_samples,
+                    ik=ik,
+                    store=store / "pre",
+                    resume=args.resume,
+                    progress=bar.update,
+                )
+                check_loops(arm, pre)
+            position = None
+            if by_ik:
+                position = failure_analysis(
+                    arm,
+                    options,
+                    replace(failure, tasks=by_ik),
+                    reach_samples=args.reach_samples,
+                    ik=ik,
+                    store=store,
+                    resume=args.resume,
+                    progress=bar.update,
+                    on_lock=on_lock,
+                    pre=pre,
+                )
+    if pre is not None:
+        loop_result = loop_failure(arm, pre, failure)
+        if position is not None:
+            loop_result = with_position(loop_result, position)
+        result = loop_result.result
+        table = loop_result.table()
+        data = loop_result.to_json() if args.json else {}
+    else:
+        assert position is not None
+        result = position
+        table = result.table()
+        data = {**result.to_json(), "methods": {t: "ik" for t in tasks}} if args.json else {}
+    print(table)
     print(f"chunks saved in {store}")
     if args.json:
-        write_json(args.json, result.to_json())
+        write_json(args.json, data)
         print(f"wrote {args.json}")
     if args.plot:
         from ftrobot.plots.failure import plot_failure_map, plot_failure_slice

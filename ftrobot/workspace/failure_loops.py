@@ -263,17 +263,26 @@ class LoopFailure:
         return "\n".join(lines)
 
 
+def check_loop_arm(arm: ArmModel) -> None:
+    """Raise unless ``arm`` has 7 joints (one self-motion loop per pose to trace).
+
+    Raises:
+        InvalidOptionError: Not 7 joints.
+    """
+    if arm.n != 7:
+        raise InvalidOptionError(
+            f"the loop method (--method loops) needs an arm with 7 joints (one degree of "
+            f"redundancy in the 6-D task); {arm.name} has {arm.n}: use --method ik"
+        )
+
+
 def check_loops(arm: ArmModel, pre: Analysis) -> None:
-    """Raise unless ``pre`` is a 6-D run of a 7-joint arm with its self-motion loops.
+    """Raise unless ``pre`` is a run of a 7-joint arm with its self-motion loops.
 
     Raises:
         InvalidOptionError: Not 7 joints, or no self-motion stage in ``pre``.
     """
-    if arm.n != 7:
-        raise InvalidOptionError(
-            f"--method loops needs an arm with 7 joints (one degree of redundancy in the 6-D "
-            f"task); {arm.name} has {arm.n}: use --method ik"
-        )
+    check_loop_arm(arm)
     if pre.self_motion is None:
         raise InvalidOptionError(
             "the loop method needs the pre-failure analysis with its self-motion stage "
@@ -375,6 +384,7 @@ __all__ = [
     "ContinuumMinimum",
     "JointPieces",
     "LoopFailure",
+    "check_loop_arm",
     "check_loops",
     "continuum_minimum",
     "joint_pieces",
