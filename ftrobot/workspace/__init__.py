@@ -19,7 +19,10 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.workspace.analysis`: :func:`analyze`, which ties them together;
 * :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2);
 * :mod:`~ftrobot.workspace.self_motion_volumes`: the self-motion loop of every
-  6-D-reached sample, V_FT_best and V_FT_loop.
+  6-D-reached sample, V_FT_best and V_FT_loop;
+* :mod:`~ftrobot.workspace.failure`: post-failure workspaces, each lock by the locked arm's IK;
+* :mod:`~ftrobot.workspace.failure_loops`: the post-failure 6-D workspaces of every lock
+  angle at once from the self-motion loops' joint intervals.
 
 This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
 
