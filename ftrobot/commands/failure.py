@@ -192,10 +192,14 @@ def run(args: argparse.Namespace) -> int:
     set_workers(args.workers)
     arm = load_robot(args.robot)
     loops = args.method == "loops"
-    if loops:
-        check_loop_arm(arm)
     both = args.failure_task == "both"
     tasks: tuple[Any, ...] = ("position", "pose") if both else (args.failure_task,)
+    if loops:
+        check_loop_arm(arm)
+        if "pose" not in tasks:
+            raise InvalidOptionError(
+                "--method loops gives the pose task (V_6d); with --task position use --method ik"
+            )
     failure = FailureOptions(
         joints=parse_joints(args.joints, arm.n),
         angle_count=args.angles if args.angles is not None else 12,

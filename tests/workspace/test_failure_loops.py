@@ -322,5 +322,7 @@ def test_cli_loops_json_and_bad_input(tmp_path: Path) -> None:
     six = table_i_urdf(tmp_path, "six", joints=6)
     code, _, err = run_cli(["failure", str(six), "--method", "loops", *small, "--no-progress"])
     assert code == 2 and "7 joints" in err and len(err.strip().splitlines()) == 1
+    code, _, err = run_cli(["failure", "robot1", "--method", "loops", "--task", "position"])
+    assert code == 2 and "--method ik" in err and len(err.strip().splitlines()) == 1
     code, _, err = run_cli(["failure", "robot1", "--method", "bogus"])
     assert code == 2 and "--method" in err and len(err.strip().splitlines()) == 1
