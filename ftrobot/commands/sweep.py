@@ -98,6 +98,15 @@ def add_parser(sub: Any) -> None:
         "and V_FT_loop",
     )
     p.add_argument(
+        "--failure-method",
+        choices=("ik", "loops"),
+        default=None,
+        help="ik (default): the post-failure workspaces by one run of the locked arm per lock, "
+        "as `ftrobot failure`; loops: the 6-D ones of every lock from the self-motion loops "
+        "(needs --self-motion), as `ftrobot failure --method loops --task pose`, with no "
+        "position task, and the screen counts every lock of the grid",
+    )
+    p.add_argument(
         "--round",
         type=positive_int,
         default=DEFAULT_ROUND,
@@ -176,6 +185,9 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
         )
     if not screened and (args.screen_angles is not None or args.alpha is not None):
         raise InvalidOptionError("--screen-angles and --alpha need --screen-samples")
+    loops = args.failure_method == "loops"
+    if args.failure_method is not None and not full:
+        raise InvalidOptionError("--failure-method needs --measures full")
     k_min = tuple(args.k_min) if args.k_min is not None else VolumeOptions.k_min
     return SweepParams(
         jacobian_sha256=jacobian_digest(jacobian),
@@ -190,11 +202,12 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
         screen_samples=args.screen_samples,
         screen_angles=(
             (DEFAULT_SCREEN_ANGLES if args.screen_angles is None else args.screen_angles)
-            if screened
-            else None
+            if screened and not loops
+            else args.screen_angles
         ),
         alpha=(DEFAULT_ALPHA if args.alpha is None else args.alpha) if screened else None,
         self_motion=True if args.self_motion else None,
+        failure_method="loops" if loops else None,
     )
 
 

@@ -29,6 +29,17 @@ restarts, IK and sample stream, the screen's samples being the first of the
 full stage's), except the least retained fraction: the least over a subset of
 the grid is at least the least over the whole grid, which is the direction
 the screen's upper bounds need.
+
+**With the loop method** (``failure_method="loops"``, which needs
+``self_motion``) the post-failure workspaces are those of ``ftrobot failure
+--method loops --task pose``: the 6-D task of every lock of the grid read off
+the pre-failure run's self-motion loops
+(:func:`~ftrobot.workspace.failure_loops.loop_failure`), with each joint's
+least retained fraction over its whole range of lock angles
+(``continuum_6d``), and no position task (its self-motion has no loops; the
+IK method gives it). The screen then counts **every** lock of the grid from
+the loops of its own samples, so its least retained fraction has the full
+stage's estimand exactly, and runs no locked arm at all.
 """
 
 from __future__ import annotations
@@ -80,12 +91,18 @@ def volume_measures(pre: Analysis) -> dict[str, Any]:
     return out
 
 
-def lock_counts(failure: FailureAnalysis) -> list[list[float]]:
-    """Per lock ``[joint, angle_rad, count_r, of_r, count_6d, of_6d]`` (retained fractions)."""
-    rows = []
+def lock_counts(failure: FailureAnalysis) -> list[list[float | None]]:
+    """Per lock ``[joint, angle_rad, count_r, of_r, count_6d, of_6d]`` (retained fractions).
+
+    A task the analysis did not measure has ``None`` counts.
+    """
+    rows: list[list[float | None]] = []
     for lk in failure.locks:
-        r, p = lk.retained["position"], lk.retained["pose"]
-        rows.append([lk.lock.joint, lk.lock.angle, r.count, r.of, p.count, p.of])
+        row: list[float | None] = [lk.lock.joint, lk.lock.angle]
+        for task in ("position", "pose"):
+            p = lk.retained.get(task)
+            row += [p.count, p.of] if p is not None else [None, None]
+        rows.append(row)
     return rows
 
 
@@ -102,6 +119,8 @@ def failure_summary(failure: FailureAnalysis) -> dict[str, Any]:
 
     out = compare_summary(failure)
     for task, key in TASK_KEYS.items():
+        if task not in failure.tasks:
+            continue
         least = min(failure.locks, key=lambda lk: lk.retained[task].fraction)
         out[f"least_retained_{key}_lock"] = {
             "joint": least.lock.joint,
@@ -126,16 +145,31 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
     t0, c0 = time.perf_counter(), time.process_time()
     options = _volume_options(params, seed, params.samples, False, bool(params.self_motion))
     pre = analyze(arm, options, reach_samples=params.reach_samples)
-    failure = failure_analysis(
-        arm,
-        failure=FailureOptions(angle_count=params.failure_angles),
-        pre=pre,
-        reach_samples=params.reach_samples,
-    )
+    grid = FailureOptions(angle_count=params.failure_angles)
     out = volume_measures(pre)
-    out["failure"] = failure_summary(failure)
+    if params.loops:
+        out["failure"] = loop_summary(arm, pre, grid)
+    else:
+        failure = failure_analysis(arm, failure=grid, pre=pre, reach_samples=params.reach_samples)
+        out["failure"] = failure_summary(failure)
     out["cost"] = _cost(t0, c0)
     return pre.reach, out
+
+
+def loop_summary(arm: ArmModel, pre: Analysis, grid: Any) -> dict[str, Any]:
+    """:func:`failure_summary` of the loop method's 6-D task, plus ``method`` and ``continuum_6d``.
+
+    ``continuum_6d``: per joint, the least retained 6-D fraction over its whole
+    range of lock angles and the angle (biased low: the least of many estimates).
+    """
+    from ftrobot.workspace.failure_loops import CONTINUUM_CAVEAT, loop_failure
+
+    loops = loop_failure(arm, pre, grid)
+    out = failure_summary(loops.result)
+    out["method"] = "loops"
+    out["continuum_6d"] = [c.to_dict() for c in loops.continuum]
+    out["continuum_caveat"] = CONTINUUM_CAVEAT
+    return out
 
 
 def screen_angles(grid: Sequence[float], design_index: int, count: int) -> tuple[float, ...]:
@@ -174,30 +208,38 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     Args:
         arm: The design's arm.
         seed: The design's seed (the same as the full stage's).
-        params: Sweep parameters (``screen_samples`` and ``screen_angles`` set).
+        params: Sweep parameters (``screen_samples`` set, and ``screen_angles``
+            unless the loop method counts every lock).
     """
     from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
 
     assert params.samples is not None and params.failure_angles is not None
-    assert params.screen_samples is not None and params.screen_angles is not None
+    assert params.screen_samples is not None
     t0, c0 = time.perf_counter(), time.process_time()
     loops = bool(params.self_motion)
     volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
                       reach_samples=params.reach_samples)  # fmt: skip
     pre = analyze(arm, _volume_options(params, seed, params.screen_samples, True, loops),
                   reach_samples=params.reach_samples)  # fmt: skip
-    retained: list[list[float]] = []
-    for joint in range(1, arm.n + 1):
-        grid, design = lock_angles(arm, joint, params.failure_angles)
-        angles = screen_angles(grid, design, params.screen_angles)
-        failure = failure_analysis(
-            arm,
-            failure=FailureOptions(joints=(joint,), angles=angles),
-            pre=pre,
-            reach_samples=params.reach_samples,
-        )
-        retained += lock_counts(failure)
+    retained: list[list[float | None]] = []
+    if params.loops:  # every lock of the grid, from the loops of the screen's samples
+        from ftrobot.workspace.failure_loops import loop_failure
+
+        grid = FailureOptions(angle_count=params.failure_angles)
+        retained = lock_counts(loop_failure(arm, pre, grid).result)
+    else:
+        assert params.screen_angles is not None
+        for joint in range(1, arm.n + 1):
+            angles_of, design = lock_angles(arm, joint, params.failure_angles)
+            angles = screen_angles(angles_of, design, params.screen_angles)
+            failure = failure_analysis(
+                arm,
+                failure=FailureOptions(joints=(joint,), angles=angles),
+                pre=pre,
+                reach_samples=params.reach_samples,
+            )
+            retained += lock_counts(failure)
     out = volume_measures(volumes)
     if loops:  # the self-motion measures at the screen's samples (see the module docstring)
         for name, est in pre.report.measures.items():
@@ -208,6 +250,8 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
         "angles_per_joint": params.screen_angles,
         "retained": retained,
     }
+    if params.loops:
+        out["failure"]["method"] = "loops"
     out["cost"] = _cost(t0, c0)
     return volumes.reach, out
 

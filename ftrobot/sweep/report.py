@@ -133,7 +133,12 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
         f"{params.get('reach_samples')}, ascent starts {params.get('ascent_starts')}, "
         f"base seed {params.get('base_seed')}"
         + (f", samples {params.get('samples')}" if params.get("measures") == "full" else "")
-        + (", self-motion loops (V_FT_best, V_FT_loop)" if params.get("self_motion") else ""),
+        + (", self-motion loops (V_FT_best, V_FT_loop)" if params.get("self_motion") else "")
+        + (
+            ", post-failure 6-D workspaces from the loops"
+            if params.get("failure_method") == "loops"
+            else ""
+        ),
     ]
     if not designs:
         return "\n".join([*lines, "the store holds no designs yet"])
@@ -178,9 +183,14 @@ def screen_lines(designs: Sequence[dict[str, Any]], meta: dict[str, Any]) -> lis
     from ftrobot.sweep.screen import screen_state
 
     params = meta.get("params", {})
+    locks = (
+        "every lock of the grid from the self-motion loops"
+        if params.get("failure_method") == "loops"
+        else f"{params.get('screen_angles')} lock angles per joint besides the design angle"
+    )
     lines = [
-        f"screen: {params.get('screen_samples')} samples, {params.get('screen_angles')} lock "
-        f"angles per joint besides the design angle; family-wise error alpha {params.get('alpha')}"
+        f"screen: {params.get('screen_samples')} samples, {locks}; family-wise error alpha "
+        f"{params.get('alpha')}"
     ]
     if any(d.get("screen") for d in designs):
         n = len(designs[0]["dh"])

@@ -99,6 +99,13 @@ class SweepParams:
         self_motion: Also trace every 6-D-reached sample's self-motion loop
             (``ftrobot analyze --self-motion``): the volumes gain
             ``V_FT_best(K>t)`` and ``V_FT_loop(K>t)`` (full sweeps; ``None``: off).
+        failure_method: How the post-failure workspaces are measured: ``None``
+            (the IK method of ``ftrobot failure``: one run of the locked arm
+            per lock, both tasks) or ``"loops"`` (``ftrobot failure --method
+            loops --task pose``: the 6-D task of every lock from the
+            self-motion loops, with ``self_motion``; no position task; the
+            screen then counts every lock of the grid, so ``screen_angles``
+            is ``None``).
     """
 
     jacobian_sha256: str
@@ -114,19 +121,36 @@ class SweepParams:
     screen_angles: int | None = None
     alpha: float | None = None
     self_motion: bool | None = None
+    failure_method: str | None = None
+
+    @property
+    def loops(self) -> bool:
+        """Whether the post-failure 6-D workspaces come from the self-motion loops."""
+        return self.failure_method == "loops"
 
     def __post_init__(self) -> None:
         if self.measures not in ("rmax", "full"):
             raise InvalidOptionError(f"measures must be 'rmax' or 'full', got {self.measures!r}")
         if self.reach_samples < 1 or self.ascent_starts < 1:
             raise InvalidOptionError("reach samples and ascent starts must be >= 1")
-        screened = (self.screen_samples, self.screen_angles, self.alpha)
+        screened: tuple[float | None, ...] = (self.screen_samples, self.screen_angles, self.alpha)
         if self.measures == "rmax":
             if self.failure_angles is not None or any(x is not None for x in screened):
                 raise InvalidOptionError("a screen and a failure grid need --measures full")
             if self.self_motion:
                 raise InvalidOptionError("--self-motion needs --measures full")
+            if self.failure_method is not None:
+                raise InvalidOptionError("--failure-method needs --measures full")
             return
+        if self.failure_method not in (None, "loops"):
+            raise InvalidOptionError(
+                f"the failure method is 'ik' (the default) or 'loops', got {self.failure_method!r}"
+            )
+        if self.loops and not self.self_motion:
+            raise InvalidOptionError(
+                "--failure-method loops reads the post-failure workspaces off the self-motion "
+                "loops: add --self-motion"
+            )
         if self.samples is None or self.samples < 1:
             raise InvalidOptionError("a full sweep needs samples >= 1")
         if not self.k_min:
@@ -139,6 +163,12 @@ class SweepParams:
                 f"ascends the {analysis_ascent_starts()} farthest samples; drop --ascent-starts "
                 f"(or give {analysis_ascent_starts()})"
             )
+        if self.loops and self.screen_angles is not None:
+            raise InvalidOptionError(
+                "with --failure-method loops the screen counts every lock of the grid: drop "
+                "--screen-angles"
+            )
+        screened = (self.screen_samples, self.alpha) if self.loops else screened
         if any(x is None for x in screened) and any(x is not None for x in screened):
             raise InvalidOptionError("a screen needs its samples, lock angles and alpha")
         if self.screen_samples is not None:
@@ -147,7 +177,7 @@ class SweepParams:
                     f"--screen-samples must be >= 1 and below --samples ({self.samples}), "
                     f"got {self.screen_samples}"
                 )
-            if self.screen_angles is None or self.screen_angles < 0:
+            if not self.loops and (self.screen_angles is None or self.screen_angles < 0):
                 raise InvalidOptionError("--screen-angles must be >= 0")
             if self.alpha is None or not 0.0 < self.alpha < 1.0:
                 raise InvalidOptionError(f"--alpha must lie in (0, 1), got {self.alpha}")
@@ -160,13 +190,14 @@ class SweepParams:
     def to_json(self) -> dict[str, Any]:
         """JSON form, compared key by key when a store is reopened.
 
-        Parameters added with the failure measures, the screen and the
-        self-motion stage appear only when set (``self_motion`` only when true),
+        Parameters added with the failure measures, the screen, the
+        self-motion stage and the failure method appear only when set
+        (``self_motion`` only when true),
         so that the parameters of an earlier sweep read as they always did.
         """
         out = asdict(self)
         out["k_min"] = list(self.k_min)
-        for key in ("failure_angles", "screen_samples", "screen_angles", "alpha"):
+        for key in ("failure_angles", "screen_samples", "screen_angles", "alpha", "failure_method"):
             if out[key] is None:
                 del out[key]
         if not self.self_motion:
