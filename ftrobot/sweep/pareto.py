@@ -145,7 +145,8 @@ def reproduce_args(
 ) -> dict[str, Any]:
     """The ``ftrobot analyze`` and ``ftrobot failure`` arguments that give a design's numbers.
 
-    ``analyze`` gets ``--self-motion`` when the sweep traced the loops.
+    ``analyze`` gets ``--self-motion`` when the sweep traced the loops, and
+    ``failure`` gets ``--method loops --task pose`` in a sweep of the loop method.
 
     Args:
         design: A design of the store.
@@ -161,9 +162,10 @@ def reproduce_args(
     ]  # fmt: skip
     k_min = [a for k in params.get("k_min") or () for a in ("--k-min", f"{k:g}")]
     loops = ["--self-motion"] if params.get("self_motion") else []
+    method = ["--method", "loops", "--task", "pose"] if params.get("failure_method") else []
     return {
         "analyze": ["analyze", *common, *k_min, *loops],
-        "failure": ["failure", *common, "--angles", str(params["failure_angles"])],
+        "failure": ["failure", *common, "--angles", str(params["failure_angles"]), *method],
     }
 
 

@@ -154,3 +154,16 @@ def test_stored_parameters() -> None:
     store of one method is refused by the other (``SweepStore.open`` compares them)."""
     assert params().to_json()["failure_method"] == "loops"
     assert "failure_method" not in params(failure_method=None).to_json()
+
+
+def test_reproduce_arguments(measured) -> None:  # type: ignore[no-untyped-def]
+    """`design --best` gives the failure command of the loop method, which repeats the row."""
+    from ftrobot.sweep.pareto import reproduce_args
+
+    row, _, _, tmp = measured
+    urdf = str(tmp / f"{ORDER}.urdf")
+    args = reproduce_args(row, params().to_json(), urdf)["failure"]
+    assert args[-4:] == ["--method", "loops", "--task", "pose"]
+    again = cli_json(args, tmp / "again.json")
+    least = min(again["locks"], key=lambda lk: lk["retained_6d"]["fraction"])
+    assert row["measures"]["failure"]["least_retained_6d"] == least["retained_6d"]
