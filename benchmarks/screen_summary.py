@@ -203,7 +203,7 @@ def plot(s: Mapping[str, Any], path: Path) -> None:
     objectives: Objectives = s["objectives"]
     points, orders = s["points"], s["orders"]
     scale = s["scale"]
-    fig, axes = plt.subplots(1, 4, figsize=(16, 3.6))
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.2))
     for i, ax in enumerate(axes):
         col = points[:, i] * scale[i]
         ax.hist(col[np.isfinite(col)], bins=50, color="0.7")
@@ -215,6 +215,7 @@ def plot(s: Mapping[str, Any], path: Path) -> None:
         ax.set_ylabel("designs")
     axes[0].legend(fontsize=8)
     fig.suptitle(f"screen estimates of {len(orders)} orders of Eq. (6)")
+    fig.tight_layout()
     save(fig, path)
 
 
