@@ -74,8 +74,10 @@ def side_by_side(
         cells = []
         for o in orders:
             f = by[o]["measures"]["failure"]
-            lk = f[f"least_retained_{key}_lock"]
-            cells.append(f"joint {lk['joint']} at {np.degrees(lk['angle_rad']):.0f} deg")
+            lk = f.get(f"least_retained_{key}_lock")  # no position task with the loop method
+            cells.append(
+                f"joint {lk['joint']} at {np.degrees(lk['angle_rad']):.0f} deg" if lk else "-"
+            )
         lines.append(f"| least retained {key} at | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
