@@ -52,7 +52,7 @@ if TYPE_CHECKING:
     from ftrobot.arm.model import ArmModel
     from ftrobot.sweep.run import SweepParams
     from ftrobot.workspace.analysis import Analysis
-    from ftrobot.workspace.failure import FailureAnalysis
+    from ftrobot.workspace.failure import FailureAnalysis, FailureOptions
 
 #: Failure tasks and the key of each in the measures.
 TASK_KEYS = {"position": "r", "pose": "6d"}
@@ -156,7 +156,7 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
     return pre.reach, out
 
 
-def loop_summary(arm: ArmModel, pre: Analysis, grid: Any) -> dict[str, Any]:
+def loop_summary(arm: ArmModel, pre: Analysis, grid: FailureOptions) -> dict[str, Any]:
     """:func:`failure_summary` of the loop method's 6-D task, plus ``method`` and ``continuum_6d``.
 
     ``continuum_6d``: per joint, the least retained 6-D fraction over its whole
@@ -217,10 +217,10 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     assert params.samples is not None and params.failure_angles is not None
     assert params.screen_samples is not None
     t0, c0 = time.perf_counter(), time.process_time()
-    loops = bool(params.self_motion)
+    self_motion = bool(params.self_motion)
     volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
                       reach_samples=params.reach_samples)  # fmt: skip
-    pre = analyze(arm, _volume_options(params, seed, params.screen_samples, True, loops),
+    pre = analyze(arm, _volume_options(params, seed, params.screen_samples, True, self_motion),
                   reach_samples=params.reach_samples)  # fmt: skip
     retained: list[list[float | None]] = []
     if params.loops:  # every lock of the grid, from the loops of the screen's samples
@@ -241,7 +241,7 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
             )
             retained += lock_counts(failure)
     out = volume_measures(volumes)
-    if loops:  # the self-motion measures at the screen's samples (see the module docstring)
+    if self_motion:  # the self-motion measures at the screen's samples (see the module docstring)
         for name, est in pre.report.measures.items():
             if name.startswith(("V_FT_best(", "V_FT_loop(")):
                 out[name] = est.to_dict()
