@@ -253,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
             _outputs(args, store)
         return 0
 
+    import os
     import time
 
     from ftrobot.design.synthesis import synthesize
@@ -276,6 +277,9 @@ def run(args: argparse.Namespace) -> int:
     _check_k_min(args, jacobian.shape[1])
     synthesize(jacobian, orders[0])  # a Jacobian that cannot be built fails here, not in workers
     params = _params(args, jacobian)
+    if args.scheduler is not None and not os.path.lexists(args.store):
+        with sweep_client(args.scheduler, quiet=True):  # unreachable: refused before the store
+            pass
     with SweepStore.open(args.store, params.to_json(), make_parents=default_store) as store:
         have = store.orders()
         todo = sum(format_order(o) not in have for o in orders)

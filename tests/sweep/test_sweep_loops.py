@@ -167,3 +167,13 @@ def test_reproduce_arguments(measured) -> None:  # type: ignore[no-untyped-def]
     again = cli_json(args, tmp / "again.json")
     least = min(again["locks"], key=lambda lk: lk["retained_6d"]["fraction"])
     assert row["measures"]["failure"]["least_retained_6d"] == least["retained_6d"]
+
+
+def test_unreachable_scheduler_makes_no_store(tmp_path: Path) -> None:
+    """A sweep refused for an unreachable scheduler writes no store (found by the CLI
+    property test: the store file used to be made before the scheduler was asked)."""
+    store = tmp_path / "fresh.sqlite"
+    argv = ["sweep", "--reach-samples=10", "--orders=1234567", f"--store={store}"]
+    code, _, err = run_cli([*argv, "--scheduler=tcp://127.0.0.1:1"])
+    assert code == 2 and "cannot reach Dask scheduler" in err
+    assert not store.exists()
