@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
@@ -154,3 +154,49 @@ def panda() -> ArmModel:
 
 def deg(x: float) -> float:
     return math.degrees(x)
+
+
+# --- synthetic sweep designs: the counts the screen and the certificate read ---------------
+
+#: The fault-tolerant objective of the synthetic screen data.
+FT = "V_FT(K>0.2)"
+
+
+def screen_block(
+    p6: tuple[int, int], ft: tuple[int, int], locks: list[tuple[int, int]]
+) -> dict[str, Any]:
+    """Screen or full measures with the counts the rule reads: V_6d, V_FT, per-lock 6-D retained."""
+    return {
+        "V_6d": {"count": p6[0], "samples": p6[1], "percent": 133.1 * p6[0] / p6[1]},
+        FT: {"count": ft[0], "samples": ft[1], "percent": 133.1 * ft[0] / ft[1]},
+        "V_FT_best(K>0.2)": None,
+        "failure": {"retained": [[1, 0.0, 0, 0, c, n] for c, n in locks]},
+    }
+
+
+def screen_design(
+    order: str, r_max: float, screen: dict[str, Any] | None, full: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """A design of a store: screen measures (``None``: none) and, optionally, full ones."""
+    d: dict[str, Any] = {"order": order, "r_max_m": r_max, "dh": [{}] * 3, "screen": screen}
+    if full is not None:
+        d["measures"] = full
+    return d
+
+
+def simulate_counts(
+    rng: np.random.Generator,
+    truth: tuple[float, float, float, list[float]],
+    n: int,
+    n_locks: int | None = None,
+) -> dict[str, Any]:
+    """Counts of one design: V_6d and V_FT at ``n`` samples, the retained fraction of each
+    lock among the poses reached in the first ``n_locks`` samples (default ``n``)."""
+    _, p6, pft, rho = truth
+    k6 = int(rng.binomial(n, p6))
+    k6_locks = k6 if n_locks is None else int(rng.binomial(n_locks, p6))
+    return screen_block(
+        (k6, n),
+        (int(rng.binomial(n, pft)), n),
+        [(int(rng.binomial(k6_locks, r)), k6_locks) for r in rho],
+    )

@@ -116,7 +116,8 @@ def _best(args: argparse.Namespace, jacobian: Any) -> int:
     from pathlib import Path
 
     from ftrobot.exceptions import InvalidOptionError
-    from ftrobot.sweep.pareto import front_table, write_front
+    from ftrobot.sweep.certificate import store_certificate
+    from ftrobot.sweep.pareto import front_table, pareto_front, write_front
     from ftrobot.sweep.report import named_designs
     from ftrobot.sweep.store import SweepStore
 
@@ -129,7 +130,9 @@ def _best(args: argparse.Namespace, jacobian: Any) -> int:
         )
     with SweepStore.read(args.best) as store:
         designs, meta = store.designs(), store.meta
-    print(front_table(designs, args.best, named_designs(meta.get("params", {}))))
+    pareto_front(designs, args.best)  # no full measures: StoreError, exit 2
+    cert = store_certificate(designs, meta)
+    print(front_table(designs, args.best, named_designs(meta.get("params", {})), cert))
     if args.urdf is None and args.json is None:
         return 0
     folder = Path(args.urdf) if args.urdf else None
@@ -137,11 +140,11 @@ def _best(args: argparse.Namespace, jacobian: Any) -> int:
         import tempfile
 
         with tempfile.TemporaryDirectory(prefix="ftrobot-front-") as tmp:
-            records = write_front(designs, meta, jacobian, tmp, args.best)
+            records = write_front(designs, meta, jacobian, tmp, args.best, cert)
         for r in records:
             r["urdf"] = r["dh_csv"] = None
     else:
-        records = write_front(designs, meta, jacobian, folder, args.best)
+        records = write_front(designs, meta, jacobian, folder, args.best, cert)
         for r in records:
             mark = "  (recommended)" if r["recommended"] else ""
             print(f"wrote {r['urdf']} and {r['dh_csv']}{mark}")

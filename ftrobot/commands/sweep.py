@@ -376,9 +376,11 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
     front = None
     named = named_designs(store.meta.get("params", {}))
     if args.pareto:
+        from ftrobot.sweep.certificate import store_certificate
         from ftrobot.sweep.pareto import front_table
 
-        front = front_table(designs, str(store.path), named)  # no full measures: StoreError, exit 2
+        front_table(designs, str(store.path), named)  # no full measures: StoreError, exit 2
+        front = front_table(designs, str(store.path), named, store_certificate(designs, store.meta))
     print(summary(designs, store.meta, top=args.top), file=text)
     if front is not None:
         print("", file=text)

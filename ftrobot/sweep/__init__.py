@@ -13,7 +13,9 @@ Modules, in pipeline order:
   or an existing scheduler);
 * :mod:`~ftrobot.sweep.report`: rankings, CSV and the JSON export of a store;
 * :mod:`~ftrobot.sweep.pareto`: the Pareto front, the recommended arm and the
-  front designs' URDFs.
+  front designs' URDFs;
+* :mod:`~ftrobot.sweep.certificate`: which front designs are proven on the
+  true front of all ``n!`` orders (from the same bounds), finished sweep or not.
 
 This layer imports :mod:`ftrobot.workspace`, :mod:`ftrobot.design` and below.
 

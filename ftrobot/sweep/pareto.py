@@ -20,12 +20,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ftrobot.exceptions import StoreError
 from ftrobot.sweep.screen import Objectives, dominance_counts
+
+if TYPE_CHECKING:
+    from ftrobot.sweep.certificate import Certificate
 
 
 def measured(designs: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
@@ -79,15 +82,34 @@ def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str
     return min(candidates, key=lambda i: (-scaled[i].min(), -scaled[i].sum(), orders[i]))
 
 
+def certificate_line(cert: Certificate, front: Sequence[str]) -> str:
+    """One line: how many of the ``front`` orders the certificate proves on the true front."""
+    if cert.unmeasured:
+        return (
+            f"None certified on the true front: {cert.unmeasured} of the {cert.designs} orders "
+            "have no measures in the store, and each could dominate any design"
+        )
+    done = sum(cert.certified(o) for o in front)
+    return (
+        f"Certified on the true front of all {cert.designs} orders: {done} of the {len(front)} "
+        f"front designs, all at once with probability >= {1 - cert.alpha:g} (rivals: the "
+        f"designs not ruled out as dominators, each bound at error {cert.error:.3g})"
+    )
+
+
 def front_table(
     designs: Sequence[Mapping[str, Any]],
     path: str = "the store",
     named: Mapping[str, str] | None = None,
+    certificate: Certificate | None = None,
 ) -> str:
     """The front as text: one line per design, largest R_max first, with standard errors.
 
     ``named``: order -> name tag (default :data:`ftrobot.sweep.report.NAMED`, the
     paper's robots; :func:`~ftrobot.sweep.report.named_designs` gives a store's).
+    ``certificate`` (:func:`ftrobot.sweep.certificate.store_certificate`): a
+    line of how many front designs are proven on the true front, and each
+    design's rivals.
     """
     from ftrobot.sweep.report import NAMED
 
@@ -108,21 +130,31 @@ def front_table(
     lines = [
         f"Pareto front of {len(done)} designs with full measures: {int(mask.sum())} designs" + note,
         f"{'order':>8} {'R_max [m]':>9} {'V_6d [%]':>14} {objectives.ft + ' [%]':>20} "
-        f"{'least retained 6-D [%]':>24}  worst lock",
+        f"{'least retained 6-D [%]':>24}  "
+        + (f"{'worst lock':<18}  rivals" if certificate is not None else "worst lock"),
     ]
-    for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
+    front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
+    if certificate is not None:
+        lines.insert(1, certificate_line(certificate, [orders[i] for i in front]))
+    for i in front:
         m = done[i]["measures"]
         least = {**m["failure"]["least_retained_6d"], **m["failure"]["least_retained_6d_lock"]}
         tags = [named[orders[i]]] if orders[i] in named else []
         if i == best:
             tags.append("recommended")
+        lock = f"joint {least['joint']} at {np.degrees(least['angle_rad']):.0f} deg"
+        rivals = ""
+        if certificate is not None:
+            lock = f"{lock:<18}"
+            rivals = f"  {certificate.rival_count(orders[i]):>6}"
+            if certificate.certified(orders[i]):
+                tags.append("certified")
         lines.append(
             f"{orders[i]:>8} {values[i, 0]:>9.3f} "
             f"{values[i, 1]:>7.2f} ± {m['V_6d']['percent_stderr']:<4.2f} "
             f"{values[i, 2]:>13.2f} ± {m[objectives.ft]['percent_stderr']:<4.2f} "
             f"{values[i, 3]:>17.2f} ± {100 * (least['stderr'] or 0.0):<4.2f}  "
-            f"joint {least['joint']} at {np.degrees(least['angle_rad']):.0f} deg"
-            + (f"  ({', '.join(tags)})" if tags else "")
+            f"{lock}" + rivals + (f"  ({', '.join(tags)})" if tags else "")
         )
     return "\n".join(lines)
 
@@ -175,6 +207,7 @@ def write_front(
     jacobian: Any,
     folder: str | Path,
     path: str = "the store",
+    certificate: Certificate | None = None,
 ) -> list[dict[str, Any]]:
     """Write each front design's URDF and DH table to ``folder``; their records.
 
@@ -182,7 +215,9 @@ def write_front(
     sweep's: its digest is checked) and written as ``design_ORDER.urdf`` and
     ``design_ORDER_dh.csv``. The records hold the order, whether it is the
     recommended arm, the files, its objectives and the ``ftrobot analyze`` and
-    ``ftrobot failure`` arguments that reproduce its numbers.
+    ``ftrobot failure`` arguments that reproduce its numbers; with a
+    ``certificate``, also whether it is ``certified`` on the true front and its
+    number of ``rivals``.
 
     Raises:
         StoreError: No full measures, or ``jacobian`` is not the sweep's.
@@ -215,10 +250,17 @@ def write_front(
         urdf = write_urdf(syn.dh, out_dir / f"{name}.urdf", name=name)
         dh_csv = out_dir / f"{name}_dh.csv"
         atomic_write_text(dh_csv, syn.dh.to_csv())
+        proof = {}
+        if certificate is not None:
+            proof = {
+                "certified": certificate.certified(d["order"]),
+                "rivals": certificate.rival_count(d["order"]),
+            }
         records.append(
             {
                 "order": d["order"],
                 "recommended": bool(i == best),
+                **proof,
                 "urdf": str(urdf),
                 "dh_csv": str(dh_csv),
                 "seed": d["seed"],

@@ -217,7 +217,9 @@ def annotated(
 ) -> list[dict[str, Any]]:
     """The JSON export: each design, with ``status`` and ``dropped_by`` in a screened
     sweep (``"full"``, ``"dropped"``, ``"pending"``) and ``pareto`` with ``pareto=True``
-    (``true`` on each front design, ``false`` elsewhere)."""
+    (``true`` on each front design, ``false`` elsewhere, and, on each design with
+    full measures, ``certified`` and ``rivals`` of
+    :func:`ftrobot.sweep.certificate.store_certificate`)."""
     out = [dict(d) for d in designs]
     params = meta.get("params", {})
     if params.get("screen_samples") is not None and any(d.get("screen") for d in designs):
@@ -228,11 +230,16 @@ def annotated(
             d["status"] = state.status.get(d["order"], "pending")
             d["dropped_by"] = state.dropped_by.get(d["order"])
     if pareto:
+        from ftrobot.sweep.certificate import store_certificate
         from ftrobot.sweep.pareto import front_orders
 
         front = set(front_orders(designs))
+        cert = store_certificate(designs, meta)
         for d in out:
             d["pareto"] = d["order"] in front
+            if d["order"] in cert.rivals:
+                d["certified"] = cert.certified(d["order"])
+                d["rivals"] = cert.rival_count(d["order"])
     return out
 
 

@@ -22,6 +22,8 @@ from ftrobot.sweep.store import SweepStore
 from conftest import assert_nontrivial_png, small_full_sweep_params
 
 ORDERS = ["1234567", "7642315", "2654137"]
+#: Keys of the JSON export that the store does not hold.
+EXPORT_ONLY = ("status", "dropped_by", "pareto", "certified", "rivals")
 
 
 def sha(path: Path) -> str:
@@ -67,6 +69,9 @@ def test_report_pareto_json_and_plot(store: Path, tmp_path: Path, capsys) -> Non
     front = {d["order"] for d, m in zip(done, mask, strict=True) if m}
     assert {d["order"] for d in data if d["pareto"]} == front
     assert all(isinstance(d["pareto"], bool) for d in data)
+    # three of the 5040 orders measured: the other 5037 could dominate any of them
+    assert "None certified on the true front: 5037 of the 5040 orders" in text
+    assert all(d["certified"] is False and d["rivals"] >= 5037 for d in data)
     assert_nontrivial_png(plots / "sweep_pareto.png")
     # without --pareto the JSON keeps its keys
     assert main(["sweep", "--report", str(store), "--json", str(out)]) == 0
@@ -80,6 +85,7 @@ def test_design_best_writes_the_front(store: Path, tmp_path: Path, capsys) -> No
     with SweepStore.read(store) as s:
         designs = {d["order"]: d for d in s.designs()}
     assert sum(r["recommended"] for r in records) == 1
+    assert all(r["certified"] is False and r["rivals"] >= 5037 for r in records)
     for r in records:
         arm = load_robot(r["urdf"])
         assert arm.n == 7 and Path(r["dh_csv"]).read_text().startswith("i,alpha_deg")
@@ -197,8 +203,7 @@ def test_screened_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ign
                for d in data if d["status"] == "dropped")  # fmt: skip
     with SweepStore.read(store) as s:
         assert s.designs() == designs[:0] + [
-            {k: v for k, v in d.items() if k not in ("status", "dropped_by", "pareto")}
-            for d in data
+            {k: v for k, v in d.items() if k not in EXPORT_ONLY} for d in data
         ]
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import pytest
@@ -23,43 +22,10 @@ from ftrobot.sweep.screen import (
     upper_bounds,
 )
 
-FT = "V_FT(K>0.2)"
-
-
-def block(p6: tuple[int, int], ft: tuple[int, int], locks: list[tuple[int, int]]) -> dict[str, Any]:
-    """Screen or full measures with the counts the rule reads: V_6d, V_FT, per-lock 6-D retained."""
-    return {
-        "V_6d": {"count": p6[0], "samples": p6[1], "percent": 133.1 * p6[0] / p6[1]},
-        FT: {"count": ft[0], "samples": ft[1], "percent": 133.1 * ft[0] / ft[1]},
-        "V_FT_best(K>0.2)": None,
-        "failure": {"retained": [[1, 0.0, 0, 0, c, n] for c, n in locks]},
-    }
-
-
-def design(order: str, r_max: float, screen: dict[str, Any], full: dict[str, Any] | None = None):  # type: ignore[no-untyped-def]
-    d = {"order": order, "r_max_m": r_max, "dh": [{}] * 3, "screen": screen}
-    if full is not None:
-        d["measures"] = full
-    return d
-
-
-def simulate(
-    rng: np.random.Generator,
-    truth: tuple[float, float, float, list[float]],
-    n: int,
-    n_locks: int | None = None,
-) -> dict[str, Any]:
-    """Counts of one design: V_6d and V_FT at ``n`` samples, the retained fraction of each
-    lock among the poses reached in the first ``n_locks`` samples (default ``n``)."""
-    _, p6, pft, rho = truth
-    k6 = int(rng.binomial(n, p6))
-    k6_locks = k6 if n_locks is None else int(rng.binomial(n_locks, p6))
-    return block(
-        (k6, n),
-        (int(rng.binomial(n, pft)), n),
-        [(int(rng.binomial(k6_locks, r)), k6_locks) for r in rho],
-    )
-
+from conftest import FT
+from conftest import screen_block as block
+from conftest import screen_design as design
+from conftest import simulate_counts as simulate
 
 # --- the one-sided Clopper-Pearson bounds -------------------------------------------------
 
