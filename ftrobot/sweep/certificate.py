@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.sweep.screen import BOUNDS_PER_DESIGN, Objectives
+from ftrobot.sweep.screen import BOUNDS_PER_DESIGN, Objectives, bounds_matrix
 
 #: Bound kinds per design: screen upper, full upper, full lower.
 _KINDS = 3
@@ -98,54 +98,6 @@ class Certificate:
         return len(self.rivals[order]) + self.unmeasured
 
 
-def _upper(c: np.ndarray, n: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """:func:`~ftrobot.sweep.screen.upper_bound` of arrays (one ``beta.ppf`` call)."""
-    from scipy.stats import beta
-
-    out = np.ones(c.shape)
-    ok = (n > 0) & (c < n)
-    out[ok] = beta.ppf(1.0 - a[ok], c[ok] + 1, n[ok] - c[ok])
-    return out
-
-
-def _lower(c: np.ndarray, n: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """:func:`~ftrobot.sweep.screen.lower_bound` of arrays."""
-    from scipy.stats import beta
-
-    out = np.zeros(c.shape)
-    ok = (n > 0) & (c > 0)
-    out[ok] = beta.ppf(a[ok], c[ok], n[ok] - c[ok] + 1)
-    return out
-
-
-def _bounds(
-    blocks: Sequence[Mapping[str, Any]],
-    r_max: Sequence[float],
-    objectives: Objectives,
-    a: float,
-    upper: bool,
-) -> np.ndarray:
-    """``(len(blocks), 4)``: :func:`~ftrobot.sweep.screen.upper_bounds` (``upper``) or
-    :func:`~ftrobot.sweep.screen.lower_bounds` of each block, vectorised."""
-    out = np.empty((len(blocks), 4))
-    out[:, 0] = r_max
-    bound = _upper if upper else _lower
-    for col, name in ((1, "V_6d"), (2, objectives.ft)):
-        c = np.array([b[name]["count"] for b in blocks], dtype=float)
-        n = np.array([b[name]["samples"] for b in blocks], dtype=float)
-        out[:, col] = bound(c, n, np.full(c.shape, a))
-    rows = [b["failure"]["retained"] for b in blocks]
-    sizes = np.array([len(r) for r in rows])
-    if np.any(sizes == 0):
-        raise InvalidOptionError("a design's measures have no lock")
-    flat = np.array([[r[4], r[5]] for rs in rows for r in rs], dtype=float)
-    # the least over the locks: the upper bound at a / S per lock (a union bound)
-    each = np.repeat(a / sizes if upper else np.full(len(blocks), a), sizes)
-    lock = bound(flat[:, 0], flat[:, 1], each)
-    out[:, 3] = np.minimum.reduceat(lock, np.concatenate(([0], np.cumsum(sizes)[:-1])))
-    return out
-
-
 def _best_block(design: Mapping[str, Any]) -> Mapping[str, Any] | None:
     if (design.get("measures") or {}).get("failure"):
         return design["measures"]
@@ -175,11 +127,11 @@ def certify(
         objectives = Objectives.of(designs)
     known = [d for d in designs if _best_block(d) is not None]
     full = [d for d in known if (d.get("measures") or {}).get("failure")]
-    upper = _bounds(
+    upper = bounds_matrix(
         [_best_block(d) for d in known],  # type: ignore[misc]
         [float(d["r_max_m"]) for d in known], objectives, a, upper=True,
     )  # fmt: skip
-    lower = _bounds(
+    lower = bounds_matrix(
         [d["measures"] for d in full], [float(d["r_max_m"]) for d in full], objectives, a,
         upper=False,
     )  # fmt: skip

@@ -201,6 +201,60 @@ def lower_bounds(
     )
 
 
+def upper_bound_array(c: np.ndarray, n: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """:func:`upper_bound` of arrays, elementwise (one ``beta.ppf`` call, the same values)."""
+    from scipy.stats import beta
+
+    out = np.ones(c.shape)
+    ok = (n > 0) & (c < n)
+    out[ok] = beta.ppf(1.0 - a[ok], c[ok] + 1, n[ok] - c[ok])
+    return out
+
+
+def lower_bound_array(c: np.ndarray, n: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """:func:`lower_bound` of arrays, elementwise."""
+    from scipy.stats import beta
+
+    out = np.zeros(c.shape)
+    ok = (n > 0) & (c > 0)
+    out[ok] = beta.ppf(a[ok], c[ok], n[ok] - c[ok] + 1)
+    return out
+
+
+def bounds_matrix(
+    blocks: Sequence[Mapping[str, Any]],
+    r_max: Sequence[float],
+    objectives: Objectives,
+    a: float,
+    upper: bool,
+) -> np.ndarray:
+    """``(len(blocks), 4)``: :func:`upper_bounds` (``upper``) or :func:`lower_bounds` of
+    each block (screen or full measures), vectorised: the same values, much faster.
+
+    Raises:
+        InvalidOptionError: A block has no lock.
+    """
+    out = np.empty((len(blocks), 4))
+    if not blocks:
+        return out
+    out[:, 0] = r_max
+    bound = upper_bound_array if upper else lower_bound_array
+    for col, name in ((1, "V_6d"), (2, objectives.ft)):
+        c = np.array([b[name]["count"] for b in blocks], dtype=float)
+        n = np.array([b[name]["samples"] for b in blocks], dtype=float)
+        out[:, col] = bound(c, n, np.full(c.shape, a))
+    rows = [b["failure"]["retained"] for b in blocks]
+    sizes = np.array([len(r) for r in rows])
+    if np.any(sizes == 0):
+        raise InvalidOptionError("a design's measures have no lock")
+    flat = np.array([[r[4], r[5]] for rs in rows for r in rs], dtype=float)
+    # the least over the locks: the upper bound at a / S per lock (a union bound)
+    each = np.repeat(a / sizes if upper else np.full(len(blocks), a), sizes)
+    lock = bound(flat[:, 0], flat[:, 1], each)
+    out[:, 3] = np.minimum.reduceat(lock, np.concatenate(([0], np.cumsum(sizes)[:-1])))
+    return out
+
+
 def point_estimates(r_max: float, block: Mapping[str, Any], objectives: Objectives) -> np.ndarray:
     """R_max and the three fractions as estimated (the least over the block's locks)."""
 
@@ -281,8 +335,12 @@ def screen_state(designs: Sequence[Mapping[str, Any]], alpha: float, n_joints: i
     a = interval_error(alpha, math.factorial(n_joints))
     full = [d for d in designs if d.get("measures")]
     rest = [d for d in designs if not d.get("measures") and d.get("screen")]
-    lower = np.array([lower_bounds(d["r_max_m"], d["measures"], objectives, a) for d in full])
-    upper = np.array([upper_bounds(d["r_max_m"], d["screen"], objectives, a) for d in rest])
+    lower = bounds_matrix(
+        [d["measures"] for d in full], [d["r_max_m"] for d in full], objectives, a, upper=False
+    )
+    upper = bounds_matrix(
+        [d["screen"] for d in rest], [d["r_max_m"] for d in rest], objectives, a, upper=True
+    )
     status = {d["order"]: "full" for d in full}
     dropped: dict[str, str] = {}
     by = dominated_by(upper.reshape(len(rest), 4), lower.reshape(len(full), 4))

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.sweep.certificate import _bounds, certificate_error, certify
-from ftrobot.sweep.screen import Objectives, lower_bounds, upper_bounds
+from ftrobot.sweep.certificate import certificate_error, certify
+from ftrobot.sweep.screen import Objectives, bounds_matrix, lower_bounds, upper_bounds
 
 from conftest import FT, screen_block, screen_design, simulate_counts
 
@@ -28,7 +28,8 @@ def test_certificate_error_is_bonferroni_over_nine_bounds_per_design() -> None:
 
 
 def test_vectorised_bounds_equal_the_screens_bounds() -> None:
-    """The one-call bounds of the certificate are the screen's bounds, edge counts included."""
+    """The one-call bounds are the screen's scalar bounds exactly, edge counts included (the
+    screen's drop decisions must not depend on which of the two computes them)."""
     rng = np.random.default_rng(5)
     obj = Objectives(FT)
     blocks = []
@@ -42,11 +43,12 @@ def test_vectorised_bounds_equal_the_screens_bounds() -> None:
         blocks.append(screen_block((c6, n), (int(rng.integers(0, n + 1)), n), locks))
     r = rng.uniform(5, 12, size=len(blocks)).tolist()
     for a in (1e-6, 0.01):
-        up = _bounds(blocks, r, obj, a, upper=True)
-        lo = _bounds(blocks, r, obj, a, upper=False)
+        up = bounds_matrix(blocks, r, obj, a, upper=True)
+        lo = bounds_matrix(blocks, r, obj, a, upper=False)
         for i, b in enumerate(blocks):
-            np.testing.assert_allclose(up[i], upper_bounds(r[i], b, obj, a), rtol=0, atol=1e-15)
-            np.testing.assert_allclose(lo[i], lower_bounds(r[i], b, obj, a), rtol=0, atol=1e-15)
+            np.testing.assert_array_equal(up[i], upper_bounds(r[i], b, obj, a))
+            np.testing.assert_array_equal(lo[i], lower_bounds(r[i], b, obj, a))
+    assert bounds_matrix([], [], obj, 0.01, upper=True).shape == (0, 4)
 
 
 def _full(p6: float, ft: float, least: float, n: int = 200_000) -> dict[str, Any]:
