@@ -1,0 +1,140 @@
+"""How many designs the full stage of a screened sweep will measure, projected from its store.
+
+Reads a store of ``ftrobot sweep --measures full --screen-samples N`` (read
+only, so it can run while the sweep does) and replays the full stage's rounds
+with the rule of :mod:`ftrobot.sweep.screen`, in the sweep's own order (the
+pending order of :func:`~ftrobot.sweep.screen.screen_state` does not change
+between rounds). A design already measured enters with its full measures; a
+pending one is **projected**: its full-stage counts are its screen estimates
+scaled to the full stage's samples (V_6d is measured at those samples in both
+stages, so it is exact; V_FT_best and each lock's retained fraction keep
+their screen fractions). Prints
+
+* the check of the projection on the designs measured so far (full minus
+  screen estimate, mean and spread, per objective);
+* the designs the full stage will measure in all, and its CPU time at the
+  mean cost per design measured so far;
+* the same count had the screen's bounds come from more samples (``--at N``,
+  counts scaled likewise): what an intermediate stage at ``N`` samples could
+  save at most, and, at the full stage's own samples, the floor no schedule
+  of the same rule can go below.
+
+A projection, not a measurement: the screen estimates are noisy, and the
+least of 90 noisy lock estimates is biased low, so the count is rough (the
+check line says by how much the measured designs moved).
+
+Usage::
+
+    python benchmarks/screen_projection.py results/ranking_loops.sqlite [--at 4000 10000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ftrobot.sweep.screen import (
+    Objectives,
+    bounds_matrix,
+    interval_error,
+    point_estimates,
+    screen_state,
+)
+from ftrobot.sweep.store import SweepStore
+
+
+def scaled(block: Mapping[str, Any], ft: str, samples: int, of: int) -> dict[str, Any]:
+    """``block`` (screen measures at ``of`` samples) with its fractions at ``samples`` instead.
+
+    V_6d is kept (the screen measures it at the full stage's samples already).
+    """
+    k = samples / of
+    c, n = block[ft]["count"], block[ft]["samples"]
+    rows = []
+    for r in block["failure"]["retained"]:
+        m = round(r[5] * k)
+        rows.append([r[0], r[1], r[2], r[3], round(r[4] / r[5] * m) if r[5] else 0, m])
+    return {
+        "V_6d": block["V_6d"],
+        ft: {"count": round(c / n * samples), "samples": samples},
+        "failure": {"retained": rows},
+    }
+
+
+def replay(
+    order: list[int], upper: np.ndarray, lower: np.ndarray, measured: set[int], size: int
+) -> int:
+    """Designs measured in full by rounds of ``size`` in ``order`` under the drop rule."""
+    status = np.zeros(len(upper), dtype=int)  # 0 pending, 1 full, 2 dropped
+    for i in measured:
+        status[i] = 1
+    full = sorted(measured)
+    while True:
+        if full:
+            pend = np.flatnonzero(status == 0)
+            beats = (lower[full][None, :, :] > upper[pend][:, None, :]).all(axis=2).any(axis=1)
+            status[pend[beats]] = 2
+        todo = [i for i in order if status[i] == 0][:size]
+        if not todo:
+            return int((status == 1).sum())
+        status[todo] = 1
+        full += todo
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("store")
+    parser.add_argument("--at", type=int, nargs="*", default=[4000, 10000], metavar="N")
+    parser.add_argument("--workers", type=int, nargs="*", default=[2, 32])
+    args = parser.parse_args()
+    with SweepStore.read(args.store) as store:
+        designs, params = store.designs(), store.meta["params"]
+    designs = [d for d in designs if d.get("screen")]
+    obj = Objectives.of(designs)
+    n_full, n_screen = int(params["samples"]), int(params["screen_samples"])
+    a = interval_error(float(params["alpha"]), math.factorial(len(designs[0]["dh"])))
+    state = screen_state(designs, float(params["alpha"]), len(designs[0]["dh"]))
+    index = {d["order"]: i for i, d in enumerate(designs)}
+    measured = {i for i, d in enumerate(designs) if d.get("measures")}
+    r = [float(d["r_max_m"]) for d in designs]
+    full_blocks = [
+        d["measures"] if d.get("measures") else scaled(d["screen"], obj.ft, n_full, n_screen)
+        for d in designs
+    ]
+    lower = bounds_matrix(full_blocks, r, obj, a, upper=False)
+    upper = bounds_matrix([d["screen"] for d in designs], r, obj, a, upper=True)
+    # the sweep's order: measured designs first (already taken), then the pending order
+    order = [index[o] for o in state.pending]
+    order += [i for i in range(len(designs)) if i not in set(order) and i not in measured]
+
+    done = [d for d in designs if d.get("measures")]
+    print(f"{args.store}: {len(designs)} screened, {state.counts()}")
+    if done:
+        a_pts = np.array([point_estimates(d["r_max_m"], d["screen"], obj) for d in done])
+        b_pts = np.array([point_estimates(d["r_max_m"], d["measures"], obj) for d in done])
+        diff = 100 * (b_pts - a_pts)[:, 1:]
+        print(f"check on the {len(done)} measured designs, full minus screen estimate [points]:")
+        for name, col in zip(obj.names[1:], diff.T, strict=True):
+            print(f"  {name}: mean {col.mean():+.2f}, s.d. {col.std():.2f}")
+    cost = np.mean([d["measures"]["cost"]["cpu_seconds"] for d in done]) if done else math.nan
+    size = int(params.get("round") or 48)
+    total = replay(order, upper, lower, measured, size)
+    rest = total - len(measured)
+    print(f"projected: {total} designs measured in full ({rest} more), rounds of {size}")
+    print(f"  at {cost:.1f} CPU-s a design: {rest * cost:,.0f} CPU-s more", end="")
+    print("".join(f"; {rest * cost / w / 3600:.1f} h on {w} workers" for w in args.workers))
+    for n in sorted({*args.at, n_full}):
+        up = bounds_matrix(
+            [scaled(d["screen"], obj.ft, n, n_screen) for d in designs], r, obj, a, upper=True
+        )
+        count = replay(order, up, lower, measured, size)
+        label = "the floor (bounds at the full samples)" if n == n_full else f"bounds at {n}"
+        print(f"  {label}: {count} designs measured in full")
+
+
+if __name__ == "__main__":
+    main()
