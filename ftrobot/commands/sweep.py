@@ -373,20 +373,21 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
     designs = store.designs()
     to_stdout = args.json == "-"  # the JSON goes to stdout, the summary to stderr
     text = sys.stderr if to_stdout else sys.stdout
-    front = None
+    front = cert = None
     named = named_designs(store.meta.get("params", {}))
     if args.pareto:
         from ftrobot.sweep.certificate import store_certificate
-        from ftrobot.sweep.pareto import front_table
+        from ftrobot.sweep.pareto import front_table, pareto_front
 
-        front_table(designs, str(store.path), named)  # no full measures: StoreError, exit 2
-        front = front_table(designs, str(store.path), named, store_certificate(designs, store.meta))
+        pareto_front(designs, str(store.path))  # no full measures: StoreError, exit 2
+        cert = store_certificate(designs, store.meta)
+        front = front_table(designs, str(store.path), named, cert)
     print(summary(designs, store.meta, top=args.top), file=text)
     if front is not None:
         print("", file=text)
         print(front, file=text)
     if args.json:
-        write_json(args.json, annotated(designs, store.meta, pareto=args.pareto))
+        write_json(args.json, annotated(designs, store.meta, pareto=args.pareto, certificate=cert))
         if not to_stdout:
             print(f"wrote {args.json}")
     if args.csv:
@@ -398,5 +399,7 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
         if args.pareto:
             from ftrobot.plots.pareto import plot_pareto
 
-            pareto_png = plot_pareto(designs, Path(args.plot) / PLOTS[1], named=named)
+            pareto_png = plot_pareto(
+                designs, Path(args.plot) / PLOTS[1], named=named, certificate=cert
+            )
             print(f"wrote {pareto_png}", file=text)

@@ -4,7 +4,9 @@
 (:func:`ftrobot.sweep.pareto.pareto_front`), the six pairs of R_max, V_6d,
 the fault-tolerant volume and the least retained fraction: every design in
 grey, the front designs in colour with one-standard-error bars, the
-recommended arm as a star, and Robot 1 and Robot 2 where the store has them.
+recommended arm as a star, and Robot 1 and Robot 2 where the store has them;
+with a certificate (:mod:`ftrobot.sweep.certificate`), the front designs
+proven on the true front ringed in green.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from itertools import combinations
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,12 +22,16 @@ from ftrobot.plots.figure import pyplot, save
 from ftrobot.sweep.pareto import pareto_front, recommended_index
 from ftrobot.sweep.report import NAMED, stderr_of
 
+if TYPE_CHECKING:
+    from ftrobot.sweep.certificate import Certificate
+
 
 def plot_pareto(
     designs: Sequence[Mapping[str, Any]],
     path: str | Path,
     title: str | None = None,
     named: Mapping[str, str] = NAMED,
+    certificate: Certificate | None = None,
 ) -> Path:
     """Six panels, one per pair of objectives; the front in colour, the recommended arm starred.
 
@@ -35,6 +41,8 @@ def plot_pareto(
         title: Figure title (default: how many designs and front designs).
         named: Order -> name marked on the panels (the paper's robots by default;
             :func:`ftrobot.sweep.report.named_designs` gives a store's).
+        certificate: Ring the certified front designs
+            (:func:`ftrobot.sweep.certificate.store_certificate`).
 
     Raises:
         StoreError: No design has full measures.
@@ -48,6 +56,10 @@ def plot_pareto(
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.5))
     front = np.flatnonzero(mask)
+    certified = np.array(
+        [k for k in front if certificate is not None and certificate.certified(orders[k])],
+        dtype=int,
+    )
     for ax, (i, j) in zip(axes.ravel(), combinations(range(4), 2), strict=True):
         ax.scatter(values[:, i], values[:, j], s=8, color="0.75", label="measured designs")
         ax.errorbar(
@@ -62,6 +74,11 @@ def plot_pareto(
             elinewidth=0.6,
             label="Pareto front (± 1 s.e.)",
         )
+        if certified.size:
+            ax.plot(
+                values[certified, i], values[certified, j], "o", ms=9, mfc="none",
+                mew=1.4, color="tab:green", label="certified on the true front",
+            )  # fmt: skip
         ax.plot(values[best, i], values[best, j], "*", ms=14, color="tab:red", label="recommended")
         for k, order in enumerate(orders):
             if order in named:
@@ -74,11 +91,12 @@ def plot_pareto(
         ax.set_ylabel(objectives.labels[j])
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=7, loc="best")
+    cert = f"; {certified.size} certified" if certificate is not None else ""
     note = "" if objectives.ft.startswith("V_FT_best") else f" ({objectives.ft} for V_FT_best)"
     fig.suptitle(
         title
         or f"Pareto front: {front.size} of {len(done)} designs with full measures "
-        f"(recommended {orders[best]}){note}"
+        f"(recommended {orders[best]}{cert}){note}"
     )
     fig.tight_layout()
     return save(fig, path)

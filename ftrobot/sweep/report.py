@@ -15,11 +15,14 @@ import csv
 import io
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER, format_order
+
+if TYPE_CHECKING:
+    from ftrobot.sweep.certificate import Certificate
 
 #: The paper's named designs (orders of the paper's Jacobian, Eq. (6)).
 NAMED = {format_order(ROBOT1_ORDER): "Robot 1", format_order(ROBOT2_ORDER): "Robot 2"}
@@ -213,13 +216,16 @@ def screen_lines(designs: Sequence[dict[str, Any]], meta: dict[str, Any]) -> lis
 
 
 def annotated(
-    designs: Sequence[dict[str, Any]], meta: dict[str, Any], pareto: bool = False
+    designs: Sequence[dict[str, Any]],
+    meta: dict[str, Any],
+    pareto: bool = False,
+    certificate: Certificate | None = None,
 ) -> list[dict[str, Any]]:
     """The JSON export: each design, with ``status`` and ``dropped_by`` in a screened
     sweep (``"full"``, ``"dropped"``, ``"pending"``) and ``pareto`` with ``pareto=True``
     (``true`` on each front design, ``false`` elsewhere, and, on each design with
     full measures, ``certified`` and ``rivals`` of
-    :func:`ftrobot.sweep.certificate.store_certificate`)."""
+    :func:`ftrobot.sweep.certificate.store_certificate`, or the ``certificate`` given)."""
     out = [dict(d) for d in designs]
     params = meta.get("params", {})
     if params.get("screen_samples") is not None and any(d.get("screen") for d in designs):
@@ -234,7 +240,7 @@ def annotated(
         from ftrobot.sweep.pareto import front_orders
 
         front = set(front_orders(designs))
-        cert = store_certificate(designs, meta)
+        cert = store_certificate(designs, meta) if certificate is None else certificate
         for d in out:
             d["pareto"] = d["order"] in front
             if d["order"] in cert.rivals:

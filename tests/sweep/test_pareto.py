@@ -224,3 +224,18 @@ def test_the_papers_names_only_for_the_papers_jacobian(store: Path) -> None:
     assert names(named_designs(params))[format_order(ROBOT1_ORDER)] == "Robot 1"
     assert set(names(named_designs(other)).values()) == {""}
     assert "Robot" not in front_table(designs, named=named_designs(other))
+
+
+def test_plot_rings_the_certified_designs(store: Path, tmp_path: Path) -> None:
+    """A certificate with one design certified: the plot draws its ring without error."""
+    from ftrobot.plots.pareto import plot_pareto
+    from ftrobot.sweep.certificate import Certificate
+
+    with SweepStore.read(store) as s:
+        designs = s.designs()
+    front = [d["order"] for d, m in zip(*pareto_front(designs)[1::2], strict=True) if m]
+    rivals = {d["order"]: ([] if d["order"] == front[0] else [front[0]]) for d in designs}
+    cert = Certificate(0.05, 1e-6, len(designs), 0, rivals)
+    assert cert.certified(front[0]) and not any(cert.certified(o) for o in rivals if o != front[0])
+    png = plot_pareto(designs, tmp_path / "p.png", certificate=cert)
+    assert_nontrivial_png(png)
