@@ -107,6 +107,12 @@ def add_parser(sub: Any) -> None:
         "position task, and the screen counts every lock of the grid",
     )
     p.add_argument(
+        "--screen-only",
+        action="store_true",
+        help="with --screen-samples: screen every design and stop before the full stage "
+        "(the same command without it resumes there; the store's parameters are the same)",
+    )
+    p.add_argument(
         "--round",
         type=positive_int,
         default=DEFAULT_ROUND,
@@ -185,6 +191,8 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
         )
     if not screened and (args.screen_angles is not None or args.alpha is not None):
         raise InvalidOptionError("--screen-angles and --alpha need --screen-samples")
+    if not screened and args.screen_only:
+        raise InvalidOptionError("--screen-only needs --screen-samples (a screened sweep)")
     loops = args.failure_method == "loops"
     if args.failure_method is not None and not full:
         raise InvalidOptionError("--failure-method needs --measures full")
@@ -285,7 +293,12 @@ def run(args: argparse.Namespace) -> int:
         todo = sum(format_order(o) not in have for o in orders)
         t0 = time.perf_counter()
         errors: list[str] = []
-        pending = params.screened and not todo and _pending(store, params, jacobian.shape[1])
+        pending = (
+            params.screened
+            and not args.screen_only
+            and not todo
+            and _pending(store, params, jacobian.shape[1])
+        )
         if todo or pending:
             if args.scheduler is None:  # the local workers share this machine's numba cache
                 compile_kernels(lambda: warm_up(jacobian, orders[0], params))
@@ -303,7 +316,7 @@ def run(args: argparse.Namespace) -> int:
                             batch_size=args.batch_size,
                             progress=bar.update,
                         )
-                if params.screened and not errors:
+                if params.screened and not errors and not args.screen_only:
                     measured, errors = _full_stage(args, jacobian, params, store, client)
                     print(f"full measures of {measured} designs")
             print(f"computed {computed} designs in {time.perf_counter() - t0:.1f} s")

@@ -136,6 +136,7 @@ def bad_jacobian(tmp_path: Path) -> str:
         (["--measures", "full", "--screen-samples", "10", "--screen-angles", "-1"], "angles"),
         (["--jacobian", "BAD3x7"], "has 6 rows"),
         (["--round", "0"], "positive integer"),
+        (["--measures", "full", "--screen-only"], "needs --screen-samples"),
     ],
 )
 def test_bad_input_one_line_exit_2(extra: list[str], match: str, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
@@ -187,10 +188,17 @@ def test_screened_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ign
     argv += ["--samples", "300", "--screen-samples", "100", "--failure-angles", "1"]
     argv += ["--screen-angles", "1", "--reach-samples", "1000", "--round", "2"]
     argv += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    # --screen-only: every design screened, none measured in full; the same store goes on
+    assert main([*argv, "--screen-only"]) == 0
+    assert "full measures of" not in capsys.readouterr().out
+    with SweepStore.read(store) as s:
+        screened = s.designs()
+    assert len(screened) == 6 and not any(d.get("measures") for d in screened)
     assert main(argv) == 0
     assert "full measures of" in capsys.readouterr().out
     with SweepStore.read(store) as s:
         designs = s.designs()
+    assert [d["screen"] for d in designs] == [d["screen"] for d in screened]
     assert len(designs) == 6 and all("screen" in d for d in designs)
     assert main([*argv, "--json", str(out), "--pareto"]) == 0
     text = capsys.readouterr().out
