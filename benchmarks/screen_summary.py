@@ -8,7 +8,8 @@ screen measures:
   pending: :func:`ftrobot.sweep.screen.screen_state`);
 * for each front objective (R_max, V_6d, the fault-tolerant volume, the least
   retained 6-D fraction over the screen's locks) its quantiles over the
-  designs, and where Robot 1 (1234567) and Robot 2 (7642315) rank;
+  designs, and where Robot 1 (1234567) and Robot 2 (7642315) rank (in a store
+  of the paper's Jacobian only: another Jacobian's orders are other arms);
 * the rank correlations between the objectives;
 * the designs that no other design dominates on the screen estimates, and the
   ten best by each objective;
@@ -34,10 +35,10 @@ from typing import Any
 
 import numpy as np
 
+from ftrobot.sweep.report import named_designs
 from ftrobot.sweep.screen import Objectives, dominance_counts, point_estimates, screen_state
 from ftrobot.sweep.store import SweepStore
 
-NAMED = {"1234567": "Robot 1", "7642315": "Robot 2"}
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
 
 
@@ -82,6 +83,7 @@ def summarize(designs: Sequence[dict[str, Any]], meta: Mapping[str, Any]) -> dic
         [d["measures"]["cost"]["cpu_seconds"] for d in designs if d.get("measures")]
     )
     return {
+        "named": named_designs(params),
         "scale": np.array([1.0, _sphere_scale(screened), _sphere_scale(screened), 100.0]),
         "objectives": objectives,
         "orders": orders,
@@ -118,7 +120,7 @@ def print_summary(s: Mapping[str, Any], top: int = 10) -> None:
         col = points[:, i] * scale[i]
         qs = np.nanquantile(col, QUANTILES)
         print(f"  {label:28s} " + "  ".join(f"{x:7.3f}" for x in qs))
-    for order, name in NAMED.items():
+    for order, name in s["named"].items():
         if order not in orders:
             continue
         k = orders.index(order)
@@ -207,14 +209,15 @@ def plot(s: Mapping[str, Any], path: Path) -> None:
     for i, ax in enumerate(axes):
         col = points[:, i] * scale[i]
         ax.hist(col[np.isfinite(col)], bins=50, color="0.7")
-        for order, name in NAMED.items():
+        for order, name in s["named"].items():
             if order in orders:
                 x = col[orders.index(order)]
                 ax.axvline(x, color="C0" if name == "Robot 1" else "C3", lw=1.5, label=name)
         ax.set_xlabel(objectives.labels[i])
         ax.set_ylabel("designs")
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"screen estimates of {len(orders)} orders of Eq. (6)")
+    of = "Eq. (6)" if s["named"] else "the sweep's Jacobian"
+    fig.suptitle(f"screen estimates of {len(orders)} orders of {of}")
     fig.tight_layout()
     save(fig, path)
 
