@@ -156,6 +156,15 @@ def front_table(
             f"{values[i, 3]:>17.2f} ± {100 * (least['stderr'] or 0.0):<4.2f}  "
             f"{lock}" + rivals + (f"  ({', '.join(tags)})" if tags else "")
         )
+    if certificate is not None and not certificate.certified(orders[best]):
+        listed = certificate.rivals[orders[best]]
+        shown = ", ".join(listed[:10]) + (", ..." if len(listed) > 10 else "")
+        lines.append(
+            f"The recommended {orders[best]} is not certified: "
+            f"{certificate.rival_count(orders[best])} designs may dominate it"
+            + (f" ({shown})" if listed else "")
+            + "; their full measures would settle it"
+        )
     return "\n".join(lines)
 
 

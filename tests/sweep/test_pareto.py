@@ -71,6 +71,7 @@ def test_report_pareto_json_and_plot(store: Path, tmp_path: Path, capsys) -> Non
     assert all(isinstance(d["pareto"], bool) for d in data)
     # three of the 5040 orders measured: the other 5037 could dominate any of them
     assert "None certified on the true front: 5037 of the 5040 orders" in text
+    assert "is not certified: " in text and "designs may dominate it" in text
     assert all(d["certified"] is False and d["rivals"] >= 5037 for d in data)
     assert_nontrivial_png(plots / "sweep_pareto.png")
     # without --pareto the JSON keeps its keys
