@@ -13,7 +13,11 @@ values, :mod:`ftrobot.sweep.screen`).
 The **recommended arm** is the front design whose worst objective, scaled to
 ``[0, 1]`` by the least and largest value among the designs with full
 measures, is largest (ties: the larger sum of the scaled objectives, then the
-smaller order): the design that gives up least on any one objective.
+smaller order): the design that gives up least on any one objective. The
+**best certified** design is the same rule over the front designs that
+:mod:`ftrobot.sweep.certificate` proves on the true front: while a sweep is
+unfinished, the recommended arm may still be dominated by a design not yet
+measured, the best certified one may not.
 """
 
 from __future__ import annotations
@@ -82,6 +86,18 @@ def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str
     return min(candidates, key=lambda i: (-scaled[i].min(), -scaled[i].sum(), orders[i]))
 
 
+def best_certified_index(
+    values: np.ndarray, mask: np.ndarray, orders: Sequence[str], certificate: Certificate
+) -> int | None:
+    """The recommended arm's rule over the certified front designs only (``None``: none).
+
+    The scales are those of every design with full measures, as for
+    :func:`recommended_index`: the best design proven on the true front.
+    """
+    proven = mask & np.array([certificate.certified(o) for o in orders], dtype=bool)
+    return recommended_index(values, proven, orders) if proven.any() else None
+
+
 def certificate_line(cert: Certificate, front: Sequence[str]) -> str:
     """One line: how many of the ``front`` orders the certificate proves on the true front."""
     if cert.unmeasured:
@@ -134,8 +150,10 @@ def front_table(
         + (f"{'worst lock':<18}  rivals" if certificate is not None else "worst lock"),
     ]
     front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
+    proven = None
     if certificate is not None:
         lines.insert(1, certificate_line(certificate, [orders[i] for i in front]))
+        proven = best_certified_index(values, mask, orders, certificate)
     for i in front:
         m = done[i]["measures"]
         least = {**m["failure"]["least_retained_6d"], **m["failure"]["least_retained_6d_lock"]}
@@ -149,6 +167,8 @@ def front_table(
             rivals = f"  {certificate.rival_count(orders[i]):>6}"
             if certificate.certified(orders[i]):
                 tags.append("certified")
+            if i == proven and i != best:
+                tags.append("best certified")
         lines.append(
             f"{orders[i]:>8} {values[i, 0]:>9.3f} "
             f"{values[i, 1]:>7.2f} ± {m['V_6d']['percent_stderr']:<4.2f} "
@@ -164,6 +184,7 @@ def front_table(
             f"{certificate.rival_count(orders[best])} designs may dominate it"
             + (f" ({shown})" if listed else "")
             + "; their full measures would settle it"
+            + (f". The best certified design is {orders[proven]}" if proven is not None else "")
         )
     return "\n".join(lines)
 
@@ -225,8 +246,9 @@ def write_front(
     ``design_ORDER_dh.csv``. The records hold the order, whether it is the
     recommended arm, the files, its objectives and the ``ftrobot analyze`` and
     ``ftrobot failure`` arguments that reproduce its numbers; with a
-    ``certificate``, also whether it is ``certified`` on the true front and its
-    number of ``rivals``.
+    ``certificate``, also whether it is ``certified`` on the true front, its
+    number of ``rivals`` and whether it is the ``best_certified`` design
+    (:func:`best_certified_index`).
 
     Raises:
         StoreError: No full measures, or ``jacobian`` is not the sweep's.
@@ -245,6 +267,9 @@ def write_front(
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
     best = recommended_index(values, mask, orders)
+    proven = None
+    if certificate is not None:
+        proven = best_certified_index(values, mask, orders, certificate)
     out_dir = Path(folder)
     out_dir.mkdir(parents=True, exist_ok=True)
     records = []
@@ -264,6 +289,7 @@ def write_front(
             proof = {
                 "certified": certificate.certified(d["order"]),
                 "rivals": certificate.rival_count(d["order"]),
+                "best_certified": bool(i == proven),
             }
         records.append(
             {

@@ -14,7 +14,13 @@ from ftrobot import PAPER_JACOBIAN, load_robot
 from ftrobot.cli import main
 from ftrobot.exceptions import StoreError
 from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER, format_order
-from ftrobot.sweep.pareto import front_mask, front_table, pareto_front, recommended_index
+from ftrobot.sweep.pareto import (
+    best_certified_index,
+    front_mask,
+    front_table,
+    pareto_front,
+    recommended_index,
+)
 from ftrobot.sweep.report import named_designs, ranking_csv
 from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
 from ftrobot.sweep.store import SweepStore
@@ -42,6 +48,25 @@ def test_recommended_is_the_maximin_of_the_scaled_objectives() -> None:
     assert mask.tolist() == [True, True, True, True, False]
     # scaled worst objective: 0, 0, 0.6, 0.5 -> the balanced [6, 6]
     assert recommended_index(values, mask, ["a", "b", "c", "d", "e"]) == 2
+
+
+def test_best_certified_is_the_maximin_over_the_certified_front() -> None:
+    from ftrobot.sweep.certificate import Certificate
+
+    values = np.array([[10.0, 0.0], [0.0, 10.0], [6.0, 6.0], [5.0, 7.0], [1.0, 1.0]])
+    orders = ["a", "b", "c", "d", "e"]
+    mask = front_mask(values)
+
+    def cert(proven: set[str]) -> Certificate:
+        rivals = {o: ([] if o in proven else ["x"]) for o in orders}
+        return Certificate(0.05, 1e-6, 5, 0, rivals)
+
+    # c (the recommended arm) is not proven; of a, b and d, d gives up least (scaled 0.5)
+    assert best_certified_index(values, mask, orders, cert({"a", "b", "d"})) == 3
+    assert best_certified_index(values, mask, orders, cert({"a", "c"})) == 2
+    # e is certified but not on the front of the estimates: not a candidate
+    assert best_certified_index(values, mask, orders, cert({"e"})) is None
+    assert best_certified_index(values, mask, orders, cert(set())) is None
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +112,7 @@ def test_design_best_writes_the_front(store: Path, tmp_path: Path, capsys) -> No
         designs = {d["order"]: d for d in s.designs()}
     assert sum(r["recommended"] for r in records) == 1
     assert all(r["certified"] is False and r["rivals"] >= 5037 for r in records)
+    assert not any(r["best_certified"] for r in records)
     for r in records:
         arm = load_robot(r["urdf"])
         assert arm.n == 7 and Path(r["dh_csv"]).read_text().startswith("i,alpha_deg")
