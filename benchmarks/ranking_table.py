@@ -4,9 +4,15 @@ Every measure of the chosen designs (full measures) as ``value ± standard
 error [95% interval]``, one row per measure and one column per design, and
 the Pareto front (:mod:`ftrobot.sweep.pareto`) with its recommended design.
 
+With ``--with STORE`` the side-by-side table also takes designs from other
+stores of the same sweep parameters (checked), such as Robot 1 and Robot 2
+measured apart by ``ftrobot sweep --orders 1234567,7642315`` with the
+ranking's options: their seeds, and so their numbers, are the ranking's.
+
 Usage::
 
-    python benchmarks/ranking_table.py results/ranking.sqlite 1234567 7642315 ORDER ...
+    python benchmarks/ranking_table.py results/ranking.sqlite 1234567 7642315 ORDER ... \
+        [--with results/named.sqlite]
 """
 
 from __future__ import annotations
@@ -18,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from ftrobot import PAPER_JACOBIAN
-from ftrobot.sweep.pareto import pareto_front, recommended_index
+from ftrobot.sweep.certificate import Certificate, store_certificate
+from ftrobot.sweep.pareto import best_certified_index, pareto_front, recommended_index
 from ftrobot.sweep.report import NAMED
 from ftrobot.sweep.run import jacobian_digest
 from ftrobot.sweep.store import SweepStore
@@ -58,9 +65,13 @@ def _entry(design: Mapping[str, Any], path: Sequence[str]) -> Any:
 
 
 def side_by_side(
-    designs: Sequence[Mapping[str, Any]], orders: Sequence[str], names: Mapping[str, str]
+    designs: Sequence[Mapping[str, Any]],
+    orders: Sequence[str],
+    names: Mapping[str, str],
+    cert: Certificate | None = None,
 ) -> str:
-    """Markdown table: one column per order (``names``: labels of some orders)."""
+    """Markdown table: one column per order (``names``: labels of some orders; ``cert``: a row
+    of each design's certificate, ``-`` for a design it does not cover)."""
     by = {d["order"]: d for d in designs}
     head = [f"{o} ({names[o]})" if o in names else o for o in orders]
     lines = ["| measure | " + " | ".join(head) + " |", "|---" * (len(orders) + 1) + "|"]
@@ -79,14 +90,34 @@ def side_by_side(
                 f"joint {lk['joint']} at {np.degrees(lk['angle_rad']):.0f} deg" if lk else "-"
             )
         lines.append(f"| least retained {key} at | " + " | ".join(cells) + " |")
+    cells = []
+    for o in orders:
+        cont = by[o]["measures"]["failure"].get("continuum_6d")
+        least = min(cont, key=lambda c: c["retained_6d"]["fraction"]) if cont else None
+        cells.append(
+            f"{_cell(least['retained_6d'], 100.0)} (joint {least['joint']} at "
+            f"{np.degrees(least['angle_rad']):.0f} deg)"
+            if least
+            else "-"
+        )
+    lines.append("| least retained 6-D over every lock angle [%] | " + " | ".join(cells) + " |")
+    if cert is not None:
+        cells = [
+            ("yes" if cert.certified(o) else f"no ({cert.rival_count(o)} rivals)")
+            if o in cert.rivals
+            else "-"
+            for o in orders
+        ]
+        lines.append("| certified on the true front | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str]) -> str:
+def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str], cert: Certificate) -> str:
     """Markdown table of the front, largest R_max first, the recommended design marked."""
     objectives, done, values, mask = pareto_front(designs)
     orders = [d["order"] for d in done]
     best = recommended_index(values, mask, orders)
+    proven = best_certified_index(values, mask, orders, cert)
     lines = [
         f"Front objective for fault tolerance: {objectives.ft}; "
         f"{int(mask.sum())} of {len(done)} designs on the front.",
@@ -98,6 +129,8 @@ def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str]) -> str
         m = done[i]["measures"]
         tags = [names[orders[i]]] if orders[i] in names else []
         tags += ["**recommended**"] if i == best else []
+        tags += ["certified"] if cert.certified(orders[i]) else []
+        tags += ["**best certified**"] if i == proven else []
         lines.append(
             f"| {orders[i]} | {values[i, 0]:.3f} "
             f"| {_cell(m['V_6d'], 1.0)} | {_cell(m[objectives.ft], 1.0)} "
@@ -110,15 +143,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("store")
     ap.add_argument("orders", nargs="*", help="designs to set side by side")
+    ap.add_argument("--with", dest="extra", action="append", default=[], metavar="STORE")
     args = ap.parse_args()
     with SweepStore.read(args.store) as store:
-        designs = [d for d in store.designs() if d.get("measures")]
-        paper = store.params.get("jacobian_sha256") == jacobian_digest(PAPER_JACOBIAN)
+        every, meta = store.designs(), store.meta
+        params = store.params
+    designs = [d for d in every if d.get("measures")]
+    paper = params.get("jacobian_sha256") == jacobian_digest(PAPER_JACOBIAN)
     names = NAMED if paper else {}  # Robot 1 and 2 are orders of Eq. (6) only
-    print(front(designs, names))
+    cert = store_certificate(every, meta)
+    print(front(designs, names, cert))
+    more = []
+    for path in args.extra:
+        with SweepStore.read(path) as other:
+            if other.params != params:
+                raise SystemExit(f"{path} was swept with other parameters than {args.store}")
+            have = {d["order"] for d in designs}
+            more += [d for d in other.designs() if d.get("measures") and d["order"] not in have]
     if args.orders:
         print()
-        print(side_by_side(designs, args.orders, names))
+        print(side_by_side(designs + more, args.orders, names, cert))
 
 
 if __name__ == "__main__":
