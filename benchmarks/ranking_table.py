@@ -139,11 +139,33 @@ def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str], cert: 
     return "\n".join(lines)
 
 
+def write_csv(designs: Sequence[Mapping[str, Any]], cert: Certificate, path: str) -> None:
+    """One row per design with full measures (see the module docstring)."""
+    import csv
+
+    objectives, done, values, mask = pareto_front(designs)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["order", "r_max_m", "V_6d_pct", "V_6d_se", f"{objectives.ft}_pct",
+                    f"{objectives.ft}_se", "least_retained_6d_pct", "least_retained_6d_se",
+                    "pareto", "certified", "rivals"])  # fmt: skip
+        for d, v, on in sorted(zip(done, values, mask, strict=True), key=lambda t: -t[1][0]):
+            m = d["measures"]
+            least = m["failure"]["least_retained_6d"]
+            w.writerow([
+                d["order"], f"{v[0]:.4f}", f"{v[1]:.2f}", f"{m['V_6d']['percent_stderr']:.2f}",
+                f"{v[2]:.2f}", f"{m[objectives.ft]['percent_stderr']:.2f}", f"{v[3]:.2f}",
+                f"{100 * (least['stderr'] or 0.0):.2f}", int(on), int(cert.certified(d["order"])),
+                cert.rival_count(d["order"]),
+            ])  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("store")
     ap.add_argument("orders", nargs="*", help="designs to set side by side")
     ap.add_argument("--with", dest="extra", action="append", default=[], metavar="STORE")
+    ap.add_argument("--csv", metavar="OUT")
     args = ap.parse_args()
     with SweepStore.read(args.store) as store:
         every, meta = store.designs(), store.meta
@@ -153,6 +175,8 @@ def main() -> None:
     names = NAMED if paper else {}  # Robot 1 and 2 are orders of Eq. (6) only
     cert = store_certificate(every, meta)
     print(front(designs, names, cert))
+    if args.csv:
+        write_csv(designs, cert, args.csv)
     more = []
     for path in args.extra:
         with SweepStore.read(path) as other:
