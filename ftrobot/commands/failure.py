@@ -10,6 +10,10 @@ from ftrobot.exceptions import InvalidOptionError
 
 from .common import add_options, positive_int
 
+#: The choices of ``--method``: :data:`ftrobot.workspace.failure_loops.METHODS` (a test
+#: says so), spelled here so that building the parser imports no kernel.
+METHOD_CHOICES = ("ik", "loops", "union")
+
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
@@ -24,7 +28,9 @@ def add_parser(sub: Any) -> None:
             "and the guaranteed workspace reached after any single failure of the grid. With "
             "--method loops the pose task comes from the self-motion loops of the pre-failure "
             "run instead (7-joint arms), with each joint's least retained fraction over its "
-            "whole range."
+            "whole range. With --method union a sample counts as retained when either method "
+            "retains it (both run; the tightest lower bound of the two), with what each "
+            "method contributes per lock."
         ),
     )
     p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
@@ -59,11 +65,11 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--method",
-        choices=("ik", "loops"),
+        choices=METHOD_CHOICES,
         default="ik",
-        help="pose task by the locked arm's IK per lock (ik, default) or from the pre-failure "
+        help="pose task by the locked arm's IK per lock (ik, default), from the pre-failure "
         "self-motion loops, every lock angle at once (loops: 7-joint arms; the position task "
-        "stays by IK)",
+        "stays by IK), or retained by either (union: both methods, 7-joint arms)",
     )
     add_options(
         p,
@@ -117,13 +123,13 @@ METHOD_FILE = "method.json"
 
 
 def check_store_method(store: Any, method: str) -> None:
-    """Refuse a store made with the other ``--method`` (nothing in it is touched).
+    """Refuse a store made with another ``--method`` (nothing in it is touched).
 
     A store without :data:`METHOD_FILE` was made by the IK method if it holds
     lock folders (the method before the option existed).
 
     Raises:
-        StoreError: The store was made with the other method, or its method file is corrupt.
+        StoreError: The store was made with another method, or its method file is corrupt.
     """
     import json
     from pathlib import Path
@@ -139,7 +145,7 @@ def check_store_method(store: Any, method: str) -> None:
             raise StoreError(
                 f"{marker} is not a failure store's method file; give another --store"
             ) from e
-    elif method == "loops" and folder.is_dir() and any(folder.glob("lock*")):
+    elif method != "ik" and folder.is_dir() and any(folder.glob("lock*")):
         made = "ik"
     else:
         return
@@ -175,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
         loop_failure,
         with_position,
     )
+    from ftrobot.workspace.failure_union import union_failure
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
 
@@ -191,14 +198,16 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
     set_workers(args.workers)
     arm = load_robot(args.robot)
-    loops = args.method == "loops"
+    loops = args.method in ("loops", "union")  # the pre-failure run traces its loops
+    union = args.method == "union"
     both = args.failure_task == "both"
     tasks: tuple[Any, ...] = ("position", "pose") if both else (args.failure_task,)
     if loops:
         check_loop_arm(arm)
         if "pose" not in tasks:
             raise InvalidOptionError(
-                "--method loops gives the pose task (V_6d); with --task position use --method ik"
+                f"--method {args.method} gives the pose task (V_6d); with --task position "
+                "use --method ik"
             )
     failure = FailureOptions(
         joints=parse_joints(args.joints, arm.n),
@@ -223,7 +232,7 @@ def run(args: argparse.Namespace) -> int:
     )
     ik = IKOptions()
     store = args.store
-    by_ik = tasks if not loops else tuple(t for t in tasks if t == "position")
+    by_ik = tasks if not loops or union else tuple(t for t in tasks if t == "position")
     total = args.samples * (len(grid) * bool(by_ik) + 1)
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
         if store is None:  # made once the scheduler answered: a refused run writes nothing
@@ -232,7 +241,7 @@ def run(args: argparse.Namespace) -> int:
             from ftrobot.files import make_folder
 
             digest = params_digest(run_params(arm, options, ik, args.reach_samples))
-            name = f"{arm.name}-loops-{digest}" if loops else f"{arm.name}-{digest}"
+            name = f"{arm.name}-{args.method}-{digest}" if loops else f"{arm.name}-{digest}"
             folder = Path("results") / "failure" / name
             check_store_method(folder, args.method)
             store = make_folder(folder, make_parents=True)
@@ -274,7 +283,13 @@ def run(args: argparse.Namespace) -> int:
                     on_lock=on_lock,
                     pre=pre,
                 )
-    if pre is not None:
+    if union:
+        assert pre is not None and position is not None
+        union_result = union_failure(loop_failure(arm, pre, failure), position)
+        result = union_result.result
+        table = union_result.table()
+        data = union_result.to_json() if args.json else {}
+    elif pre is not None:
         loop_result = loop_failure(arm, pre, failure)
         if position is not None:
             loop_result = with_position(loop_result, position)

@@ -22,7 +22,9 @@ Modules, in pipeline order:
   6-D-reached sample, V_FT_best and V_FT_loop;
 * :mod:`~ftrobot.workspace.failure`: post-failure workspaces, each lock by the locked arm's IK;
 * :mod:`~ftrobot.workspace.failure_loops`: the post-failure 6-D workspaces of every lock
-  angle at once from the self-motion loops' joint intervals.
+  angle at once from the self-motion loops' joint intervals;
+* :mod:`~ftrobot.workspace.failure_union`: the union of the two methods' retained
+  samples, the tightest lower bound of a post-failure 6-D workspace.
 
 This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
 

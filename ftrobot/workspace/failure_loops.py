@@ -53,8 +53,9 @@ from ftrobot.workspace.failure import (
 
 TWO_PI = 2.0 * math.pi
 
-#: The methods of ``ftrobot failure --method``: the locked arm's IK per lock, or the loops.
-METHODS = ("ik", "loops")
+#: The methods of ``ftrobot failure --method``: the locked arm's IK per lock, the loops,
+#: or their union (:mod:`ftrobot.workspace.failure_union`).
+METHODS = ("ik", "loops", "union")
 
 #: Printed and written with every continuum minimum.
 CONTINUUM_CAVEAT = (
@@ -228,7 +229,8 @@ class LoopFailure:
         result: The post-failure workspaces in :class:`FailureAnalysis`'s shape;
             the pose task from the loops, the position task (if measured) by the
             locked arm's IK (:func:`with_position`).
-        methods: Task -> ``"loops"`` or ``"ik"``: which method gave it.
+        methods: Task -> ``"loops"`` or ``"ik"`` (``"union"``: both,
+            :func:`~ftrobot.workspace.failure_union.union_failure`): which method gave it.
         continuum: Per failed joint, the least retained 6-D fraction over its range.
         seconds: Wall time [s] of the self-motion stage plus the counting.
     """
