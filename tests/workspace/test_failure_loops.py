@@ -8,10 +8,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
-from ftrobot.arm.ik import IKOptions, solve_ik
 from ftrobot.arm.model import ArmModel
 from ftrobot.arm.robots import load_robot
 from ftrobot.kinematics import k_kernel
@@ -29,9 +27,10 @@ from ftrobot.workspace.failure_loops import (
     merge_pieces,
 )
 from ftrobot.workspace.options import VolumeOptions
-from ftrobot.workspace.sampling import workspace_samples
 from ftrobot.workspace.self_motion_volumes import VOLUME_TRACE, on_loop, pose_solutions
 
+from conftest import check_loop_certificate as _check_certificate
+from conftest import loops_of as _loops_of
 from conftest import run_cli, table_i_urdf
 
 OPTIONS = VolumeOptions(samples=240, seed=4, restarts=2, self_motion=True)
@@ -60,82 +59,6 @@ def run_pa10(pa10: ArmModel) -> tuple[Analysis, LoopFailure]:
 
 
 # --- certificates: a configuration with q_f = theta on the pose ---------------------------
-
-
-def _target(pre: Analysis, arm: ArmModel, s: int) -> pin.SE3:
-    block = workspace_samples(
-        pre.options.seed,
-        s,
-        s + 1,
-        pre.options.radius_factor * pre.r_max,
-        arm.lower,
-        arm.upper,
-        pre.options.restarts,
-    )
-    return pin.SE3(block.rotations[0], block.positions[0])
-
-
-def _loops_of(arm: ArmModel, pre: Analysis, s: int) -> list[np.ndarray]:
-    """The recorded points of the loop through every pose solution of sample ``s``."""
-    engine = BatchEngine(arm)
-    out = []
-    params = VOLUME_TRACE.params(engine.length_scale)
-    for q in pose_solutions(engine, pre.r_max, pre.options, s):
-        tb, kb = tk.new_trace_buffers(arm.n), k_kernel.new_track_buffers(arm.n)
-        pts = tk.new_trace_points(VOLUME_TRACE.max_steps + 1, arm.n)
-        count = tk.trace_loop(
-            q, engine.chain.arrays, params, tb, kb, pts, np.zeros(tk.SUMMARY_SIZE)
-        )
-        out.append(pts.q[: min(count, pts.q.shape[0])].copy())
-    return out
-
-
-def _near_theta(points: np.ndarray, f: int, theta: float, wraps: bool) -> np.ndarray | None:
-    """A point on the loop's polyline with ``q_f`` = theta (interpolated), else the nearest."""
-    d = points[:, f] - theta
-    if wraps:
-        d = (d + math.pi) % (2 * math.pi) - math.pi
-    for k in range(len(d) - 1):
-        if d[k] * d[k + 1] <= 0.0 and abs(d[k] - d[k + 1]) < math.pi:
-            t = d[k] / (d[k] - d[k + 1]) if d[k] != d[k + 1] else 0.0
-            return points[k] + t * (points[k + 1] - points[k])
-    return points[int(np.argmin(np.abs(d)))].copy() if len(d) else None
-
-
-def _certificate(arm: ArmModel, pre: Analysis, s: int, joint: int, theta: float) -> np.ndarray:
-    """A configuration of the arm with joint ``joint`` at ``theta`` reaching sample ``s``'s pose."""
-    f = joint - 1
-    target = _target(pre, arm, s)
-    locked = arm.locked(joint, theta)
-    for points in _loops_of(arm, pre, s):
-        q = _near_theta(points, f, theta, bool(arm.wraps[f]))
-        if q is None:
-            continue
-        res = solve_ik(locked, target, np.delete(q, f), "pose", IKOptions())
-        if res.success:
-            return locked.full_configuration(res.q)
-    raise AssertionError(f"no configuration with joint {joint} at {theta} rad on sample {s}")
-
-
-def _pinocchio_pose(arm: ArmModel, q: np.ndarray) -> pin.SE3:
-    """FK of the URDF itself, by Pinocchio (not through the ftrobot model)."""
-    model = pin.buildModelFromUrdf(str(arm.urdf_path))
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
-    return data.oMf[model.getFrameId(arm.tip)]
-
-
-def _check_certificate(arm: ArmModel, pre: Analysis, s: int, joint: int, theta: float) -> None:
-    q = _certificate(arm, pre, s, joint, theta)
-    assert q[joint - 1] == theta
-    limited = ~arm.wraps
-    assert np.all(q[limited] >= arm.lower[limited] - 1e-12)
-    assert np.all(q[limited] <= arm.upper[limited] + 1e-12)
-    target = _target(pre, arm, s)
-    pose = _pinocchio_pose(arm, q)
-    ik = IKOptions()
-    assert np.linalg.norm(pose.translation - target.translation) <= ik.tol_pos * arm.length_scale
-    assert np.linalg.norm(pin.log3(pose.rotation @ target.rotation.T)) <= ik.tol_rot
 
 
 def _retained_pairs(result: LoopFailure) -> list[tuple[int, int, float]]:

@@ -9,10 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# The certificate of test_failure_loops: a configuration with q_f = theta exactly, built from
-# the traced loop points and checked with Pinocchio's FK of the URDF (one home for it).
-from test_failure_loops import _check_certificate
-
 from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.workspace.analysis import Analysis, analyze
@@ -21,7 +17,9 @@ from ftrobot.workspace.failure_loops import METHODS, LoopFailure, loop_failure
 from ftrobot.workspace.failure_union import UnionFailure, union_failure
 from ftrobot.workspace.options import VolumeOptions
 
-from conftest import run_cli
+# The certificate of test_failure_loops: a configuration with q_f = theta exactly, built from
+# the traced loop points and checked with Pinocchio's FK of the URDF (one home for it).
+from conftest import check_loop_certificate, run_cli
 
 OPTIONS = VolumeOptions(samples=240, seed=4, restarts=2, self_motion=True)
 GRID = FailureOptions(joints=(2, 6), angles=(-1.0, 2.0))
@@ -74,7 +72,7 @@ def test_union_beyond_the_ik_has_loop_certificates(run: tuple[ArmModel, Run]) ->
     checked = 0
     for lu, li in zip(union.result.locks, ik.locks, strict=True):
         for s in np.flatnonzero(lu.reached["pose"] & ~li.reached["pose"]):
-            _check_certificate(arm, pre, int(s), lu.lock.joint, lu.lock.angle)
+            check_loop_certificate(arm, pre, int(s), lu.lock.joint, lu.lock.angle)
             checked += 1
     assert checked > 0
 
