@@ -107,6 +107,15 @@ def add_parser(sub: Any) -> None:
         "position task, and the screen counts every lock of the grid",
     )
     p.add_argument(
+        "--refine-samples",
+        type=validate.csv_list_arg(positive_int, "sample count"),
+        default=None,
+        metavar="N[,N...]",
+        help="with --screen-samples: before its full measures, a design the screen keeps is "
+        "screened again at each of these counts in turn (increasing, between --screen-samples "
+        "and --samples) and measured in full only if still kept (default: none)",
+    )
+    p.add_argument(
         "--screen-only",
         action="store_true",
         help="with --screen-samples: screen every design and stop before the full stage "
@@ -191,6 +200,8 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
         )
     if not screened and (args.screen_angles is not None or args.alpha is not None):
         raise InvalidOptionError("--screen-angles and --alpha need --screen-samples")
+    if not screened and args.refine_samples is not None:
+        raise InvalidOptionError("--refine-samples needs --screen-samples (a screened sweep)")
     if not screened and args.screen_only:
         raise InvalidOptionError("--screen-only needs --screen-samples (a screened sweep)")
     loops = args.failure_method == "loops"
@@ -216,6 +227,7 @@ def _params(args: argparse.Namespace, jacobian: Any) -> Any:
         alpha=(DEFAULT_ALPHA if args.alpha is None else args.alpha) if screened else None,
         self_motion=True if args.self_motion else None,
         failure_method="loops" if loops else None,
+        refine_samples=tuple(args.refine_samples) if args.refine_samples is not None else None,
     )
 
 

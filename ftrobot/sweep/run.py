@@ -42,6 +42,7 @@ list, one object per design in lexicographic order, with
 
 from __future__ import annotations
 
+import itertools
 import os
 import tempfile
 import time
@@ -106,6 +107,12 @@ class SweepParams:
             self-motion loops, with ``self_motion``; no position task; the
             screen then counts every lock of the grid, so ``screen_angles``
             is ``None``).
+        refine_samples: Sample counts of the refining stages between the
+            screen and the full stage, increasing, each above ``screen_samples``
+            and below ``samples`` (``None``: none). A design the rule keeps
+            after its screen gets the screen's measures again at each count in
+            turn (:func:`~ftrobot.sweep.measures.screen_measures`), and its
+            full measures only if it is still kept after the last.
     """
 
     jacobian_sha256: str
@@ -122,6 +129,7 @@ class SweepParams:
     alpha: float | None = None
     self_motion: bool | None = None
     failure_method: str | None = None
+    refine_samples: tuple[int, ...] | None = None
 
     @property
     def loops(self) -> bool:
@@ -181,6 +189,28 @@ class SweepParams:
                 raise InvalidOptionError("--screen-angles must be >= 0")
             if self.alpha is None or not 0.0 < self.alpha < 1.0:
                 raise InvalidOptionError(f"--alpha must lie in (0, 1), got {self.alpha}")
+        if self.refine_samples is not None:
+            self._check_refine()
+
+    def _check_refine(self) -> None:
+        counts = self.refine_samples
+        assert counts is not None
+        if self.screen_samples is None or self.samples is None:
+            raise InvalidOptionError("--refine-samples needs a screen (--screen-samples)")
+        if not counts:
+            raise InvalidOptionError("--refine-samples needs at least one sample count")
+        steps = (self.screen_samples, *counts, self.samples)
+        if any(b <= a for a, b in itertools.pairwise(steps)):
+            raise InvalidOptionError(
+                f"--refine-samples must increase strictly from --screen-samples "
+                f"({self.screen_samples}) to --samples ({self.samples}), got "
+                f"{','.join(map(str, counts))}"
+            )
+
+    @property
+    def levels(self) -> int:
+        """Screen-like stages before the full one: the screen and each refining stage."""
+        return 1 + len(self.refine_samples or ())
 
     @property
     def screened(self) -> bool:
@@ -191,18 +221,29 @@ class SweepParams:
         """JSON form, compared key by key when a store is reopened.
 
         Parameters added with the failure measures, the screen, the
-        self-motion stage and the failure method appear only when set
+        self-motion stage, the failure method and the refining stages appear only when set
         (``self_motion`` only when true),
         so that the parameters of an earlier sweep read as they always did.
         """
         out = asdict(self)
         out["k_min"] = list(self.k_min)
-        for key in ("failure_angles", "screen_samples", "screen_angles", "alpha", "failure_method"):
+        keys = ("failure_angles", "screen_samples", "screen_angles", "alpha", "failure_method")
+        for key in (*keys, "refine_samples"):
             if out[key] is None:
                 del out[key]
+        if self.refine_samples is not None:
+            out["refine_samples"] = list(self.refine_samples)
         if not self.self_motion:
             del out["self_motion"]
         return out
+
+
+def params_from_json(data: dict[str, Any]) -> SweepParams:
+    """:class:`SweepParams` from :meth:`SweepParams.to_json` (lists back to tuples)."""
+    out: dict[str, Any] = {**data, "k_min": tuple(data["k_min"])}
+    if data.get("refine_samples") is not None:
+        out["refine_samples"] = tuple(int(x) for x in data["refine_samples"])
+    return SweepParams(**out)
 
 
 def jacobian_digest(jacobian: FloatArray) -> str:
@@ -356,6 +397,7 @@ def warm_up(jacobian: FloatArray, order: Sequence[int], params: SweepParams) -> 
         samples=2 if full else None,
         failure_angles=1 if full else None,
         screen_samples=1 if params.screened else None,
+        refine_samples=None,
     )
     with tempfile.TemporaryDirectory(prefix="ftrobot-warm-up-") as tmp:
         evaluate_design(jacobian, order, tiny, tmp, "screen" if params.screened else "design")
@@ -373,7 +415,7 @@ def evaluate_batch(
 
     numba.set_num_threads(1)
     j = np.array(jacobian, dtype=float)
-    p = SweepParams(**{**params, "k_min": tuple(params["k_min"])})
+    p = params_from_json(params)
     worker = f"{os.uname().nodename}:{os.getpid()}"
     with tempfile.TemporaryDirectory(prefix="ftrobot-sweep-") as tmp:
         rows = []
