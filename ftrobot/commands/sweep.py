@@ -165,6 +165,20 @@ def add_parser(sub: Any) -> None:
         k_min=True,
     )
     p.add_argument("--report", default=None, metavar="STORE", help="summarize an existing store")
+    p.add_argument(
+        "--archive",
+        default=None,
+        metavar="DIR",
+        help="with --report: write the store's rows not yet archived in DIR as its next "
+        "compressed part (part-NNN.jsonl.xz), to commit; --restore rebuilds the store",
+    )
+    p.add_argument(
+        "--restore",
+        default=None,
+        metavar="DIR",
+        help="rebuild a store from the archive parts in DIR into --store (a new path), "
+        "bit for bit, and stop; rerun the sweep command on it to resume",
+    )
     add_options(
         p,
         json="export the designs as JSON",
@@ -266,6 +280,10 @@ def run(args: argparse.Namespace) -> int:
 
     outputs = {"--json": args.json, "--csv": args.csv}
     plots = {"--plot": (args.plot, PLOTS)}
+    if args.archive is not None and args.report is None:
+        raise InvalidOptionError("--archive DIR goes with --report STORE (the store to archive)")
+    if args.restore is not None:
+        return _restore(args)
     if args.report is not None:
         inputs = {k.replace("--store", "--report"): v for k, v in store_files(args.report).items()}
         check_paths(outputs, inputs, folders=plots)
@@ -349,12 +367,29 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _restore(args: argparse.Namespace) -> int:
+    """``--restore DIR --store NEW``: rebuild the store from its archive parts."""
+    from pathlib import Path
+
+    from ftrobot.sweep.archive import restore
+
+    if args.report is not None or args.json or args.csv or args.plot or args.pareto:
+        raise InvalidOptionError(
+            "--restore only rebuilds a store; report on it afterwards with --report"
+        )
+    if args.store == DEFAULT_STORE:
+        Path(args.store).parent.mkdir(exist_ok=True)
+    count = restore(args.restore, args.store)
+    print(f"restored {count} designs from {args.restore} into {args.store}")
+    return 0
+
+
 def _pending(store: Any, params: Any, n: int) -> bool:
     """Whether a screened store has designs the screen keeps that lack full measures."""
     from ftrobot.sweep.screen import screen_state
 
     designs = store.designs()
-    return bool(designs) and bool(screen_state(designs, params.alpha, n).pending)
+    return bool(designs) and bool(screen_state(designs, params.alpha, n, params.levels).pending)
 
 
 def _full_stage(
@@ -428,3 +463,9 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
                 designs, Path(args.plot) / PLOTS[1], named=named, certificate=cert
             )
             print(f"wrote {pareto_png}", file=text)
+    if args.archive:
+        from ftrobot.sweep.archive import write_part
+
+        part = write_part(store, args.archive)
+        done = f"{args.archive}: every row already archived" if part is None else f"wrote {part}"
+        print(done, file=text)

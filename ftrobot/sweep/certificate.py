@@ -14,28 +14,30 @@ objective ``i`` has
 
 with ``L_f`` the lower bounds of ``f``'s full measures and ``U_e`` the upper
 bounds of ``e``'s best-measured stage (its full measures if it has them, else
-its screen measures), the bounds of :mod:`ftrobot.sweep.screen` (one-sided
+its latest screen-like measures: its last refining stage's, else its
+screen's), the bounds of :mod:`ftrobot.sweep.screen` (one-sided
 Clopper-Pearson; for the least retained fraction, the union over the locks in
-the upper bound). R_max is the same value in every stage and enters as
-itself: ``R_e < R_f`` rules ``e`` out. An order with no row in the store
-cannot be ruled out, so no design is certified until every order has been at
-least screened. The orders not ruled out are ``f``'s **rivals**: the designs
-to measure next if ``f`` is to be certified.
+the upper bound). R_max is the same value in every stage and enters as itself:
+``R_e < R_f`` rules ``e`` out. An order with no row in the store cannot be
+ruled out, so no design is certified until every order has been at least
+screened. The orders not ruled out are ``f``'s **rivals**: the designs to
+measure next if ``f`` is to be certified.
 
-**What is proven.** Let ``E`` be the event that every bound holds: for each
-of the ``M = n!`` possible designs, three upper bounds of its screen measures
-and three upper and three lower bounds of its full measures (V_6d, the
-fault-tolerant volume, the least retained fraction), each at error
-``a = alpha / (9 M)`` (:func:`certificate_error`), so ``P(not E) <= alpha`` by
-the union bound whichever designs were measured and in which order. On ``E``,
-for a certified ``f`` and any ``e``, ``theta_{e,i} <= U_{e,i} < L_{f,i} <=
-theta_{f,i}`` for some ``i``: ``e`` is worse on one objective, so it does not
-dominate ``f``. Hence, with probability at least ``1 - alpha``, **every**
-certified design is on the true front of the ``n!`` designs at once. "True"
-has the meaning of :mod:`ftrobot.sweep.screen` (the values the Monte Carlo
-estimates converge to, R_max, restarts, IK and lock grid fixed). A design that
-is not certified may still be on the true front: the certificate is
-sufficient, not necessary.
+**What is proven.** Let ``E`` be the event that every bound holds: for each of
+the ``M = n!`` possible designs, three upper bounds of each of its ``S``
+screen-like stages (the screen and each refining stage) and three upper and
+three lower bounds of its full measures (V_6d, the fault-tolerant volume, the
+least retained fraction), each at error ``a = alpha / (3 (S + 2) M)``
+(:func:`certificate_error`; ``alpha / (9 M)`` without refining stages), so
+``P(not E) <= alpha`` by the union bound whichever designs were measured and
+in which order. On ``E``, for a certified ``f`` and any ``e``,
+``theta_{e,i} <= U_{e,i} < L_{f,i} <= theta_{f,i}`` for some ``i``: ``e`` is worse on one
+objective, so it does not dominate ``f``. Hence, with probability at least
+``1 - alpha``, **every** certified design is on the true front of the ``n!``
+designs at once. "True" has the meaning of :mod:`ftrobot.sweep.screen` (the
+values the Monte Carlo estimates converge to, R_max, restarts, IK and lock
+grid fixed). A design that is not certified may still be on the true front:
+the certificate is sufficient, not necessary.
 """
 
 from __future__ import annotations
@@ -48,24 +50,33 @@ from typing import Any
 import numpy as np
 
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.sweep.screen import BOUNDS_PER_DESIGN, Objectives, bounds_matrix
+from ftrobot.sweep.screen import (
+    BOUNDS_PER_DESIGN,
+    Objectives,
+    bounds_matrix,
+    latest_screen,
+    store_levels,
+)
 
-#: Bound kinds per design: screen upper, full upper, full lower.
-_KINDS = 3
+#: Bound kinds of the full measures: upper and lower.
+_FULL_KINDS = 2
 
 
-def certificate_error(alpha: float, designs: int) -> float:
-    """The error ``a = alpha / (9 M)`` of each one-sided bound of the certificate.
+def certificate_error(alpha: float, designs: int, levels: int = 1) -> float:
+    """The error ``a = alpha / (3 (S + 2) M)`` of each one-sided bound of the certificate.
 
     Args:
         alpha: The probability that some certified design is not on the true front.
         designs: ``M``, the number of possible designs (``n!``).
+        levels: ``S``, the screen-like stages of a design (1: ``alpha / (9 M)``).
     """
     if not 0.0 < alpha < 1.0:
         raise InvalidOptionError(f"alpha must lie in (0, 1), got {alpha}")
     if designs < 1:
         raise InvalidOptionError(f"the number of designs must be >= 1, got {designs}")
-    return alpha / (_KINDS * BOUNDS_PER_DESIGN * designs)
+    if levels < 1:
+        raise InvalidOptionError(f"a design has at least one screen-like stage, got {levels}")
+    return alpha / ((levels + _FULL_KINDS) * BOUNDS_PER_DESIGN * designs)
 
 
 @dataclass(frozen=True)
@@ -101,7 +112,7 @@ class Certificate:
 def _best_block(design: Mapping[str, Any]) -> Mapping[str, Any] | None:
     if (design.get("measures") or {}).get("failure"):
         return design["measures"]
-    return design.get("screen") or None
+    return latest_screen(design)
 
 
 def certify(
@@ -109,6 +120,7 @@ def certify(
     alpha: float,
     n_joints: int,
     objectives: Objectives | None = None,
+    levels: int = 1,
 ) -> Certificate:
     """The certificate of every design with full measures (see the module docstring).
 
@@ -117,12 +129,13 @@ def certify(
         alpha: The family-wise error.
         n_joints: Joints per design (``M = n!`` possible designs).
         objectives: The front objectives (default: those of the designs).
+        levels: Screen-like stages of the sweep (:func:`~ftrobot.sweep.screen.store_levels`).
 
     Raises:
         InvalidOptionError: No design has full or screen measures, or a bad ``alpha``.
     """
     m = math.factorial(n_joints)
-    a = certificate_error(alpha, m)
+    a = certificate_error(alpha, m, levels)
     if objectives is None:
         objectives = Objectives.of(designs)
     known = [d for d in designs if _best_block(d) is not None]
@@ -145,7 +158,9 @@ def certify(
 
 
 def store_certificate(designs: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]) -> Certificate:
-    """:func:`certify` at the store's ``alpha`` (its screen's; 0.05 for a sweep without one)."""
+    """:func:`certify` at the store's ``alpha`` (its screen's; 0.05 for a sweep without one)
+    and screen-like stages."""
     params = meta.get("params") or {}
     alpha = params.get("alpha")
-    return certify(designs, 0.05 if alpha is None else float(alpha), len(designs[0]["dh"]))
+    a = 0.05 if alpha is None else float(alpha)
+    return certify(designs, a, len(designs[0]["dh"]), levels=store_levels(params))

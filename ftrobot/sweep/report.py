@@ -183,7 +183,7 @@ def summary(designs: Sequence[dict[str, Any]], meta: dict[str, Any], top: int = 
 
 def screen_lines(designs: Sequence[dict[str, Any]], meta: dict[str, Any]) -> list[str]:
     """The screen's state (full, dropped, pending) and the CPU cost of each stage."""
-    from ftrobot.sweep.screen import screen_state
+    from ftrobot.sweep.screen import screen_state, store_levels
 
     params = meta.get("params", {})
     locks = (
@@ -191,25 +191,31 @@ def screen_lines(designs: Sequence[dict[str, Any]], meta: dict[str, Any]) -> lis
         if params.get("failure_method") == "loops"
         else f"{params.get('screen_angles')} lock angles per joint besides the design angle"
     )
+    refine = params.get("refine_samples")
+    then = f"; then refined at {', '.join(map(str, refine))} samples" if refine else ""
     lines = [
-        f"screen: {params.get('screen_samples')} samples, {locks}; family-wise error alpha "
-        f"{params.get('alpha')}"
+        f"screen: {params.get('screen_samples')} samples, {locks}{then}; family-wise error "
+        f"alpha {params.get('alpha')}"
     ]
     if any(d.get("screen") for d in designs):
         n = len(designs[0]["dh"])
-        state = screen_state(designs, float(params["alpha"]), n)
+        state = screen_state(designs, float(params["alpha"]), n, store_levels(params))
         c = state.counts()
         lines.append(
             f"designs: {c['full']} with full measures, {c['dropped']} dropped by the screen, "
             f"{c['pending']} pending (each bound at error {state.error:.3g})"
         )
-    for stage, key in (("screen", "screen"), ("full", "measures")):
-        cpu = [
-            float(d[key]["cost"]["cpu_seconds"]) for d in designs if (d.get(key) or {}).get("cost")
-        ]
+    stages: list[tuple[str, list[Any]]] = [("screen stage", [d.get("screen") for d in designs])]
+    for level, samples in enumerate(refine or ()):
+        blocks = [(d.get("refine") or [])[level : level + 1] for d in designs]
+        name = f"refining stage {level + 1} ({samples} samples)"
+        stages.append((name, [b[0] if b else None for b in blocks]))
+    stages.append(("full stage", [d.get("measures") for d in designs]))
+    for stage, blocks in stages:
+        cpu = [float(b["cost"]["cpu_seconds"]) for b in blocks if (b or {}).get("cost")]
         if cpu:
             lines.append(
-                f"{stage} stage: {len(cpu)} designs, CPU {np.mean(cpu):.2f} s per design "
+                f"{stage}: {len(cpu)} designs, CPU {np.mean(cpu):.2f} s per design "
                 f"(median {np.median(cpu):.2f} s, total {sum(cpu):.0f} s)"
             )
     return lines
@@ -229,9 +235,10 @@ def annotated(
     out = [dict(d) for d in designs]
     params = meta.get("params", {})
     if params.get("screen_samples") is not None and any(d.get("screen") for d in designs):
-        from ftrobot.sweep.screen import screen_state
+        from ftrobot.sweep.screen import screen_state, store_levels
 
-        state = screen_state(designs, float(params["alpha"]), len(designs[0]["dh"]))
+        n = len(designs[0]["dh"])
+        state = screen_state(designs, float(params["alpha"]), n, store_levels(params))
         for d in out:
             d["status"] = state.status.get(d["order"], "pending")
             d["dropped_by"] = state.dropped_by.get(d["order"])

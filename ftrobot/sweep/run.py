@@ -312,7 +312,7 @@ def parse_orders(spec: str, n: int) -> list[tuple[int, ...]]:
     return out
 
 
-Stage = Literal["design", "screen", "full"]
+Stage = Literal["design", "screen", "refine", "full"]
 
 
 def evaluate_design(
@@ -321,6 +321,7 @@ def evaluate_design(
     params: SweepParams,
     workdir: str | Path,
     stage: Stage = "design",
+    level: int = 0,
 ) -> dict[str, Any]:
     """DH table, K, R_max (and the measures) of one order, as a store row.
 
@@ -332,9 +333,13 @@ def evaluate_design(
         stage: ``"design"``: the row of an unscreened sweep (R_max, and the
             full measures for ``measures="full"``); ``"screen"``: the row with
             the screen measures (:func:`~ftrobot.sweep.measures.screen_measures`);
+            ``"refine"``: the screen measures at the refining stage
+            ``level``'s samples (``params.refine_samples[level]``), for
+            :meth:`~ftrobot.sweep.store.SweepStore.add_refine`;
             ``"full"``: the full measures of a screened design
             (:func:`~ftrobot.sweep.measures.full_measures`), for
             :meth:`~ftrobot.sweep.store.SweepStore.set_measures`.
+        level: The refining stage (0-based), for ``stage="refine"``.
     """
     from ftrobot.arm.model import load_arm
     from ftrobot.design.synthesis import synthesize
@@ -357,6 +362,15 @@ def evaluate_design(
         reach, measures = full_measures(arm, seed, params)
     elif stage == "screen":
         reach, screen = screen_measures(arm, seed, params)
+    elif stage == "refine":
+        reach, screen = screen_measures(arm, seed, refining(params, level))
+        return {
+            "order": syn.order_string,
+            "r_max_m": reach.r_max,
+            "level": level,
+            "refine": screen,
+            "seconds": time.perf_counter() - t0,
+        }
     else:
         reach = max_reach(BatchEngine(arm), params.reach_samples, seed, params.ascent_starts)
     if stage == "full":
@@ -379,6 +393,20 @@ def evaluate_design(
         row["screen"] = screen
     row["seconds"] = time.perf_counter() - t0
     return row
+
+
+def refining(params: SweepParams, level: int) -> SweepParams:
+    """The parameters of refining stage ``level``: the screen's, at that stage's samples.
+
+    Raises:
+        InvalidOptionError: The sweep has no such refining stage.
+    """
+    counts = params.refine_samples or ()
+    if not 0 <= level < len(counts):
+        raise InvalidOptionError(
+            f"refining stage {level} does not exist: the sweep has {len(counts)} (--refine-samples)"
+        )
+    return replace(params, screen_samples=counts[level], refine_samples=None)
 
 
 def warm_up(jacobian: FloatArray, order: Sequence[int], params: SweepParams) -> None:
@@ -404,7 +432,11 @@ def warm_up(jacobian: FloatArray, order: Sequence[int], params: SweepParams) -> 
 
 
 def evaluate_batch(
-    jacobian: list[list[float]], orders: list[str], params: dict[str, Any], stage: Stage = "design"
+    jacobian: list[list[float]],
+    orders: list[str],
+    params: dict[str, Any],
+    stage: Stage = "design",
+    level: int = 0,
 ) -> list[dict[str, Any]]:
     """The Dask task: :func:`evaluate_design` for each order of a batch.
 
@@ -420,7 +452,7 @@ def evaluate_batch(
     with tempfile.TemporaryDirectory(prefix="ftrobot-sweep-") as tmp:
         rows = []
         for text in orders:
-            row = evaluate_design(j, parse_order(text, j.shape[1]), p, tmp, stage)
+            row = evaluate_design(j, parse_order(text, j.shape[1]), p, tmp, stage, level)
             row["worker"] = worker
             rows.append(row)
     return rows
@@ -474,11 +506,12 @@ def run_full_stage(
     """The full measures of the screened designs the screen cannot drop, in rounds.
 
     Each round applies the rule of :mod:`ftrobot.sweep.screen` to the store,
-    takes the ``round_size`` most promising pending designs and measures them;
-    the designs measured so far may then drop more. It ends when nothing is
-    pending (or a batch fails: rerun to go on). The designs measured depend on
-    ``round_size`` but not on the workers or the scheduling; no design's
-    numbers depend on either.
+    takes the ``round_size`` most promising pending designs and gives each its
+    next stage: the next refining stage it has not had (``refine_samples``),
+    else its full measures; the designs measured so far may then drop more.
+    It ends when nothing is pending (or a batch fails: rerun to go on). The
+    designs measured depend on ``round_size`` but not on the workers or the
+    scheduling; no design's numbers depend on either.
 
     Args:
         jacobian: The Jacobian.
@@ -487,14 +520,14 @@ def run_full_stage(
         client: A ``distributed.Client``.
         batch_size: Orders per task.
         round_size: Designs measured per round.
-        progress: Called with the number of designs each batch measured.
+        progress: Called with the number of designs each batch measured in full.
         on_round: Called with the :class:`~ftrobot.sweep.screen.ScreenState`
             before each round (and once at the end).
 
     Returns:
-        ``(designs measured, error messages of failed batches)``.
+        ``(designs measured in full, error messages of failed batches)``.
     """
-    from ftrobot.sweep.screen import screen_state
+    from ftrobot.sweep.screen import refine_level, screen_state
 
     if not params.screened or params.alpha is None:
         raise InvalidOptionError("run_full_stage needs a screened sweep (screen_samples set)")
@@ -506,16 +539,29 @@ def run_full_stage(
         designs = store.designs()
         if not designs:
             return computed, []
-        state = screen_state(designs, params.alpha, n)
+        state = screen_state(designs, params.alpha, n, params.levels)
         if on_round is not None:
             on_round(state)
         if not state.pending:
             return computed, []
         todo = state.pending[:round_size]
-        done, errors = _compute(jacobian, todo, params, store, client, "full", batch_size, progress)
-        computed += done
+        done = {d["order"]: refine_level(d) for d in designs}
+        last = params.levels - 1  # refining stages 0 .. last - 1, then the full measures
+        jobs: list[Job] = [
+            ([o for o in todo if min(done[o], last) == k], "refine" if k < last else "full", k)
+            for k in range(params.levels)
+        ]
+        jobs = [job for job in jobs if job[0]]
+        measured, errors = _compute_jobs(
+            jacobian, jobs, params, store, client, batch_size, progress
+        )
+        computed += measured
         if errors:
             return computed, errors
+
+
+#: One group of work: orders, their stage and refining stage (``level``).
+Job = tuple[list[str], Stage, int]
 
 
 def _compute(
@@ -528,35 +574,61 @@ def _compute(
     batch_size: int,
     progress: Callable[[int], None] | None,
 ) -> tuple[int, list[str]]:
+    return _compute_jobs(jacobian, [(orders, stage, 0)], params, store, client, batch_size,
+                         progress)  # fmt: skip
+
+
+def _compute_jobs(
+    jacobian: FloatArray,
+    jobs: Sequence[Job],
+    params: SweepParams,
+    store: Any,
+    client: Any,
+    batch_size: int,
+    progress: Callable[[int], None] | None,
+) -> tuple[int, list[str]]:
+    """Submit every job's batches at once; commit each row as its batch arrives.
+
+    Returns ``(designs computed, errors)``; ``progress`` counts the designs of
+    the stages other than ``"refine"``, and so does the first number.
+    """
     from distributed import as_completed
 
     jac = np.asarray(jacobian, dtype=float).tolist()
     pj = params.to_json()
     if batch_size < 1:
         raise InvalidOptionError(f"batch size must be >= 1, got {batch_size}")
-    chunks = [orders[i : i + batch_size] for i in range(0, len(orders), batch_size)]
-    futures = [client.submit(evaluate_batch, jac, b, pj, stage, pure=False) for b in chunks]
-    screened = {d["order"]: d["r_max_m"] for d in store.designs()} if stage == "full" else {}
+    futures = {
+        client.submit(evaluate_batch, jac, orders[i : i + batch_size], pj, stage, level,
+                      pure=False): stage
+        for orders, stage, level in jobs
+        for i in range(0, len(orders), batch_size)
+    }  # fmt: skip
+    later = any(stage in ("full", "refine") for _o, stage, _l in jobs)
+    screened = {d["order"]: d["r_max_m"] for d in store.designs()} if later else {}
     computed = 0
     errors: list[str] = []
     try:
-        for fut in as_completed(futures):
+        for fut in as_completed(list(futures)):
+            stage = futures[fut]
             try:
                 rows = fut.result()
             except Exception as e:  # a killed worker, a lost scheduler, ...
                 errors.append(f"{type(e).__name__}: {e}".splitlines()[0])
                 continue
             for row in rows:
-                if stage != "full":
+                if stage not in ("full", "refine"):
                     computed += store.add(row)
                 elif row["r_max_m"] != screened.get(row["order"]):
                     errors.append(
                         f"StoreError: design {row['order']}: R_max {row['r_max_m']!r} in the "
-                        f"full stage, {screened.get(row['order'])!r} in the screen"
+                        f"{stage} stage, {screened.get(row['order'])!r} in the screen"
                     )
+                elif stage == "refine":
+                    store.add_refine(row)
                 else:
                     computed += store.set_measures(row)
-            if progress is not None:
+            if progress is not None and stage != "refine":
                 progress(len(rows))
     finally:
         for fut in futures:

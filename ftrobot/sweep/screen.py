@@ -31,21 +31,30 @@ bound: ``U_d < min_s rho_{d,s}`` needs some ``U_{d,s} < rho_{d,s}``). The
 screen's locks are a subset of the full grid, so its least retained fraction
 is at least the full grid's and ``U_d`` bounds the full grid's too.
 
+**Refining stages** (``refine_samples``). A design the rule keeps after its
+screen gets the screen measures again at each refining count in turn, and the
+full measures only if it is still kept after the last; its upper bounds are
+always those of its latest stage (:func:`latest_screen`). Every stage's
+estimands are the full stage's (as for the screen, above), so the upper
+bounds of any stage bound the true values of the full measures.
+
 **What is proven.** Let ``E`` be the event that every bound of every design
-holds (three upper bounds per screened design, three lower bounds per
-design with full measures, for the ``M = n!`` possible designs). With
-``a = alpha / (6 M)``, ``P(not E) <= alpha`` by the union bound, whatever
-designs get full measures and in which order (the choice may depend on the
-data: ``E`` covers every design). On ``E`` a dropped design ``d`` is beaten
-by its ``f`` on every objective in truth, ``theta_f > U_d >= theta_d``
-componentwise, so it is strictly dominated and not on the true Pareto front
-of the ``n!`` designs. Hence, with probability at least ``1 - alpha``, the
-screen drops no design of the true front: the true front lies among the
-designs it keeps. "True" means the values the Monte Carlo estimates converge
-to with more samples, everything else fixed: the same R_max estimate,
-restarts, IK and lock grid. Not proven: that the front of the full-stage
-*estimates* of the kept designs is the true front (it is an estimate, with
-the standard errors the report prints).
+holds (three upper bounds per screen-like stage of each design, its screen and
+each refining stage, and three lower bounds per design with full measures, for
+the ``M = n!`` possible designs). With ``a = alpha / (3 (S + 1) M)``, ``S``
+the screen-like stages (1 without refining stages: ``alpha / (6 M)``), ``P(not
+E) <= alpha`` by the union bound, whatever designs get refined or full
+measures and in which order (the choice may depend on the data: ``E`` covers
+every design and stage). On ``E`` a dropped design ``d`` is beaten by its
+``f`` on every objective in truth, ``theta_f > U_d >= theta_d`` componentwise,
+so it is strictly dominated and not on the true Pareto front of the ``n!``
+designs. Hence, with probability at least ``1 - alpha``, the screen drops no
+design of the true front: the true front lies among the designs it keeps.
+"True" means the values the Monte Carlo estimates converge to with more
+samples, everything else fixed: the same R_max estimate, restarts, IK and lock
+grid. Not proven: that the front of the full-stage *estimates* of the kept
+designs is the true front (it is an estimate, with the standard errors the
+report prints).
 """
 
 from __future__ import annotations
@@ -96,13 +105,38 @@ def lower_bound(count: int, n: int, a: float) -> float:
     return float(beta.ppf(a, count, n - count + 1))
 
 
-def interval_error(alpha: float, designs: int) -> float:
-    """The error ``a = alpha / (6 M)`` of each one-sided bound (Bonferroni over ``M`` designs)."""
+def interval_error(alpha: float, designs: int, levels: int = 1) -> float:
+    """The error ``a = alpha / (3 (S + 1) M)`` of each one-sided bound (Bonferroni).
+
+    Args:
+        alpha: The family-wise error.
+        designs: ``M``, the possible designs.
+        levels: ``S``, the screen-like stages of a design (the screen and each
+            refining stage; 1: ``a = alpha / (6 M)``).
+    """
     if not 0.0 < alpha < 1.0:
         raise InvalidOptionError(f"alpha must lie in (0, 1), got {alpha}")
     if designs < 1:
         raise InvalidOptionError(f"the number of designs must be >= 1, got {designs}")
-    return alpha / (2 * BOUNDS_PER_DESIGN * designs)
+    if levels < 1:
+        raise InvalidOptionError(f"a screened sweep has at least one stage, got {levels}")
+    return alpha / ((levels + 1) * BOUNDS_PER_DESIGN * designs)
+
+
+def store_levels(params: Mapping[str, Any]) -> int:
+    """Screen-like stages of a sweep's parameters (``to_json``): 1 plus its refining stages."""
+    return 1 + len(params.get("refine_samples") or ())
+
+
+def latest_screen(design: Mapping[str, Any]) -> Mapping[str, Any] | None:
+    """A design's latest screen-like measures: its last refining stage's, else its screen's."""
+    refine = design.get("refine") or ()
+    return refine[-1] if refine else design.get("screen") or None
+
+
+def refine_level(design: Mapping[str, Any]) -> int:
+    """How many refining stages a design has had."""
+    return len(design.get("refine") or ())
 
 
 def ft_measure(designs: Sequence[Mapping[str, Any]]) -> str:
@@ -305,8 +339,9 @@ class ScreenState:
         status: Order -> ``"full"`` (has full measures), ``"dropped"`` or ``"pending"``.
         dropped_by: Order of a dropped design -> the design with full measures that beats it.
         pending: Orders still to measure, most promising first: fewest designs
-            dominating them on the screen estimates, then by seed (a hash of the
-            order, so that ties do not favour similar orders), then by order.
+            dominating them on the estimates of their latest screen-like stages,
+            then by seed (a hash of the order, so that ties do not favour
+            similar orders), then by order.
     """
 
     objectives: Objectives
@@ -323,24 +358,31 @@ class ScreenState:
         return out
 
 
-def screen_state(designs: Sequence[Mapping[str, Any]], alpha: float, n_joints: int) -> ScreenState:
+def screen_state(
+    designs: Sequence[Mapping[str, Any]], alpha: float, n_joints: int, levels: int = 1
+) -> ScreenState:
     """Apply the rule to the designs of a screened store.
+
+    A design's upper bounds are those of its latest screen-like stage
+    (:func:`latest_screen`).
 
     Args:
         designs: The store's designs (each with ``screen``, some with ``measures``).
         alpha: The family-wise error of the screen.
         n_joints: Joints per design (``M = n!`` possible designs).
+        levels: Screen-like stages of the sweep (:func:`store_levels`).
     """
     objectives = Objectives.of(designs)
-    a = interval_error(alpha, math.factorial(n_joints))
+    a = interval_error(alpha, math.factorial(n_joints), levels)
     full = [d for d in designs if d.get("measures")]
     rest = [d for d in designs if not d.get("measures") and d.get("screen")]
     lower = bounds_matrix(
         [d["measures"] for d in full], [d["r_max_m"] for d in full], objectives, a, upper=False
     )
     upper = bounds_matrix(
-        [d["screen"] for d in rest], [d["r_max_m"] for d in rest], objectives, a, upper=True
-    )
+        [latest_screen(d) for d in rest],  # type: ignore[misc]
+        [d["r_max_m"] for d in rest], objectives, a, upper=True,
+    )  # fmt: skip
     status = {d["order"]: "full" for d in full}
     dropped: dict[str, str] = {}
     by = dominated_by(upper.reshape(len(rest), 4), lower.reshape(len(full), 4))
@@ -356,7 +398,7 @@ def screen_state(designs: Sequence[Mapping[str, Any]], alpha: float, n_joints: i
     if alive:
         screened = [d for d in designs if d.get("screen")]
         points = np.array(
-            [point_estimates(d["r_max_m"], d["screen"], objectives) for d in screened]
+            [point_estimates(d["r_max_m"], latest_screen(d), objectives) for d in screened]  # type: ignore[arg-type]
         )
         counts = dict(
             zip((d["order"] for d in screened), dominance_counts(points).tolist(), strict=True)

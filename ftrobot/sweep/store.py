@@ -1,6 +1,6 @@
 """The SQLite result store of a sweep: one row per design, committed as it arrives.
 
-Schema (``FORMAT`` 2)::
+Schema (``FORMAT`` 3)::
 
     meta(key TEXT PRIMARY KEY, value TEXT)        -- JSON values
         format        1
@@ -13,7 +13,10 @@ Schema (``FORMAT`` 2)::
             measures TEXT,                        -- JSON, NULL for rmax sweeps and
                                                   -- for screened designs not (yet) measured
             seconds REAL, worker TEXT, finished_at REAL,
-            screen TEXT)                          -- JSON screen measures, NULL without a screen
+            screen TEXT,                          -- JSON screen measures, NULL without a screen
+            refine TEXT)                          -- JSON list of the refining stages' measures
+                                                  -- (screen measures at each refine count
+                                                  -- reached), NULL before the first
 
 The database is in WAL mode and every design is its own transaction, so a
 killed client or worker loses at most the designs still in flight. A screened
@@ -23,8 +26,8 @@ is checked before anything is written to it, on a read-only connection: one
 made with other parameters or another code version is refused with
 :class:`~ftrobot.exceptions.StoreError`, naming what differs, and left byte
 for byte as it was (its WAL is not checkpointed). Reports read it read-only.
-A store of format 1 (no ``screen`` column) is read as it is; reopened with the
-same parameters to be resumed, it gains the column.
+A store of format 1 or 2 (no ``screen`` or ``refine`` column) is read as it
+is; reopened with the same parameters to be resumed, it gains the columns.
 """
 
 from __future__ import annotations
@@ -41,10 +44,10 @@ from ftrobot.exceptions import StoreError
 from ftrobot.files import check_output_file
 from ftrobot.workspace.run_store import param_differences
 
-FORMAT = 2
+FORMAT = 3
 
-#: Formats this code reads (1: before the screen column).
-READABLE_FORMATS = (1, 2)
+#: Formats this code reads (1: before the screen column, 2: before the refine column).
+READABLE_FORMATS = (1, 2, 3)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -59,11 +62,16 @@ CREATE TABLE IF NOT EXISTS designs (
     seconds REAL,
     worker TEXT,
     finished_at REAL,
-    screen TEXT
+    screen TEXT,
+    refine TEXT
 );
 """
 
-_COLUMNS = ("order", "seed", "k_design", "r_max_m", "r_best_sample_m", "dh", "measures", "screen")
+_COLUMNS = (
+    "order", "seed", "k_design", "r_max_m", "r_best_sample_m", "dh", "measures", "screen", "refine",
+)  # fmt: skip
+#: Columns added after format 1, with the format that added each.
+_ADDED = (("screen", 2), ("refine", 3))
 
 
 def code_version() -> dict[str, str]:
@@ -135,12 +143,14 @@ def _read_meta(conn: sqlite3.Connection, path: Path) -> dict[str, Any]:
 
 
 def _upgrade(conn: sqlite3.Connection, path: Path, meta: dict[str, Any]) -> dict[str, Any]:
-    """Give a format-1 store the ``screen`` column (one transaction); the new meta."""
+    """Give an older store the columns it lacks (one transaction); the new meta."""
     if meta.get("format") == FORMAT:
         return meta
     try:
         conn.execute("BEGIN IMMEDIATE")
-        conn.execute("ALTER TABLE designs ADD COLUMN screen TEXT")
+        for column, since in _ADDED:
+            if int(meta.get("format") or 1) < since:
+                conn.execute(f"ALTER TABLE designs ADD COLUMN {column} TEXT")
         conn.execute("UPDATE meta SET value = ? WHERE key = 'format'", (json.dumps(FORMAT),))
         conn.execute("COMMIT")
     except sqlite3.Error as e:
@@ -223,6 +233,43 @@ class SweepStore:
             conn.close()
             raise StoreError(f"cannot create sweep store {p}: {e}") from e
         return SweepStore(p, conn, _read_meta(conn, p))
+
+    @staticmethod
+    def create_from(path: Path, meta: dict[str, Any], rows: list[dict[str, Any]]) -> None:
+        """Write a complete store at ``path`` (which must be new) with ``meta`` and ``rows``.
+
+        For :func:`ftrobot.sweep.archive.restore`: the schema is that of the
+        meta's format (the columns of later formats left out), the meta is
+        stored as given and each row has every column of :meth:`rows`. One
+        transaction, in rollback-journal mode, so the file alone is the store.
+        """
+        fmt = int(meta.get("format") or 1)
+        if fmt not in READABLE_FORMATS:
+            raise StoreError(f"cannot restore a store of format {fmt!r}")
+        schema = _SCHEMA
+        for column, since in _ADDED:
+            if fmt < since:
+                schema = schema.replace(f",\n    {column} TEXT", "")
+        conn = sqlite3.connect(str(path), isolation_level=None)
+        try:
+            conn.execute("BEGIN IMMEDIATE")
+            for statement in schema.split(";"):
+                if statement.strip():
+                    conn.execute(statement)
+            conn.executemany(
+                "INSERT INTO meta (key, value) VALUES (?, ?)",
+                [(k, json.dumps(v, sort_keys=True)) for k, v in meta.items()],
+            )
+            names = [r[1] for r in conn.execute("PRAGMA table_info(designs)")]
+            cols = ", ".join(f'"{c}"' for c in names)
+            marks = ", ".join("?" * len(names))
+            conn.executemany(
+                f"INSERT INTO designs ({cols}) VALUES ({marks})",
+                [tuple(_encode(c, r.get(c)) for c in names) for r in rows],
+            )
+            conn.execute("COMMIT")
+        finally:
+            conn.close()
 
     @staticmethod
     def read(path: str | Path) -> SweepStore:
@@ -326,29 +373,94 @@ class SweepStore:
             raise StoreError(f"cannot write to sweep store {self.path}: {e}") from e
         return int(cur.rowcount)
 
-    def _has_screen_column(self) -> bool:
-        return any(r[1] == "screen" for r in self._conn.execute("PRAGMA table_info(designs)"))
+    def add_refine(self, row: dict[str, Any]) -> int:
+        """Commit one refining stage's measures of a screened design (one transaction).
+
+        Args:
+            row: ``order``, ``level`` (0 for the first refining stage), ``refine``
+                (the measures), ``seconds`` (added to the row's) and ``worker``.
+
+        Returns:
+            1 if the row got them, 0 if it is absent, has full measures or has
+            not exactly ``level`` refining stages already (a repeat is a no-op).
+        """
+        self._require_column("refine")
+        level = int(row["level"])
+        try:
+            self._conn.execute("BEGIN IMMEDIATE")
+            got = self._conn.execute(
+                'SELECT refine FROM designs WHERE "order" = ? AND measures IS NULL '
+                "AND screen IS NOT NULL",
+                (row["order"],),
+            ).fetchone()
+            done = json.loads(got[0]) if got is not None and got[0] is not None else []
+            if got is None or len(done) != level:
+                self._conn.execute("ROLLBACK")
+                return 0
+            self._conn.execute(
+                "UPDATE designs SET refine = ?, seconds = COALESCE(seconds, 0) + ?, "
+                'worker = ?, finished_at = ? WHERE "order" = ?',
+                (
+                    json.dumps([*done, row["refine"]]),
+                    float(row.get("seconds") or 0.0),
+                    row.get("worker"),
+                    time.time(),
+                    row["order"],
+                ),
+            )
+            self._conn.execute("COMMIT")
+        except sqlite3.Error as e:
+            if self._conn.in_transaction:
+                self._conn.execute("ROLLBACK")
+            raise StoreError(f"cannot write to sweep store {self.path}: {e}") from e
+        return 1
+
+    def _columns(self) -> set[str]:
+        return {r[1] for r in self._conn.execute("PRAGMA table_info(designs)")}
 
     def _require_screen_column(self) -> None:
-        if not self._has_screen_column():
+        self._require_column("screen")
+
+    def _require_column(self, column: str) -> None:
+        if column not in self._columns():
             raise StoreError(
-                f"sweep store {self.path} has format 1 (no screen column); "
-                "open it with SweepStore.open to upgrade it"
+                f"sweep store {self.path} has format {self.meta.get('format')} (no {column} "
+                "column); open it with SweepStore.open to upgrade it"
             )
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Every row with every column (JSON columns decoded, NULL as ``None``), by order."""
+        names = [r[1] for r in self._conn.execute("PRAGMA table_info(designs)")]
+        cols = ", ".join(f'"{c}"' for c in names)
+        out = []
+        for r in self._query(f'SELECT {cols} FROM designs ORDER BY "order"'):
+            item = dict(zip(names, r, strict=True))
+            for key in _JSON_COLUMNS:
+                if item.get(key) is not None:
+                    try:
+                        item[key] = json.loads(item[key])
+                    except (TypeError, ValueError, RecursionError) as e:
+                        raise StoreError(
+                            f"sweep store {self.path} has a corrupt row for order "
+                            f"{item['order']!r} ({type(e).__name__})"
+                        ) from e
+            out.append(item)
+        return out
 
     def designs(self) -> list[dict[str, Any]]:
         """Every design in lexicographic order, in the stable JSON form.
 
-        ``measures`` and ``screen`` are present only where the row has them.
+        ``measures``, ``screen`` and ``refine`` are present only where the row has them.
         """
-        names = _COLUMNS if self._has_screen_column() else _COLUMNS[:-1]
+        have = self._columns()
+        names = tuple(c for c in _COLUMNS if c in have)
         cols = ", ".join(f'"{c}"' for c in names)
         out = []
         for r in self._query(f'SELECT {cols} FROM designs ORDER BY "order"'):
             item: dict[str, Any] = dict(zip(names, r, strict=True))
             try:
                 item["dh"] = json.loads(item["dh"])
-                for key in ("measures", "screen"):
+                for key in ("measures", "screen", "refine"):
                     if item.get(key) is None:
                         item.pop(key, None)
                     else:
@@ -360,6 +472,17 @@ class SweepStore:
                 ) from e
             out.append(item)
         return out
+
+
+#: Columns that hold JSON text.
+_JSON_COLUMNS = ("dh", "measures", "screen", "refine")
+
+
+def _encode(column: str, value: Any) -> Any:
+    """A :meth:`SweepStore.rows` value as stored: JSON text for the JSON columns."""
+    if column in _JSON_COLUMNS and value is not None:
+        return json.dumps(value)
+    return value
 
 
 def _json_or_null(value: Any) -> str | None:

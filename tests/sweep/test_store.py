@@ -168,7 +168,7 @@ def test_format_1_store_is_read_and_upgraded_on_resume(tmp_path: Path) -> None:
             store.add({**row("7642315", 7.9), "screen": {"x": 1}})
     assert sha(path) == before
     with SweepStore.open(path, PARAMS) as store:
-        assert store.meta["format"] == 2
+        assert store.meta["format"] == 3
         store.add({**row("7642315", 7.9), "screen": {"x": 1}})
         assert [d.get("screen") for d in store.designs()] == [None, {"x": 1}]
 

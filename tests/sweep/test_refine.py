@@ -1,0 +1,206 @@
+"""Refining stages between the screen and the full measures (``--refine-samples``).
+
+A design the rule keeps after its screen is screened again at each refining
+count, and measured in full only if still kept: each refining stage's measures
+are exactly the screen's at that count (checked against a sweep screened there),
+the rule reads a design's latest stage, the error of each bound accounts for
+every stage, and the store keeps one committed block per stage, once.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from ftrobot import PAPER_JACOBIAN
+from ftrobot.cli import main
+from ftrobot.exceptions import InvalidOptionError, StoreError
+from ftrobot.sweep.certificate import certificate_error, certify
+from ftrobot.sweep.run import SweepParams, jacobian_digest, params_from_json, refining
+from ftrobot.sweep.screen import (
+    interval_error,
+    latest_screen,
+    refine_level,
+    screen_state,
+    store_levels,
+)
+from ftrobot.sweep.store import SweepStore
+
+from conftest import screen_block, screen_design
+
+
+def params(**extra: Any) -> SweepParams:
+    given: dict[str, Any] = {"screen_samples": 100, "screen_angles": 1, "alpha": 0.05, **extra}
+    return SweepParams(
+        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
+        measures="full",
+        reach_samples=1000,
+        ascent_starts=8,
+        base_seed=0,
+        samples=300,
+        k_min=(0.2, 0.0),
+        restarts=2,
+        failure_angles=1,
+        **given,
+    )
+
+
+def test_parameters_round_trip_and_appear_only_when_set() -> None:
+    p = params(refine_samples=(150, 200))
+    data = p.to_json()
+    assert data["refine_samples"] == [150, 200]
+    assert params_from_json(json.loads(json.dumps(data))) == p
+    assert p.levels == 3 and store_levels(data) == 3
+    assert "refine_samples" not in params().to_json() and params().levels == 1
+    assert refining(p, 1) == params(screen_samples=200)
+    with pytest.raises(InvalidOptionError, match="refining stage 2 does not exist"):
+        refining(p, 2)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        ({"refine_samples": (100,)}, "increase strictly"),
+        ({"refine_samples": (200, 150)}, "increase strictly"),
+        ({"refine_samples": (300,)}, "increase strictly"),
+        ({"refine_samples": ()}, "at least one"),
+        (
+            {"screen_samples": None, "screen_angles": None, "alpha": None,
+             "refine_samples": (200,)},
+            "needs a screen",
+        ),
+    ],
+)  # fmt: skip
+def test_bad_refining_counts_are_refused(extra: dict[str, Any], message: str) -> None:
+    with pytest.raises(InvalidOptionError, match=message):
+        params(**extra)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--refine-samples", "200"], "needs --screen-samples"),
+        (["--screen-samples", "100", "--refine-samples", "50"], "increase strictly"),
+        (["--screen-samples", "100", "--refine-samples", "200,"], "refine-samples"),
+    ],
+)
+def test_cli_refuses_bad_refining_counts(
+    argv: list[str], message: str, tmp_path: Path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    store = tmp_path / "s.sqlite"
+    base = ["sweep", "--measures", "full", "--samples", "300", "--store", str(store)]
+    assert main([*base, *argv, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not store.exists()
+
+
+def test_each_stage_has_its_own_bounds_in_the_error() -> None:
+    m = 5040
+    assert interval_error(0.05, m) == pytest.approx(0.05 / (6 * m))
+    assert interval_error(0.05, m, levels=2) == pytest.approx(0.05 / (9 * m))
+    assert certificate_error(0.05, m) == pytest.approx(0.05 / (9 * m))
+    assert certificate_error(0.05, m, levels=2) == pytest.approx(0.05 / (12 * m))
+    with pytest.raises(InvalidOptionError):
+        interval_error(0.05, m, levels=0)
+
+
+def test_the_rule_reads_the_latest_stage() -> None:
+    """A screened design too uncertain to drop at 200 samples is dropped once refined at
+    20,000; its screen alone keeps it, its refined block alone drops it."""
+    full = screen_block((9000, 20000), (4000, 20000), [(3000, 9000)] * 4)
+    wide = screen_block((80, 200), (32, 200), [(10, 40)] * 4)
+    tight = screen_block((8000, 20000), (3000, 20000), [(2000, 8000)] * 4)
+    f = screen_design("f", 2.0, wide, full)
+    d = screen_design("d", 1.0, wide)
+    assert screen_state([f, d], 0.05, 3, levels=2).status["d"] == "pending"
+    d["refine"] = [tight]
+    assert latest_screen(d) is tight and refine_level(d) == 1
+    state = screen_state([f, d], 0.05, 3, levels=2)
+    assert state.status["d"] == "dropped" and state.dropped_by["d"] == "f"
+    # e reaches farther than f, so only its fractions can rule it out as f's rival: its
+    # refined block does, its screen alone does not
+    e = {**screen_design("e", 3.0, wide), "refine": [tight]}
+    assert certify([f, d, e], 0.05, 3, levels=2).rivals["f"] == []
+    assert certify([f, d, {**e, "refine": None}], 0.05, 3, levels=2).rivals["f"] == ["e"]
+
+
+def _row(order: str) -> dict[str, Any]:
+    dh = [{"alpha_deg": 0.0, "a_m": 0.1, "d_m": 0.0, "theta_deg": 0.0}]
+    return {"order": order, "seed": 1, "k_design": 0.5, "r_max_m": 9.0, "r_best_sample_m": 8.9,
+            "dh": dh, "measures": None, "screen": {"s": 0}}  # fmt: skip
+
+
+def test_store_commits_each_stage_once_in_order(tmp_path: Path) -> None:
+    with SweepStore.open(tmp_path / "s.sqlite", params(refine_samples=(150, 200)).to_json()) as s:
+        s.add(_row("1234567"))
+        s.add({**_row("7654321"), "screen": None})
+        assert s.add_refine({"order": "1234567", "level": 1, "refine": {"r": 1}}) == 0  # skips 0
+        assert s.add_refine({"order": "1234567", "level": 0, "refine": {"r": 0}}) == 1
+        assert s.add_refine({"order": "1234567", "level": 0, "refine": {"r": 9}}) == 0  # a repeat
+        assert s.add_refine({"order": "1234567", "level": 1, "refine": {"r": 1}}) == 1
+        assert s.add_refine({"order": "7654321", "level": 0, "refine": {"r": 0}}) == 0  # no screen
+        assert s.add_refine({"order": "2134567", "level": 0, "refine": {"r": 0}}) == 0  # absent
+        s.set_measures({"order": "1234567", "measures": {"m": 1}})
+        assert s.add_refine({"order": "1234567", "level": 2, "refine": {"r": 2}}) == 0  # full
+        (d, e) = s.designs()
+        assert d["refine"] == [{"r": 0}, {"r": 1}] and "refine" not in e
+
+
+def test_format_2_store_gains_the_refine_column_on_resume(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite"
+    with SweepStore.open(path, params().to_json()) as s:
+        s.add(_row("1234567"))
+    conn = sqlite3.connect(path)
+    conn.execute("ALTER TABLE designs DROP COLUMN refine")
+    conn.execute("UPDATE meta SET value = '2' WHERE key = 'format'")
+    conn.commit()
+    conn.close()
+    with SweepStore.read(path) as s:
+        assert "refine" not in s.designs()[0]
+        with pytest.raises(StoreError, match="no refine column"):
+            s.add_refine({"order": "1234567", "level": 0, "refine": {}})
+    with SweepStore.open(path, params().to_json()) as s:
+        assert s.meta["format"] == 3
+        assert s.add_refine({"order": "1234567", "level": 0, "refine": {"r": 0}}) == 1
+
+
+@pytest.mark.slow
+def test_refined_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Every design measured in full went through the refining stage first; each refining
+    block is, bit for bit, the screen block of a sweep screened at its count; a rerun
+    computes nothing."""
+    orders = "1234567,7642315,2654137,6127543,5127463,3157264"
+    common = ["sweep", "--measures", "full", "--orders", orders, "--samples", "300"]
+    common += ["--failure-angles", "1", "--screen-angles", "1", "--reach-samples", "1000"]
+    common += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    store, at_200 = tmp_path / "refined.sqlite", tmp_path / "screen200.sqlite"
+    argv = [*common, "--screen-samples", "100", "--refine-samples", "200", "--round", "2"]
+    assert main([*argv, "--store", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert "full measures of" in out
+    assert main([*common, "--screen-samples", "200", "--screen-only", "--store", str(at_200)]) == 0
+    with SweepStore.read(store) as s:
+        designs = s.designs()
+    with SweepStore.read(at_200) as s:
+        screened_200 = {d["order"]: d["screen"] for d in s.designs()}
+    full = [d for d in designs if d.get("measures")]
+    assert full, "the rule measured no design in full"
+    assert all(len(d.get("refine") or ()) == 1 for d in full)
+    refined = [d for d in designs if d.get("refine")]
+    for d in refined:
+        block, other = dict(d["refine"][0]), dict(screened_200[d["order"]])
+        block.pop("cost"), other.pop("cost")
+        assert block == other
+    state = screen_state(designs, 0.05, 7, levels=2)
+    assert not state.pending
+    assert main([*argv, "--store", str(store), "--pareto"]) == 0
+    text = capsys.readouterr().out
+    assert "all 6 designs already in" in text and "full measures of" not in text
+    assert "refining stage 1 (200 samples)" in text
+    with SweepStore.read(store) as s:
+        assert s.designs() == designs
