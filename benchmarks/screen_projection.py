@@ -17,7 +17,17 @@ their screen fractions). Prints
 * the same count had the screen's bounds come from more samples (``--at N``,
   counts scaled likewise): what an intermediate stage at ``N`` samples could
   save at most, and, at the full stage's own samples, the floor no schedule
-  of the same rule can go below.
+  of the same rule can go below;
+* with ``--schedule N1,N2,... ``, the sweep with those refining stages
+  (``--refine-samples``) replayed round by round: each round's designs get
+  their next stage, a refined design's bounds are its projected counts at
+  that stage's samples and the error of each bound accounts for every stage;
+  its refining and full designs and CPU time (a refining stage at ``N``
+  samples costs the store's mean for that stage if it has one, else the
+  screen's CPU time per design times ``N`` over the screen's samples, an
+  upper estimate: the screen's volume run at the full samples does not grow
+  with ``N``). Without ``--schedule``, the store's own
+  refining stages, if it has any.
 
 A projection, not a measurement: the screen estimates are noisy, and the
 least of 90 noisy lock estimates is biased low, so the count is rough (the
@@ -25,7 +35,8 @@ check line says by how much the measured designs moved).
 
 Usage::
 
-    python benchmarks/screen_projection.py results/ranking_loops.sqlite [--at 4000 10000]
+    python benchmarks/screen_projection.py results/ranking_loops.sqlite [--at 4000 10000] \
+        [--schedule 4000 --schedule 2000,8000 ...] [--full-cost 22]
 """
 
 from __future__ import annotations
@@ -85,11 +96,61 @@ def replay(
         full += todo
 
 
+def refine_cost(
+    designs: list[dict[str, Any]], params: Mapping[str, Any], samples: int, guess: float
+) -> float:
+    """Mean CPU-s of the store's refining stage at ``samples``, else ``guess``."""
+    counts = list(params.get("refine_samples") or ())
+    if samples not in counts:
+        return guess
+    k = counts.index(samples)
+    cpu = [d["refine"][k]["cost"]["cpu_seconds"] for d in designs if len(d.get("refine") or ()) > k]
+    return float(np.mean(cpu)) if cpu else guess
+
+
+def replay_stages(
+    order: list[int],
+    uppers: list[np.ndarray],
+    lower: np.ndarray,
+    measured: set[int],
+    size: int,
+) -> list[int]:
+    """Designs reaching each stage by rounds of ``size``: ``uppers[k]`` are the bounds after
+    stage ``k`` (0 the screen, then each refining stage); returns the count per refining stage
+    and, last, the designs measured in full."""
+    last = len(uppers) - 1
+    level = np.zeros(len(lower), dtype=int)
+    status = np.zeros(len(lower), dtype=int)  # 0 pending, 1 full, 2 dropped
+    for i in measured:
+        status[i] = 1
+    full = sorted(measured)
+    reached = [0] * len(uppers)
+    while True:
+        if full:
+            pend = np.flatnonzero(status == 0)
+            up = np.array([uppers[level[i]][i] for i in pend]).reshape(len(pend), -1)
+            beats = (lower[full][None, :, :] > up[:, None, :]).all(axis=2).any(axis=1)
+            status[pend[beats]] = 2
+        todo = [i for i in order if status[i] == 0][:size]
+        if not todo:
+            return [*reached[1:], int((status == 1).sum())]
+        for i in todo:
+            if level[i] < last:
+                level[i] += 1
+                reached[level[i]] += 1
+            else:
+                status[i] = 1
+                full.append(i)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("store")
     parser.add_argument("--at", type=int, nargs="*", default=[4000, 10000], metavar="N")
     parser.add_argument("--workers", type=int, nargs="*", default=[2, 32])
+    parser.add_argument("--schedule", action="append", default=None, metavar="N1,N2,...")
+    parser.add_argument("--full-cost", type=float, default=None, metavar="CPU_S",
+                        help="CPU-s of a full design (default: the store's mean)")  # fmt: skip
     args = parser.parse_args()
     with SweepStore.read(args.store) as store:
         designs, params = store.designs(), store.meta["params"]
@@ -121,6 +182,8 @@ def main() -> None:
         for name, col in zip(obj.names[1:], diff.T, strict=True):
             print(f"  {name}: mean {col.mean():+.2f}, s.d. {col.std():.2f}")
     cost = np.mean([d["measures"]["cost"]["cpu_seconds"] for d in done]) if done else math.nan
+    if args.full_cost is not None:
+        cost = args.full_cost
     size = int(params.get("round") or 48)
     total = replay(order, upper, lower, measured, size)
     rest = total - len(measured)
@@ -134,6 +197,33 @@ def main() -> None:
         count = replay(order, up, lower, measured, size)
         label = "the floor (bounds at the full samples)" if n == n_full else f"bounds at {n}"
         print(f"  {label}: {count} designs measured in full")
+    schedules = args.schedule or (
+        [",".join(map(str, params["refine_samples"]))] if params.get("refine_samples") else []
+    )
+    screen_cost = float(np.mean([d["screen"]["cost"]["cpu_seconds"] for d in designs]))
+    for spec in schedules:
+        counts = [int(x) for x in spec.split(",")]
+        levels = 1 + len(counts)
+        m = math.factorial(len(designs[0]["dh"]))
+        a_k = interval_error(float(params["alpha"]), m, levels)
+        low = bounds_matrix(full_blocks, r, obj, a_k, upper=False)
+        ups = [bounds_matrix([d["screen"] for d in designs], r, obj, a_k, upper=True)]
+        ups += [
+            bounds_matrix(
+                [scaled(d["screen"], obj.ft, n, n_screen) for d in designs], r, obj, a_k,
+                upper=True,
+            )
+            for n in counts
+        ]  # fmt: skip
+        *refined, total = replay_stages(order, ups, low, measured, size)
+        cpu = sum(k * refine_cost(designs, params, n, screen_cost * n / n_screen)
+                  for k, n in zip(refined, counts, strict=True))  # fmt: skip
+        cpu += (total - len(measured)) * cost
+        stages = ", ".join(f"{k} refined at {n}" for k, n in zip(refined, counts, strict=True))
+        print(
+            f"schedule {spec}: {stages}, {total} measured in full; {cpu:,.0f} CPU-s more"
+            + "".join(f"; {cpu / w / 3600:.1f} h on {w} workers" for w in args.workers)
+        )
 
 
 if __name__ == "__main__":

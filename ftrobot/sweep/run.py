@@ -36,6 +36,8 @@ list, one object per design in lexicographic order, with
   without ``--self-motion``; with it also ``V_FT_loop(K>t)``), ``failure`` and ``cost``
   (:mod:`ftrobot.sweep.measures`);
 * ``screen`` (screened sweeps only): the screen measures, same layout;
+* ``refine`` (sweeps with refining stages, once a design has had one): the
+  list of its refining stages' measures, the screen's layout at each count;
 * ``status``, ``dropped_by`` (screened sweeps) and ``pareto`` (with
   ``--pareto``): see :mod:`ftrobot.sweep.report`.
 """
