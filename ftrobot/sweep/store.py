@@ -442,7 +442,7 @@ class SweepStore:
                     except (TypeError, ValueError, RecursionError) as e:
                         raise StoreError(
                             f"sweep store {self.path} has a corrupt row for order "
-                            f"{item['order']!r} ({type(e).__name__})"
+                            f"{item['order']!r} ({type(e).__name__}); use another --store path"
                         ) from e
             out.append(item)
         return out
@@ -452,24 +452,12 @@ class SweepStore:
 
         ``measures``, ``screen`` and ``refine`` are present only where the row has them.
         """
-        have = self._columns()
-        names = tuple(c for c in _COLUMNS if c in have)
-        cols = ", ".join(f'"{c}"' for c in names)
         out = []
-        for r in self._query(f'SELECT {cols} FROM designs ORDER BY "order"'):
-            item: dict[str, Any] = dict(zip(names, r, strict=True))
-            try:
-                item["dh"] = json.loads(item["dh"])
-                for key in ("measures", "screen", "refine"):
-                    if item.get(key) is None:
-                        item.pop(key, None)
-                    else:
-                        item[key] = json.loads(item[key])
-            except (TypeError, ValueError, RecursionError) as e:
-                raise StoreError(
-                    f"sweep store {self.path} has a corrupt row for order {item['order']!r} "
-                    f"({type(e).__name__}); use another --store path"
-                ) from e
+        for row in self.rows():
+            item = {c: row[c] for c in _COLUMNS if c in row}
+            for key in ("measures", "screen", "refine"):
+                if item.get(key) is None:
+                    item.pop(key, None)
             out.append(item)
         return out
 

@@ -11,16 +11,16 @@ from __future__ import annotations
 
 import json
 import sqlite3
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from ftrobot import PAPER_JACOBIAN
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError, StoreError
 from ftrobot.sweep.certificate import certificate_error, certify
-from ftrobot.sweep.run import SweepParams, jacobian_digest, params_from_json, refining
+from ftrobot.sweep.run import SweepParams, params_from_json, refining
 from ftrobot.sweep.screen import (
     interval_error,
     latest_screen,
@@ -30,23 +30,13 @@ from ftrobot.sweep.screen import (
 )
 from ftrobot.sweep.store import SweepStore
 
-from conftest import screen_block, screen_design
+from conftest import screen_block, screen_design, small_full_sweep_params
 
 
 def params(**extra: Any) -> SweepParams:
+    """The smallest full sweep of the tests, screened at 100 samples (``extra`` on top)."""
     given: dict[str, Any] = {"screen_samples": 100, "screen_angles": 1, "alpha": 0.05, **extra}
-    return SweepParams(
-        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
-        measures="full",
-        reach_samples=1000,
-        ascent_starts=8,
-        base_seed=0,
-        samples=300,
-        k_min=(0.2, 0.0),
-        restarts=2,
-        failure_angles=1,
-        **given,
-    )
+    return replace(small_full_sweep_params(), **given)
 
 
 def test_parameters_round_trip_and_appear_only_when_set() -> None:
