@@ -54,6 +54,7 @@ from ftrobot.sweep.screen import (
     interval_error,
     point_estimates,
     screen_state,
+    store_levels,
 )
 from ftrobot.sweep.store import SweepStore
 
@@ -158,7 +159,8 @@ def main() -> None:
     obj = Objectives.of(designs)
     n_full, n_screen = int(params["samples"]), int(params["screen_samples"])
     a = interval_error(float(params["alpha"]), math.factorial(len(designs[0]["dh"])))
-    state = screen_state(designs, float(params["alpha"]), len(designs[0]["dh"]))
+    n_joints = len(designs[0]["dh"])
+    state = screen_state(designs, float(params["alpha"]), n_joints, store_levels(params))
     index = {d["order"]: i for i, d in enumerate(designs)}
     measured = {i for i, d in enumerate(designs) if d.get("measures")}
     r = [float(d["r_max_m"]) for d in designs]
@@ -187,7 +189,8 @@ def main() -> None:
     size = int(params.get("round") or 48)
     total = replay(order, upper, lower, measured, size)
     rest = total - len(measured)
-    print(f"projected: {total} designs measured in full ({rest} more), rounds of {size}")
+    print(f"projected without refining stages: {total} designs measured in full ({rest} more), "
+          f"rounds of {size}")  # fmt: skip
     print(f"  at {cost:.1f} CPU-s a design: {rest * cost:,.0f} CPU-s more", end="")
     print("".join(f"; {rest * cost / w / 3600:.1f} h on {w} workers" for w in args.workers))
     for n in sorted({*args.at, n_full}):

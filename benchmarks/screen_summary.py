@@ -36,7 +36,13 @@ from typing import Any
 import numpy as np
 
 from ftrobot.sweep.report import named_designs
-from ftrobot.sweep.screen import Objectives, dominance_counts, point_estimates, screen_state
+from ftrobot.sweep.screen import (
+    Objectives,
+    dominance_counts,
+    point_estimates,
+    screen_state,
+    store_levels,
+)
 from ftrobot.sweep.store import SweepStore
 
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
@@ -76,7 +82,8 @@ def summarize(designs: Sequence[dict[str, Any]], meta: Mapping[str, Any]) -> dic
     points = np.array([point_estimates(d["r_max_m"], d["screen"], objectives) for d in screened])
     orders = [d["order"] for d in screened]
     params = meta["params"]
-    state = screen_state(designs, float(params["alpha"]), len(designs[0]["dh"]))
+    n_joints = len(designs[0]["dh"])
+    state = screen_state(designs, float(params["alpha"]), n_joints, store_levels(params))
     cpu = np.array([d["screen"]["cost"]["cpu_seconds"] for d in screened])
     wall = np.array([d["screen"]["cost"]["seconds"] for d in screened])
     full_cpu = np.array(
