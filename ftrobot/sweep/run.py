@@ -491,7 +491,8 @@ def run_sweep(
     have = store.orders()
     missing = [format_order(o) for o in orders if format_order(o) not in have]
     stage: Stage = "screen" if params.screened else "design"
-    return _compute(jacobian, missing, params, store, client, stage, batch_size, progress)
+    return _compute_jobs(jacobian, [(missing, stage, 0)], params, store, client, batch_size,
+                         progress)  # fmt: skip
 
 
 def run_full_stage(
@@ -564,20 +565,6 @@ def run_full_stage(
 
 #: One group of work: orders, their stage and refining stage (``level``).
 Job = tuple[list[str], Stage, int]
-
-
-def _compute(
-    jacobian: FloatArray,
-    orders: list[str],
-    params: SweepParams,
-    store: Any,
-    client: Any,
-    stage: Stage,
-    batch_size: int,
-    progress: Callable[[int], None] | None,
-) -> tuple[int, list[str]]:
-    return _compute_jobs(jacobian, [(orders, stage, 0)], params, store, client, batch_size,
-                         progress)  # fmt: skip
 
 
 def _compute_jobs(
