@@ -117,3 +117,28 @@ def test_cli_archive_and_restore(tmp_path: Path, capsys) -> None:  # type: ignor
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("ftrobot") and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["ranking_paper", "named_paper"])
+def test_the_committed_archives_restore_into_stores_of_the_paper_ranking(
+    name: str, tmp_path: Path
+) -> None:
+    """The archives in docs/data restore; their rows are the paper Jacobian's designs, each
+    with its own seed and DH table, at the parameters of the documented ranking command."""
+    from ftrobot import PAPER_JACOBIAN
+    from ftrobot.design.synthesis import synthesize
+    from ftrobot.sweep.run import design_seed, jacobian_digest, params_from_json
+
+    from conftest import REPO
+
+    store = tmp_path / f"{name}.sqlite"
+    count = restore(REPO / "docs" / "data" / "stores" / name, store)
+    with SweepStore.read(store) as s:
+        designs, params = s.designs(), params_from_json(s.params)
+    assert count == len(designs) >= 2
+    assert params.jacobian_sha256 == jacobian_digest(PAPER_JACOBIAN)
+    assert (params.samples, params.screen_samples, params.refine_samples) == (20000, 1000, (4000,))
+    assert params.failure_method == "loops" and params.self_motion
+    for d in designs[:: max(1, len(designs) // 20)]:
+        assert d["seed"] == design_seed(params.base_seed, [int(c) for c in d["order"]])
+        assert d["dh"] == synthesize(PAPER_JACOBIAN, d["order"]).dh.to_json_rows()
