@@ -336,7 +336,7 @@ class SweepStore:
         columns = '"order", seed, k_design, r_max_m, r_best_sample_m, dh, measures, '
         columns += "seconds, worker, finished_at"
         if row.get("screen") is not None:
-            self._require_screen_column()
+            self._require_column("screen")
             values += (json.dumps(row["screen"]),)
             columns += ", screen"
         marks = ", ".join("?" * len(values))
@@ -415,11 +415,9 @@ class SweepStore:
             raise StoreError(f"cannot write to sweep store {self.path}: {e}") from e
         return 1
 
-    def _columns(self) -> set[str]:
-        return {r[1] for r in self._conn.execute("PRAGMA table_info(designs)")}
-
-    def _require_screen_column(self) -> None:
-        self._require_column("screen")
+    def _columns(self) -> list[str]:
+        """The designs table's columns, in their order."""
+        return [r[1] for r in self._conn.execute("PRAGMA table_info(designs)")]
 
     def _require_column(self, column: str) -> None:
         if column not in self._columns():
@@ -430,7 +428,7 @@ class SweepStore:
 
     def rows(self) -> list[dict[str, Any]]:
         """Every row with every column (JSON columns decoded, NULL as ``None``), by order."""
-        names = [r[1] for r in self._conn.execute("PRAGMA table_info(designs)")]
+        names = self._columns()
         cols = ", ".join(f'"{c}"' for c in names)
         out = []
         for r in self._query(f'SELECT {cols} FROM designs ORDER BY "order"'):
