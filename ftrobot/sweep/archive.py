@@ -51,8 +51,14 @@ def parts(folder: str | Path) -> list[Path]:
         return []
     if not p.is_dir():
         raise FileFormatError(f"archive {p} is not a folder; give the folder of part-*.jsonl.xz")
-    found = [(int(m.group(1)), q) for q in p.iterdir() if (m := _PART.match(q.name))]
-    return [q for _i, q in sorted(found)]
+    return sorted((q for q in p.iterdir() if _PART.match(q.name)), key=_number)
+
+
+def _number(part: Path) -> int:
+    """The number of a part: 3 for ``part-003.jsonl.xz``."""
+    m = _PART.match(part.name)
+    assert m is not None
+    return int(m.group(1))
 
 
 def _line(data: Any) -> str:
@@ -124,7 +130,7 @@ def write_part(store: SweepStore, folder: str | Path) -> Path | None:
             out.mkdir()
         except OSError as e:
             raise OutputPathError(out, f"cannot make archive folder {out}: {e.strerror}") from e
-    number = int(_PART.match(existing[-1].name).group(1)) + 1 if existing else 1  # type: ignore[union-attr]
+    number = _number(existing[-1]) + 1 if existing else 1
     path = out / f"part-{number:03d}.jsonl.xz"
     head = _line({"archive": ARCHIVE_FORMAT, "meta": store.meta})
     text = "\n".join([head, *new]) + "\n"
