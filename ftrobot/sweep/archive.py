@@ -8,7 +8,10 @@ LZMA-compressed JSON lines, the first the store's ``meta`` and then one line
 per design row (every column, in lexicographic order of the orders). A new
 part (:func:`write_part`) holds only the rows that are new or changed since
 the parts already in the folder, so a part, once written, never changes and
-the folder grows by what the sweep computed since.
+the folder grows by what the sweep computed since. A row's line holds its
+non-NULL columns; the parts of one sweep may differ in the store format (an
+older store gains columns when it is resumed), and the last part's meta is
+the restored store's.
 
 :func:`restore` reads every part in order (a later line for an order replaces
 an earlier one) into a new store, which resumes like the original: its
@@ -65,8 +68,20 @@ def _line(data: Any) -> str:
     return json.dumps(data, separators=(",", ":"))  # key order kept: the stored text is rebuilt
 
 
+def _row_line(row: dict[str, Any]) -> str:
+    """A row's line: its non-NULL columns (a missing column restores as NULL), so that a
+    row reads the same before and after its store gained a column."""
+    return _line({k: v for k, v in row.items() if v is not None})
+
+
+def same_sweep(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two stores' meta are of one sweep: equal but for the store format (an
+    older store gains columns when it is resumed, :func:`ftrobot.sweep.store._upgrade`)."""
+    return {**a, "format": None} == {**b, "format": None}
+
+
 def read_part(path: Path) -> tuple[dict[str, Any], dict[str, str]]:
-    """``(meta, order -> row line)`` of one part.
+    """``(meta, order -> row line)`` of one part (the lines as :func:`_row_line` has them).
 
     Raises:
         FileFormatError: Not an LZMA file of the archive's JSON lines.
@@ -77,21 +92,22 @@ def read_part(path: Path) -> tuple[dict[str, Any], dict[str, str]]:
         head = json.loads(lines[0]) if lines else None
         if not isinstance(head, dict) or head.get("archive") != ARCHIVE_FORMAT:
             raise ValueError(f"the first line is not an archive header of format {ARCHIVE_FORMAT}")
-        rows = {str(json.loads(line)["order"]): line for line in lines[1:]}
+        rows = {str(r["order"]): _row_line(r) for r in map(json.loads, lines[1:])}
     except (OSError, lzma.LZMAError, UnicodeDecodeError, ValueError, KeyError, TypeError) as e:
         raise FileFormatError(f"{path} is not a sweep archive part ({e})") from e
     return dict(head["meta"]), rows
 
 
 def _read_all(paths: Iterable[Path]) -> tuple[dict[str, Any] | None, dict[str, str]]:
+    """The meta of the last part (its store's format is the newest) and every row."""
     meta: dict[str, Any] | None = None
     rows: dict[str, str] = {}
     for path in paths:
         m, r = read_part(path)
-        if meta is not None and m != meta:
+        if meta is not None and not same_sweep(m, meta):
             raise FileFormatError(
-                f"{path} was archived from a store with other meta than the parts before it; "
-                "keep one store's parts per folder"
+                f"{path} was archived from another sweep than the parts before it (other "
+                "parameters or code version); keep one store's parts per folder"
             )
         meta = m
         rows.update(r)
@@ -116,14 +132,14 @@ def write_part(store: SweepStore, folder: str | Path) -> Path | None:
     out = Path(folder)
     existing = parts(out)
     meta, have = _read_all(existing)
-    if meta is not None and meta != store.meta:
+    if meta is not None and not same_sweep(meta, store.meta):
         raise FileFormatError(
-            f"archive {out} holds another store's parts (other parameters, format or code "
-            "version); archive this store into another folder"
+            f"archive {out} holds another store's parts (other parameters or code version); "
+            "archive this store into another folder"
         )
-    lines = [(o, _line(r)) for o, r in ((str(r["order"]), r) for r in store.rows())]
+    lines = [(str(r["order"]), _row_line(r)) for r in store.rows()]
     new = [line for o, line in lines if have.get(o) != line]
-    if not new:
+    if not new and (meta is None or meta == store.meta):
         return None
     if not out.exists():
         try:

@@ -142,3 +142,33 @@ def test_the_committed_archives_restore_into_stores_of_the_paper_ranking(
     for d in designs[:: max(1, len(designs) // 20)]:
         assert d["seed"] == design_seed(params.base_seed, [int(c) for c in d["order"]])
         assert d["dh"] == synthesize(PAPER_JACOBIAN, d["order"]).dh.to_json_rows()
+
+
+def test_a_store_upgraded_while_archived_keeps_one_archive(tmp_path: Path) -> None:
+    """A format-2 store archived, then resumed (it gains the refine column) and refined: the
+    next part holds the changed row only, under the new meta, and the restore is the
+    upgraded store bit for bit."""
+    src, folder = tmp_path / "s.sqlite", tmp_path / "archive"
+    with SweepStore.open(src, PARAMS) as s:
+        s.add(_row("1234567", 9.4))
+        s.add(_row("7654321", 7.1))
+    conn = sqlite3.connect(src)
+    conn.execute("ALTER TABLE designs DROP COLUMN refine")
+    conn.execute("UPDATE meta SET value = '2' WHERE key = 'format'")
+    conn.commit()
+    conn.close()
+    with SweepStore.read(src) as s:
+        write_part(s, folder)
+    with SweepStore.open(src, PARAMS) as s:  # resumed: upgraded to format 3
+        assert s.meta["format"] == 3
+        s.add_refine({"order": "7654321", "level": 0, "refine": {"r": 1}})
+        second = write_part(s, folder)
+    assert second is not None
+    head, *rows = lzma.decompress(second.read_bytes()).decode().splitlines()
+    assert json.loads(head)["meta"]["format"] == 3
+    assert [json.loads(r)["order"] for r in rows] == ["7654321"]
+    restored = tmp_path / "r.sqlite"
+    restore(folder, restored)
+    assert _table(restored) == _table(src)
+    with SweepStore.read(restored) as r:
+        assert r.meta["format"] == 3 and write_part(r, folder) is None
