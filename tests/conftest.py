@@ -292,3 +292,14 @@ def check_loop_certificate(arm: ArmModel, pre: Analysis, s: int, joint: int, the
     ik = IKOptions()
     assert np.linalg.norm(pose.translation - target.translation) <= ik.tol_pos * arm.length_scale
     assert np.linalg.norm(pin.log3(pose.rotation @ target.rotation.T)) <= ik.tol_rot
+
+
+def as_format_2_store(path: Path) -> None:
+    """Turn a sweep store back into a format-2 one (no ``refine`` column), as older code wrote."""
+    import sqlite3
+
+    conn = sqlite3.connect(path)
+    conn.execute("ALTER TABLE designs DROP COLUMN refine")
+    conn.execute("UPDATE meta SET value = '2' WHERE key = 'format'")
+    conn.commit()
+    conn.close()

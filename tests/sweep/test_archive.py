@@ -16,6 +16,8 @@ from ftrobot.exceptions import FileFormatError, OutputPathError
 from ftrobot.sweep.archive import parts, restore, write_part
 from ftrobot.sweep.store import SweepStore
 
+from conftest import as_format_2_store
+
 PARAMS = {"jacobian_sha256": "cd" * 32, "measures": "full", "reach_samples": 1000, "k_min": [0.2]}
 DH = [{"alpha_deg": -98.0, "a_m": 0.17000000000000001, "d_m": 1e-17, "theta_deg": 0.1 + 0.2}]
 
@@ -152,11 +154,7 @@ def test_a_store_upgraded_while_archived_keeps_one_archive(tmp_path: Path) -> No
     with SweepStore.open(src, PARAMS) as s:
         s.add(_row("1234567", 9.4))
         s.add(_row("7654321", 7.1))
-    conn = sqlite3.connect(src)
-    conn.execute("ALTER TABLE designs DROP COLUMN refine")
-    conn.execute("UPDATE meta SET value = '2' WHERE key = 'format'")
-    conn.commit()
-    conn.close()
+    as_format_2_store(src)
     with SweepStore.read(src) as s:
         write_part(s, folder)
     with SweepStore.open(src, PARAMS) as s:  # resumed: upgraded to format 3

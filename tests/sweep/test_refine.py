@@ -10,7 +10,6 @@ every stage, and the store keeps one committed block per stage, once.
 from __future__ import annotations
 
 import json
-import sqlite3
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -30,7 +29,7 @@ from ftrobot.sweep.screen import (
 )
 from ftrobot.sweep.store import SweepStore
 
-from conftest import screen_block, screen_design, small_full_sweep_params
+from conftest import as_format_2_store, screen_block, screen_design, small_full_sweep_params
 
 
 def params(**extra: Any) -> SweepParams:
@@ -145,11 +144,7 @@ def test_format_2_store_gains_the_refine_column_on_resume(tmp_path: Path) -> Non
     path = tmp_path / "s.sqlite"
     with SweepStore.open(path, params().to_json()) as s:
         s.add(_row("1234567"))
-    conn = sqlite3.connect(path)
-    conn.execute("ALTER TABLE designs DROP COLUMN refine")
-    conn.execute("UPDATE meta SET value = '2' WHERE key = 'format'")
-    conn.commit()
-    conn.close()
+    as_format_2_store(path)
     with SweepStore.read(path) as s:
         assert "refine" not in s.designs()[0]
         with pytest.raises(StoreError, match="no refine column"):
