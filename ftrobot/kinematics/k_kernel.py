@@ -11,8 +11,13 @@ For a square post-failure Jacobian (``m = n - 1`` task rows) the signs of the
 ``n`` determinants ``det(^f J)`` flip exactly where some ``^f sigma_m`` passes
 through zero: :func:`det_signs`, used by :func:`track_start` and
 :func:`track_step` to follow the least K along an IK path.
+Where only ``K > c`` matters, :func:`k_above` decides it from one Cholesky
+factorisation of ``J J^T - c^2 I`` and n triangular solves, and
+:func:`rank_above` certifies that ``J`` is far from losing rank without its
+eigenvalues (the self-motion tracer's threshold mode).
 ``tests/kinematics/test_k_kernel.py`` checks K against numpy's SVD of every
-``^f J`` and the signs against ``numpy.linalg.det``.
+``^f J``, :func:`k_above` against that K and the signs against
+``numpy.linalg.det``.
 """
 
 from __future__ import annotations
@@ -231,6 +236,96 @@ def k_measure(jac, task, kb):
             best = val
             worst = f
     return best, worst
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _shifted_cholesky(jac, task, shift, a):
+    """Lower Cholesky factor of ``J J^T - shift I`` (``task`` rows) into ``a``; False if not PD."""
+    row0, m = task.first, task.m
+    n = jac.shape[1]
+    for i in range(m):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += jac[row0 + i, k] * jac[row0 + j, k]
+            a[i, j] = s
+        a[i, i] -= shift
+    for j in range(m):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        a[j, j] = d
+        for i in range(j + 1, m):
+            s = a[i, j]
+            for k in range(j):
+                s -= a[i, k] * a[j, k]
+            a[i, j] = s / d
+    return True
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def k_above(jac, task, c, kb):
+    """Whether K of Eq. (3) exceeds ``c >= 0``, without computing K.
+
+    ``^f sigma_m > c`` for every failed joint ``f`` exactly when
+    ``^f J ^f J^T - c^2 I = (J J^T - c^2 I) - j_f j_f^T`` is positive definite,
+    that is (the matrix determinant lemma, or a Schur complement) when
+    ``A = J J^T - c^2 I`` is positive definite and ``j_f^T A^{-1} j_f < 1``:
+    one Cholesky factorisation ``A = L L^T`` and, per joint, one triangular
+    solve ``L y = j_f`` with ``|y|^2 < 1``. About a tenth of :func:`k_measure`'s
+    cost. In floating point it agrees with ``k_measure(...)[0] > c`` except
+    when K lies within rounding of ``c``. ``kb`` is a :class:`KBuffers`
+    (``kb.a`` and ``kb.bt`` are overwritten).
+    """
+    row0, m = task.first, task.m
+    n = jac.shape[1]
+    a, y = kb.a, kb.bt
+    if not _shifted_cholesky(jac, task, c * c, a):
+        return False
+    for f in range(n):
+        s2 = 0.0
+        for i in range(m):
+            s = jac[row0 + i, f]
+            for k in range(i):
+                s -= a[i, k] * y[k]
+            y[i] = s / a[i, i]
+            s2 += y[i] * y[i]
+        if not s2 < 1.0:
+            return False
+    return True
+
+
+#: Below this ``ratio``, :func:`rank_above` certifies nothing (its margin would
+#: be within the rounding error of the factorisation).
+RANK_CERTIFY_MIN = 1e-7
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def rank_above(jac, task, ratio, kb):
+    """A cheap certificate that ``sigma_m / sigma_1`` of the ``task`` rows exceeds ``ratio``.
+
+    True when ``J J^T - 4 ratio^2 tr(J J^T) I`` has a Cholesky factor, so
+    ``lambda_min(J J^T) > 4 ratio^2 tr(J J^T) >= 4 ratio^2 lambda_max`` up to the
+    factorisation's backward error (``~1e-14 tr``): then the ratio of the
+    eigenvalues :func:`k_measure` computes (``sqrt(w[0] / w[m-1])``) exceeds
+    ``ratio`` too, with a margin of about 2 over both rounding errors. False
+    means "not certified" (compute the eigenvalues), never "below"; always
+    False for ``ratio < RANK_CERTIFY_MIN``. ``kb.a`` is overwritten.
+    """
+    if ratio < RANK_CERTIFY_MIN:
+        return False
+    row0, m = task.first, task.m
+    n = jac.shape[1]
+    tr = 0.0
+    for i in range(m):
+        for k in range(n):
+            tr += jac[row0 + i, k] * jac[row0 + i, k]
+    if not tr > 0.0:
+        return False
+    return _shifted_cholesky(jac, task, 4.0 * ratio * ratio * tr, kb.a)
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")

@@ -100,6 +100,9 @@ class TraceOptions:
         p[tk.P_RANK_TOL] = self.rank_tol
         p[tk.P_CLOSE_TOL] = self.close_tol
         p[tk.P_LENGTH] = length_scale
+        p[tk.P_K_COUNT] = 0  # K at every accepted point
+        p[tk.P_WATCH_MIN] = 0.0
+        p[tk.P_K_KNOWN] = -np.inf
         return p
 
 

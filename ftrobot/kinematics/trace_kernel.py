@@ -23,6 +23,29 @@ most ``EASY_NEWTON`` corrections and a turn below ``max_turn / 2``) ``h`` grows
 by ``GROW`` up to the largest step. The no-branch-jump argument is in
 ``docs/self_motion.md``.
 
+Threshold mode (``params[P_K_COUNT] = T > 0``, thresholds ``t_1 < ... < t_T``
+after the parameter vector): for a caller that needs only which thresholds
+the largest K of a pose and the least K of one loop exceed (the volume
+measures V_FT_best and V_FT_loop), K is not computed at every accepted point.
+The path does not depend on K (only on the pose, the rank of J and the
+determinant signs), so it is the same in both modes; at each point the tracer
+certifies ``sigma_6 / sigma_1 > rank_tol`` with one Cholesky factorisation
+(:func:`~ftrobot.kinematics.k_kernel.rank_above`; the eigenvalues otherwise)
+and asks :func:`~ftrobot.kinematics.k_kernel.k_above` whether K exceeds the
+next threshold above the largest K so far (``P_K_KNOWN`` carries the pose's
+earlier loops) and, with ``P_WATCH_MIN``, whether it stays above the highest
+threshold below the least K so far; only where the answer moves an extreme
+to another threshold band is K computed (:func:`k_measure`), and that exact
+value is what the extreme records. So the summary's ``S_K_MAX`` and
+``S_K_MIN_RECORDED`` lie in the same band as the every-point values (they
+may differ within it), ``S_K_MIN`` is NaN and crossings are not counted
+unless ``P_WATCH_MIN`` is set (then they are counted as in the other mode,
+from the post-failure sigmas of both ends of the step, computed when a
+determinant changes sign), and the recorded points have K NaN and critical
+joint -1 where K was not computed. A K within rounding of a threshold can
+fall in the neighbouring band; otherwise every band, stop, step, range and
+point equals the other mode's.
+
 Everything works on buffers passed in (:class:`TraceBuffers`,
 :class:`~ftrobot.kinematics.k_kernel.TrackBuffers`, :class:`TracePoints`), so a
 trace allocates nothing and can run per sample inside a compiled volume
@@ -40,7 +63,7 @@ import numpy as np
 
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.ik_kernel import project_limits
-from ftrobot.kinematics.k_kernel import TaskRows, det_signs, k_measure
+from ftrobot.kinematics.k_kernel import TaskRows, det_signs, k_above, k_measure, rank_above
 from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 #: The 6-D task: every row of the ``[v; w]`` Jacobian.
@@ -72,7 +95,11 @@ P_MAX_TURN = 7  # largest tangent turn per step [rad]
 P_RANK_TOL = 8  # sigma_6 / sigma_1 of J below which J has lost rank
 P_CLOSE_TOL = 9  # distance to the start [rad] that closes the loop
 P_LENGTH = 10  # length scale L [m] of the error and the scaled Jacobian
-N_PARAMS = 11
+P_K_COUNT = 11  # T: K thresholds after the vector (0: K at every point; threshold mode below)
+P_WATCH_MIN = 12  # threshold mode: 1 to follow the least K of this trace, 0 not
+P_K_KNOWN = 13  # threshold mode: the largest K already found at this pose (-inf: none)
+N_PARAMS = 14
+# params[N_PARAMS : N_PARAMS + T]: the K thresholds, ascending (threshold mode).
 
 # Indices of the summary vector written by trace_loop.
 S_STOP = 0
@@ -117,7 +144,9 @@ class TraceBuffers(NamedTuple):
     ``q_kmin``, ``q_kmax`` (configurations of least and largest K, within the
     limits), ``ranges`` (the range each joint sweeps [rad]), ``lo``, ``hi``
     (the least and largest value of each joint along the trace, unwrapped [rad])
-    and ``limit`` are results. ``limit[f]`` says which limit of a joint that
+    and ``limit`` are results; ``jac_prev``, ``jac0`` (the Jacobian at the
+    previous accepted point and at the start) serve the threshold mode's
+    crossings. ``limit[f]`` says which limit of a joint that
     does not turn fully a direction that stopped with ``JOINT_LIMIT`` reached:
     :data:`AT_LOWER` and / or :data:`AT_UPPER` (bits), when that joint alone
     left its limits at the last, rejected, corrected point; the loop then
@@ -152,6 +181,8 @@ class TraceBuffers(NamedTuple):
     ref: np.ndarray
     ref0: np.ndarray
     limit: np.ndarray
+    jac_prev: np.ndarray
+    jac0: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -184,6 +215,8 @@ def new_trace_buffers(n):
         np.empty(n, np.int64),
         np.empty(n, np.int64),
         np.zeros(n, np.int64),
+        np.empty((6, n)),
+        np.empty((6, n)),
     )
 
 
@@ -392,12 +425,110 @@ def _hermite_extremes(qa, ma, qb, mb, ds, f, lo, hi):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _evaluate(chain, tb, kb, summary, start):
+def _copy_jac(src, dst):
+    for i in range(src.shape[0]):
+        for k in range(src.shape[1]):
+            dst[i, k] = src[i, k]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _band(x, params):
+    """How many of the threshold mode's K thresholds ``x`` exceeds."""
+    b = 0
+    for i in range(int(params[P_K_COUNT])):
+        if x > params[N_PARAMS + i]:
+            b += 1
+    return b
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _update_extremes(k, tb, summary):
+    """Widen the K extremes of the summary by K at ``tb.qw`` (and keep the configurations)."""
+    n = tb.qw.shape[0]
+    if k > summary[S_K_MAX]:
+        summary[S_K_MAX] = k
+        for i in range(n):
+            tb.q_kmax[i] = tb.qw[i]
+    if k < summary[S_K_MIN_RECORDED]:
+        summary[S_K_MIN_RECORDED] = k
+        for i in range(n):
+            tb.q_kmin[i] = tb.qw[i]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _evaluate_bands(chain, tb, kb, summary, params):
+    """:func:`_evaluate` at an accepted point in threshold mode (module docstring).
+
+    Returns ``(K, critical joint, sigma_6 / sigma_1 of J)``; K is NaN and the
+    joint -1 where K was not computed, and the ratio is 1 where the rank test
+    certified it above ``rank_tol`` instead.
+    """
+    n = tb.qa.shape[0]
+    count = int(params[P_K_COUNT])
+    det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
+    for i in range(n):
+        tb.qw[i] = tb.qa[i]
+    project_limits(tb.qw, chain)
+    watch = (
+        params[P_WATCH_MIN] > 0.0
+        and summary[S_CROSSINGS] == 0
+        and _band(summary[S_K_MIN_RECORDED], params) > 0
+    )
+    flipped = False
+    for f in range(n):
+        if kb.signs[f] != 0 and kb.signs[f] != tb.ref[f] and tb.ref[f] != 0:
+            flipped = True
+    exact = False
+    k = np.nan
+    worst = -1
+    if watch and flipped:
+        # the post-failure sigmas at both ends of the step, as the other mode keeps them
+        k_measure(tb.jac_prev, POSE_ROWS, kb.k)
+        for f in range(n):
+            tb.sig_prev[f] = kb.k.sig[f]
+        k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
+        exact = True
+    elif not rank_above(tb.jac, POSE_ROWS, params[P_RANK_TOL], kb.k):
+        k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
+        exact = True
+    rank = 1.0
+    floor = 0.0
+    if exact:
+        sigma1 = math.sqrt(max(kb.k.w[5], 0.0))
+        rank = math.sqrt(max(kb.k.w[0], 0.0)) / sigma1 if sigma1 > 0.0 else 0.0
+        floor = SIGMA_FLOOR * sigma1
+    for f in range(n):
+        sgn = kb.signs[f]
+        if sgn != 0 and sgn != tb.ref[f]:
+            if watch and tb.ref[f] != 0 and (kb.k.sig[f] > floor or tb.sig_prev[f] > floor):
+                summary[S_CROSSINGS] += 1
+            tb.ref[f] = sgn
+    _copy_jac(tb.jac, tb.jac_prev)
+    if not exact:
+        b = _band(max(summary[S_K_MAX], params[P_K_KNOWN]), params)
+        if b < count and k_above(tb.jac, POSE_ROWS, params[N_PARAMS + b], kb.k):
+            exact = True  # K rises into a higher band
+        elif watch and summary[S_CROSSINGS] == 0:
+            low = _band(summary[S_K_MIN_RECORDED], params) - 1
+            if not k_above(tb.jac, POSE_ROWS, params[N_PARAMS + low], kb.k):
+                exact = True  # K falls into a lower band
+        if exact:
+            k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
+    if exact:
+        _update_extremes(k, tb, summary)
+    return k, worst, rank
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _evaluate(chain, tb, kb, summary, start, params):
     """K, critical joint, determinant signs and crossings at ``tb.qa`` (``tb.jac`` there).
 
     Updates the K extremes, the crossing count and ``tb.qw`` (``qa`` within the
-    limits). Returns ``(K, critical joint, sigma_6 / sigma_1 of J)``.
+    limits). Returns ``(K, critical joint, sigma_6 / sigma_1 of J)``. Past the
+    start in threshold mode: :func:`_evaluate_bands`.
     """
+    if not start and params[P_K_COUNT] > 0:
+        return _evaluate_bands(chain, tb, kb, summary, params)
     n = tb.qa.shape[0]
     k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
     sigma1 = math.sqrt(max(kb.k.w[5], 0.0))
@@ -407,6 +538,7 @@ def _evaluate(chain, tb, kb, summary, start):
         tb.qw[i] = tb.qa[i]
     project_limits(tb.qw, chain)
     if start:
+        _copy_jac(tb.jac, tb.jac0)
         for f in range(n):
             tb.ref0[f] = kb.signs[f]
             tb.sig0[f] = kb.k.sig[f]
@@ -425,14 +557,7 @@ def _evaluate(chain, tb, kb, summary, start):
                 summary[S_CROSSINGS] += 1
             tb.ref[f] = sgn
         tb.sig_prev[f] = kb.k.sig[f]
-    if k > summary[S_K_MAX]:
-        summary[S_K_MAX] = k
-        for i in range(n):
-            tb.q_kmax[i] = tb.qw[i]
-    if k < summary[S_K_MIN_RECORDED]:
-        summary[S_K_MIN_RECORDED] = k
-        for i in range(n):
-            tb.q_kmin[i] = tb.qw[i]
+    _update_extremes(k, tb, summary)
     return k, worst, rank
 
 
@@ -537,6 +662,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         tb.ta[i] = sign * tb.t0[i]
         tb.ref[i] = tb.ref0[i]
         tb.sig_prev[i] = tb.sig0[i]
+    _copy_jac(tb.jac0, tb.jac_prev)
     orient = _orientation(tb.ta, tb.ref0)
     h = h_max
     s = 0.0
@@ -602,7 +728,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         for i in range(n):
             tb.qa[i] = tb.x[i]
             tb.ta[i] = tb.t2[i]
-        k, worst, rank = _evaluate(chain, tb, kb, summary, False)
+        k, worst, rank = _evaluate(chain, tb, kb, summary, False, params)
         _record(idx, sign * s, k, worst, tb, kb, pts)
         idx += 1
         summary[S_STEPS] += 1
@@ -682,7 +808,7 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
         tb.hi[i] = q0[i]
         tb.limit[i] = 0
     set_target(q0, chain, tb)
-    k0, worst0, rank0 = _evaluate(chain, tb, kb, summary, True)
+    k0, worst0, rank0 = _evaluate(chain, tb, kb, summary, True, params)
     summary[S_RANK_START] = rank0
     _record(0, 0.0, k0, worst0, tb, kb, pts)
     count = 1
@@ -730,6 +856,8 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
         total += r
     summary[S_SIZE] = total / (n * two_pi)
     summary[S_K_MIN] = 0.0 if summary[S_CROSSINGS] > 0 else summary[S_K_MIN_RECORDED]
+    if params[P_K_COUNT] > 0 and not params[P_WATCH_MIN] > 0.0:
+        summary[S_K_MIN] = np.nan  # threshold mode without the least K: not followed
     return count
 
 

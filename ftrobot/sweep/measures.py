@@ -133,6 +133,10 @@ def failure_summary(failure: FailureAnalysis) -> dict[str, Any]:
 def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, dict[str, Any]]:
     """``(reach, measures)`` of one design: ``analyze`` then ``failure_analysis``.
 
+    The self-motion loops are traced in the tracer's threshold mode
+    (``analyze(..., exact_loop_k=False)``): the row stores only the measures,
+    which are the same in both modes, not the K quantiles.
+
     Args:
         arm: The design's arm (loaded from its URDF).
         seed: The design's seed (:func:`~ftrobot.sweep.run.design_seed`).
@@ -144,7 +148,7 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
     assert params.samples is not None and params.failure_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
     options = _volume_options(params, seed, params.samples, False, bool(params.self_motion))
-    pre = analyze(arm, options, reach_samples=params.reach_samples)
+    pre = analyze(arm, options, reach_samples=params.reach_samples, exact_loop_k=False)
     grid = FailureOptions(angle_count=params.failure_angles)
     out = volume_measures(pre)
     if params.loops:
@@ -221,7 +225,7 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
                       reach_samples=params.reach_samples)  # fmt: skip
     pre = analyze(arm, _volume_options(params, seed, params.screen_samples, True, self_motion),
-                  reach_samples=params.reach_samples)  # fmt: skip
+                  reach_samples=params.reach_samples, exact_loop_k=False)  # fmt: skip
     retained: list[list[float | None]] = []
     if params.loops:  # every lock of the grid, from the loops of the screen's samples
         from ftrobot.workspace.failure_loops import loop_failure

@@ -208,6 +208,7 @@ def analyze(
     store: str | Path | bool | None = None,
     resume: bool = False,
     progress: Callable[[int], None] | None = None,
+    exact_loop_k: bool = True,
 ) -> Analysis:
     """R_max (Section III-D) then V_r, V_6d and V_FT (Eq. (11)-(13)) of one arm.
 
@@ -220,6 +221,10 @@ def analyze(
             ``None`` or ``False``: keep in memory only.
         resume: Reuse R_max and the chunks already in ``store``.
         progress: Called with the number of samples finished by each chunk.
+        exact_loop_k: With ``options.self_motion``, compute K at every point
+            of every loop (the default); False: the tracer's threshold mode,
+            the same measures in about half the self-motion time but no K
+            quantiles (:func:`~ftrobot.workspace.self_motion_volumes.self_motion_volumes`).
 
     Raises:
         StoreError: ``store`` was made with other parameters, or a file in it
@@ -258,7 +263,9 @@ def analyze(
     report = estimate_volumes(results, reach.r_max, opts, thresholds)
     loops = None
     if opts.self_motion:
-        loops = self_motion_volumes(engine, reach.r_max, opts, results, thresholds)
+        loops = self_motion_volumes(
+            engine, reach.r_max, opts, results, thresholds, exact_k=exact_loop_k
+        )
         report = VolumeReport({**report.measures, **loops.measures}, report.readings, report.counts)
     return Analysis(
         robot=arm.name,

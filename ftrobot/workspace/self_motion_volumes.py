@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -257,6 +258,10 @@ def _loop_sample(s, samples, plan, flags, iterations, params, every, work, found
 
     ``every``: also run the attempts after the first converged one
     (``all_solutions``); ``tr`` holds the tracer's buffers, points and summary.
+    ``params`` is the task's own copy: in the tracer's threshold mode each
+    loop gets ``P_WATCH_MIN`` (the first solution's loop when it is the
+    design-point one, the only loop ``V_FT_loop`` reads) and ``P_K_KNOWN``
+    (the largest K of the pose's earlier loops) written into it.
     """
     f = flags[s]
     if not f & POSE_ANY:
@@ -285,6 +290,9 @@ def _loop_sample(s, samples, plan, flags, iterations, params, every, work, found
     for j in range(count):
         if found.loop[j] >= 0:
             continue
+        if params[tk.P_K_COUNT] > 0:  # threshold mode: what this loop must follow
+            params[tk.P_WATCH_MIN] = 1.0 if j == 0 and design else 0.0
+            params[tk.P_K_KNOWN] = k_best
         points = tk.trace_loop(found.q[j], plan.chain, params, tb, kb, pts, summary)
         found.loop[j] = loops
         joint_intervals(tb, plan.chain, out.lo[s, loops], out.hi[s, loops])
@@ -330,8 +338,9 @@ def _loop_task(t, samples, plan, flags, iterations, params, every, out):
         np.empty((capacity, n), np.int64),
     )
     tr = (tk.new_trace_buffers(n), new_track_buffers(n), pts, np.empty(tk.SUMMARY_SIZE))
+    own = params.copy()  # per task: the threshold mode writes per-loop entries
     for s in range(lo, hi):
-        _loop_sample(s, samples, plan, flags, iterations, params, every, work, found, tr, out)
+        _loop_sample(s, samples, plan, flags, iterations, own, every, work, found, tr, out)
 
 
 @nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
@@ -393,6 +402,7 @@ def trace_sample_loops(
     trace: TraceOptions = VOLUME_TRACE,
     *,
     all_solutions: bool = True,
+    k_bands: Sequence[float] | None = None,
 ) -> LoopArrays:
     """Trace the loops of the 6-D-reached samples of a volume run chunk by chunk.
 
@@ -405,6 +415,15 @@ def trace_sample_loops(
         all_solutions: Also run the pose attempts after the first converged
             one and trace the loop of each solution not on a traced loop
             (module docstring); False: only the first solution's loop.
+        k_bands: ``None``: K at every accepted point, so ``k_max``,
+            ``k_min`` and ``k_best`` are the loops' extremes. Thresholds
+            (absolute, > 0 or = 0): the tracer's threshold mode
+            (:mod:`ftrobot.kinematics.trace_kernel`), about twice as fast:
+            ``k_best`` and ``k_min`` (of design-point loops; NaN for the
+            others) are K at a point of the loop in the same band between
+            consecutive thresholds as the extreme, enough for
+            :func:`loop_masks` at those thresholds; ``k_max`` likewise
+            (of the loop, or of the pose once an earlier loop reached the top band).
 
     Raises:
         InvalidOptionError: The task is not the 6-D one or the arm has not 7 joints.
@@ -421,6 +440,12 @@ def trace_sample_loops(
     restart_ik = options.restart_ik.params(engine.length_scale)
     q_design = np.asarray(engine.arm.design_q, float)
     params = trace.params(engine.length_scale)
+    if k_bands is not None:
+        bands = np.unique(np.asarray(k_bands, dtype=float))
+        if bands.size == 0 or not np.all(bands >= 0.0):
+            raise InvalidOptionError(f"k_bands must be K thresholds >= 0, got {list(k_bands)}")
+        params = np.concatenate([params, bands])
+        params[tk.P_K_COUNT] = bands.size
     out = empty_loop_arrays(len(results), options.restarts + 1, engine.n)
     for start in range(0, len(results), options.chunk):
         stop = min(start + options.chunk, len(results))
@@ -505,11 +530,17 @@ class SelfMotionVolumes:
         loops: Per-sample outputs of the compiled stage.
         measures: ``V_FT_best(...)`` and ``V_FT_loop(...)`` per threshold.
         seconds: Wall time of the stage [s].
+        exact_k: K was computed at every point of every loop, so the K
+            fields of :attr:`loops` are the loops' extremes; False: the
+            tracer's threshold mode (``k_bands`` of :func:`trace_sample_loops`),
+            whose K fields only fall in the right band, so :meth:`distribution`
+            leaves out their quantiles.
     """
 
     loops: LoopArrays
     measures: dict[str, VolumeEstimate]
     seconds: float
+    exact_k: bool = True
 
     def stop_counts(self) -> dict[str, int]:
         """Traced loops per stop reason."""
@@ -532,7 +563,8 @@ class SelfMotionVolumes:
         """Quantiles and means over the traced samples.
 
         ``k_best``: the largest K per pose over every traced loop; ``k_max``,
-        ``size`` and ``length_rad``: of the first solution's loop.
+        ``size`` and ``length_rad``: of the first solution's loop. Without
+        :attr:`exact_k`, ``k_best`` and ``k_max`` are ``None``.
         """
         traced = self.loops.stop != tk.NOT_TRACED
         out: dict[str, Any] = {"traced": int(np.sum(traced)), "quantiles": list(QUANTILES)}
@@ -542,7 +574,9 @@ class SelfMotionVolumes:
             ("size", self.loops.size[traced]),
             ("length_rad", self.loops.length[traced]),
         ):
-            if values.size:
+            if key.startswith("k_") and not self.exact_k:
+                out[key] = None
+            elif values.size:
                 out[key] = {
                     "mean": float(values.mean()),
                     "quantiles": [float(x) for x in np.quantile(values, QUANTILES)],
@@ -572,10 +606,14 @@ class SelfMotionVolumes:
         d = self.distribution()
         stops = ", ".join(f"{r} {c}" for r, c in self.stop_counts().items() if c)
         per_pose = ", ".join(f"{k}: {c}" for k, c in self.loops_per_pose().items())
+        k_best = (
+            f"largest K per pose median {d['k_best']['quantiles'][2]:.4f}, "
+            if d["k_best"] is not None
+            else ""
+        )
         return (
             f"self-motion: {d['traced']} poses, {int(self.loops.loops.sum())} loops traced "
-            f"(first solution's: {stops}; loops per pose {per_pose}); largest K per pose median "
-            f"{d['k_best']['quantiles'][2]:.4f}, loop size median "
+            f"(first solution's: {stops}; loops per pose {per_pose}); {k_best}loop size median "
             f"{d['size']['quantiles'][2]:.4f}; {self.seconds:.1f} s"
         )
 
@@ -632,13 +670,28 @@ def self_motion_volumes(
     trace: TraceOptions = VOLUME_TRACE,
     *,
     all_solutions: bool = True,
+    exact_k: bool = True,
 ) -> SelfMotionVolumes:
-    """Trace the loops of a run (:func:`trace_sample_loops`) and estimate the measures."""
+    """Trace the loops of a run (:func:`trace_sample_loops`) and estimate the measures.
+
+    ``exact_k=False``: the tracer's threshold mode at the thresholds of the
+    measures (``max(t, k_floor)``, as :func:`loop_masks` compares): the same
+    measures at about half the cost, without the K quantiles of
+    :meth:`SelfMotionVolumes.distribution`.
+    """
     t0 = time.perf_counter()
-    loops = trace_sample_loops(engine, r_max, options, results, trace, all_solutions=all_solutions)
+    bands = None if exact_k else band_thresholds(thresholds, options.k_floor)
+    loops = trace_sample_loops(
+        engine, r_max, options, results, trace, all_solutions=all_solutions, k_bands=bands
+    )
     seconds = time.perf_counter() - t0
     measures = self_motion_estimates(loops, r_max, options, thresholds)
-    return SelfMotionVolumes(loops, measures, seconds)
+    return SelfMotionVolumes(loops, measures, seconds, exact_k)
+
+
+def band_thresholds(thresholds: Thresholds, k_floor: float) -> list[float]:
+    """The K thresholds :func:`loop_masks` compares with: ``max(t, k_floor)`` per threshold."""
+    return sorted({max(value, k_floor) for value in thresholds.values})
 
 
 def self_motion_convergence(
@@ -658,6 +711,7 @@ def self_motion_convergence(
 __all__ = [
     "LoopArrays",
     "SelfMotionVolumes",
+    "band_thresholds",
     "joint_intervals",
     "loop_masks",
     "on_loop",

@@ -9,12 +9,15 @@ import pytest
 from ftrobot import load_robot
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.k_kernel import (
+    RANK_CERTIFY_MIN,
     TaskRows,
     _sym_eig,
     det_signs,
+    k_above,
     k_measure,
     new_k_buffers,
     new_track_buffers,
+    rank_above,
     track_start,
     track_step,
 )
@@ -48,6 +51,52 @@ def test_k_matches_svd_of_every_post_failure_jacobian(task: str) -> None:
         gap = np.sort(ref)[1] - ref.min()
         if gap > 1e-8:
             assert worst == int(np.argmin(ref))
+
+
+@pytest.mark.parametrize("task", sorted(ROWS))
+def test_k_above_decides_k_against_svd(task: str) -> None:
+    """``K > c`` from one shifted Cholesky factor, for c below, at and above K (numpy's SVD)."""
+    rng = np.random.default_rng(11)
+    rows = ROWS[task]
+    kb = new_k_buffers(7)
+    decided = {True: 0, False: 0}
+    for i in range(300):
+        jac = random_realizable_jacobian(rng, scale=0.3 + i / 150)
+        if i % 10 == 0:
+            jac[:, 5] = jac[:, 1]  # K = 0: two equal columns
+        k_ref = post_failure_sigmas(jac[rows.first : rows.first + rows.m]).min()
+        for c in (0.0, 1e-6, 0.2, k_ref * 0.999, k_ref * 1.001, k_ref + 0.05, max(k_ref - 0.05, 0)):
+            if abs(k_ref - c) <= 1e-9:
+                continue  # within rounding of the threshold: either answer is right
+            got = k_above(jac, rows, c, kb)
+            assert got == (k_ref > c), (i, c, k_ref)
+            decided[got] += 1
+    assert min(decided.values()) > 200  # both answers were exercised
+
+
+def test_rank_above_certifies_only_regular_jacobians() -> None:
+    """True only where sigma_6 / sigma_1 exceeds the ratio; True for most regular ones."""
+    rng = np.random.default_rng(12)
+    kb = new_k_buffers(7)
+    rows = ROWS["pose"]
+    certified = 0
+    for i in range(300):
+        jac = random_realizable_jacobian(rng, scale=0.5 + i / 150)
+        u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+        sv[-1] *= 10.0 ** -rng.uniform(0, 9)  # from regular to far below the ratio
+        jac = (u * sv) @ vt
+        ratio = sv.min() / sv.max()
+        for tol in (1e-6, 1e-4, 1e-2):
+            if rank_above(jac, rows, tol, kb):
+                certified += 1
+                assert ratio > tol, (i, tol, ratio)
+                # and the ratio k_measure's eigenvalues give exceeds it too (the tracer's test)
+                k_measure(jac, rows, kb)
+                assert np.sqrt(max(kb.w[0], 0.0) / kb.w[5]) > tol
+            elif ratio > 4 * tol * np.sqrt(7 * 6):  # far above: the certificate must not fail
+                pytest.fail(f"regular Jacobian {i} (ratio {ratio:.3g}) not certified at {tol}")
+    assert certified > 200
+    assert not rank_above(random_realizable_jacobian(rng), rows, RANK_CERTIFY_MIN / 2, kb)
 
 
 def test_batched_k_matches_svd() -> None:

@@ -14,6 +14,7 @@ from ftrobot.workspace.estimate import Thresholds, estimate_volumes, fault_toler
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.self_motion_volumes import (
+    band_thresholds,
     loop_masks,
     on_loop,
     pose_solutions,
@@ -124,6 +125,79 @@ def test_every_solution_adds_to_the_first(run) -> None:  # type: ignore[no-untyp
         assert not np.any(fewer & ~more)
     assert sum(sm.loops_per_pose().values()) == int(traced.sum())
     assert sum(sm.solutions_per_pose().values()) == int(traced.sum())
+
+
+def test_threshold_mode_gives_the_same_measures(run) -> None:  # type: ignore[no-untyped-def]
+    """The tracer's threshold mode: the same paths and masks; K extremes only in the same band."""
+    engine, results, thresholds, sm = run
+    fast = self_motion_volumes(engine, R_MAX, OPTIONS, results, thresholds, exact_k=False)
+    a, b = sm.loops, fast.loops
+    for name in ("stop", "design", "k_start", "length", "size", "steps", "check", "loops"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+    for name in ("solutions", "lo", "hi", "loop_stop"):
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+    for value in thresholds.values:
+        masks = loop_masks(a, value, OPTIONS.k_floor), loop_masks(b, value, OPTIONS.k_floor)
+        for exact, banded in zip(*masks, strict=True):
+            np.testing.assert_array_equal(banded, exact)
+    assert {k: v.count for k, v in fast.measures.items()} == {
+        k: v.count for k, v in sm.measures.items()
+    }
+    bands = np.array(band_thresholds(thresholds, OPTIONS.k_floor))
+    traced = a.stop != tk.NOT_TRACED
+    band = lambda x: np.sum(x[:, None] > bands[None, :], axis=1)  # noqa: E731
+    np.testing.assert_array_equal(band(b.k_best[traced]), band(a.k_best[traced]))
+    watched = traced & (a.design == 1)
+    np.testing.assert_array_equal(band(b.k_min[watched]), band(a.k_min[watched]))
+    assert np.all(np.isnan(b.k_min[traced & (a.design == 0)]))
+    # the banded extremes are K values the loops pass: within the every-point extremes
+    assert np.all(b.k_best[traced] <= a.k_best[traced])
+    assert np.all(b.k_min[watched] >= a.k_min[watched])
+    # and the mode did skip work: the extremes differ where a band was reached early
+    assert np.any(b.k_best[traced] < a.k_best[traced])
+    assert fast.distribution()["k_best"] is None and sm.distribution()["k_best"] is not None
+    assert "loop size median" in fast.summary_line()
+
+
+def test_threshold_mode_watches_crossings_of_the_design_loop(robot1) -> None:  # type: ignore[no-untyped-def]
+    """V_FT_loop's least K in threshold mode: crossings between points count, as in the other mode.
+
+    With bands at K_floor and 0.5 the least K of a design-point loop is
+    followed until it falls to K_floor, which a loop's points rarely do; a
+    loop through a post-failure singularity then gets K_min = 0 from the
+    determinant signs, as the every-point tracer gives it. With a band at
+    0.02 the least K stops being followed once a point falls below 0.02.
+    """
+    engine = BatchEngine(robot1)
+    options = VolumeOptions(samples=200, seed=9, restarts=1, k_min=(0.5, 0.0), chunk=200)
+    results = run_volumes(engine, R_MAX, options)
+    thresholds = Thresholds.resolve(options, robot1.k(robot1.design_q, "pose"))
+    exact = trace_sample_loops(engine, R_MAX, options, results)
+    bands = band_thresholds(thresholds, options.k_floor)
+    fast = trace_sample_loops(engine, R_MAX, options, results, k_bands=bands)
+    traced = exact.stop != tk.NOT_TRACED
+    assert traced.sum() > 20
+    for value in thresholds.values:
+        for e, f in zip(
+            loop_masks(exact, value, options.k_floor),
+            loop_masks(fast, value, options.k_floor),
+            strict=True,
+        ):
+            np.testing.assert_array_equal(f, e)
+    design = traced & (exact.design == 1)
+    crossed = design & (exact.k_min == 0.0)
+    assert crossed.sum() > 5  # design-point loops through a post-failure singularity
+    np.testing.assert_array_equal(fast.k_min[crossed], 0.0)
+    below = np.sum(exact.k_min[design, None] > np.array(bands)[None, :], axis=1)
+    np.testing.assert_array_equal(
+        np.sum(fast.k_min[design, None] > np.array(bands)[None, :], axis=1), below
+    )
+    coarse = trace_sample_loops(engine, R_MAX, options, results, k_bands=[0.02, 0.5])
+    low = design & (exact.k_min <= 0.02)
+    assert np.any(low) and np.all(coarse.k_min[low] <= 0.02)
+    assert np.all(coarse.k_min[design & ~low] > 0.02)
+    with pytest.raises(InvalidOptionError, match="k_bands"):
+        trace_sample_loops(engine, R_MAX, options, results, k_bands=[-0.1])
 
 
 def _wrapped_distances(q: np.ndarray, points: np.ndarray, wraps: np.ndarray) -> np.ndarray:
