@@ -3,9 +3,13 @@
 Traces the loops through ``--loops`` random configurations of a robot (seeded)
 with :func:`ftrobot.kinematics.trace_kernel.trace_loop` on one thread, as the
 per-sample use will call it: buffers allocated once, no points recorded
-(``TracePoints`` of zero rows), then once more recording the points. Also
-times the parts of one step on one Jacobian: FK + Jacobian, K (Eq. (3)) and
-the post-failure determinant signs.
+(``TracePoints`` of zero rows), then once more recording the points, then in
+the threshold mode the volume measures use (thresholds ``--bands``, as
+``V_FT_best`` / ``V_FT_loop(K>0.2)`` and ``(K>0)`` compare: K only where an
+extreme changes band), once following the least K (a design-point loop) and
+once not. Also times the parts of one step on one Jacobian: FK + Jacobian,
+K (Eq. (3)), the threshold mode's ``k_above`` and ``rank_above`` and the
+post-failure determinant signs.
 
     python benchmarks/bench_self_motion.py [--robot robot1] [--loops 200] [--step 0.1]
 
@@ -48,6 +52,18 @@ def _k(tb, kb, reps):
 
 
 @nb.njit(cache=True)
+def _k_above(tb, kb, reps):
+    for _ in range(reps):
+        k_kernel.k_above(tb.jac, tk.POSE_ROWS, 0.2, kb.k)
+
+
+@nb.njit(cache=True)
+def _rank_above(tb, kb, reps):
+    for _ in range(reps):
+        k_kernel.rank_above(tb.jac, tk.POSE_ROWS, 1e-6, kb.k)
+
+
+@nb.njit(cache=True)
 def _signs(tb, kb, reps):
     for _ in range(reps):
         k_kernel.det_signs(tb.jac, tk.POSE_ROWS, kb.work, kb.signs)
@@ -69,6 +85,7 @@ def main() -> None:
     ap.add_argument("--step", type=float, default=TraceOptions().step)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--bands", default="1e-6,0.2", help="K thresholds of the threshold mode")
     args = ap.parse_args()
 
     arm = load_robot(args.robot)
@@ -93,6 +110,17 @@ def main() -> None:
     t_rec = _best(
         lambda: _trace_all(qs, chain, params, tb, kb, recorded, summary, out), args.repeat
     )
+    bands = sorted(float(x) for x in args.bands.split(","))
+    banded = np.concatenate([params, bands])
+    banded[tk.P_K_COUNT] = len(bands)
+    t_band = {}
+    for watch in (1.0, 0.0):
+        banded[tk.P_WATCH_MIN] = watch
+        _trace_all(qs[:2], chain, banded, tb, kb, none, summary, out[:2])
+        t_band[watch] = _best(
+            lambda: _trace_all(qs, chain, banded, tb, kb, none, summary, out), args.repeat
+        )
+        assert out[:, tk.S_STEPS].sum() == steps  # the same path in both modes
     reps = 20_000
     us_k = []
     for q in qs[:20]:  # K's eigen-solver takes a varying number of sweeps
@@ -101,6 +129,8 @@ def main() -> None:
     part = {
         "FK + Jacobian": _best(lambda: _fk(qs[0], chain, tb, reps), args.repeat) / reps * 1e6,
         "K (k_measure, median)": float(np.median(us_k)),
+        "k_above": _best(lambda: _k_above(tb, kb, reps), args.repeat) / reps * 1e6,
+        "rank_above": _best(lambda: _rank_above(tb, kb, reps), args.repeat) / reps * 1e6,
         "det signs": _best(lambda: _signs(tb, kb, reps), args.repeat) / reps * 1e6,
     }
 
@@ -121,6 +151,12 @@ def main() -> None:
         f"  points recorded:    {t_rec / steps * 1e6:.1f} us per accepted step, "
         f"{t_rec / args.loops * 1e3:.2f} ms per loop"
     )
+    for watch, label in ((1.0, "following the least K"), (0.0, "largest K only")):
+        t = t_band[watch]
+        print(
+            f"  threshold mode, bands {bands}, {label}: {t / steps * 1e6:.1f} us per accepted "
+            f"step, {t / args.loops * 1e3:.2f} ms per loop ({t_none / t:.2f}x)"
+        )
     print("  parts of one step, us per call: " + ", ".join(f"{k} {v:.2f}" for k, v in part.items()))
 
 

@@ -361,18 +361,24 @@ def det_signs(jac, task, work, signs):
     without column ``f``; it changes exactly where ``^f sigma_m`` passes
     through zero. ``work`` is m x m scratch.
     """
+    for f in range(jac.shape[1]):
+        signs[f] = det_sign(jac, task, work, f)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def det_sign(jac, task, work, f):
+    """Sign (+1, -1, 0) of ``det(^f J)``: one entry of :func:`det_signs`, computed alike."""
     row0, m = task.first, task.m
     n = jac.shape[1]
-    for f in range(n):
-        c = 0
-        for k in range(n):
-            if k == f:
-                continue
-            for i in range(m):
-                work[i, c] = jac[row0 + i, k]
-            c += 1
-        det = _determinant(work, m)
-        signs[f] = 1 if det > 0 else (-1 if det < 0 else 0)
+    c = 0
+    for k in range(n):
+        if k == f:
+            continue
+        for i in range(m):
+            work[i, c] = jac[row0 + i, k]
+        c += 1
+    det = _determinant(work, m)
+    return 1 if det > 0 else (-1 if det < 0 else 0)
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")

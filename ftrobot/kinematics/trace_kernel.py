@@ -42,7 +42,10 @@ may differ within it), ``S_K_MIN`` is NaN and crossings are not counted
 unless ``P_WATCH_MIN`` is set (then they are counted as in the other mode,
 from the post-failure sigmas of both ends of the step, computed when a
 determinant changes sign), and the recorded points have K NaN and critical
-joint -1 where K was not computed. A K within rounding of a threshold can
+joint -1 where K was not computed. Once the least K is not (or no longer)
+followed, only the determinant sign the orientation test reads (that of the
+joint moving most along the tangent) is computed; the others are recorded
+as 0. A K within rounding of a threshold can
 fall in the neighbouring band; otherwise every band, stop, step, range and
 point equals the other mode's.
 
@@ -63,7 +66,14 @@ import numpy as np
 
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.ik_kernel import project_limits
-from ftrobot.kinematics.k_kernel import TaskRows, det_signs, k_above, k_measure, rank_above
+from ftrobot.kinematics.k_kernel import (
+    TaskRows,
+    det_sign,
+    det_signs,
+    k_above,
+    k_measure,
+    rank_above,
+)
 from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 #: The 6-D task: every row of the ``[v; w]`` Jacobian.
@@ -465,7 +475,6 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     """
     n = tb.qa.shape[0]
     count = int(params[P_K_COUNT])
-    det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
     for i in range(n):
         tb.qw[i] = tb.qa[i]
     project_limits(tb.qw, chain)
@@ -474,6 +483,16 @@ def _evaluate_bands(chain, tb, kb, summary, params):
         and summary[S_CROSSINGS] == 0
         and _band(summary[S_K_MIN_RECORDED], params) > 0
     )
+    if watch:
+        det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
+    else:  # only the sign _orientation reads (crossings no longer matter, nor do the others)
+        f_top = 0
+        for i in range(n):
+            if abs(tb.ta[i]) > abs(tb.ta[f_top]):
+                f_top = i
+        for i in range(n):
+            kb.signs[i] = 0
+        kb.signs[f_top] = det_sign(tb.jac, POSE_ROWS, kb.work, f_top)
     flipped = False
     for f in range(n):
         if kb.signs[f] != 0 and kb.signs[f] != tb.ref[f] and tb.ref[f] != 0:
