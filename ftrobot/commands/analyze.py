@@ -62,6 +62,14 @@ def add_parser(sub: Any) -> None:
         "solution): V_FT_best (some configuration on a loop of the pose has K > t) and "
         "V_FT_loop (every one on the design-point solution's loop has), 7-joint arms",
     )
+    p.add_argument(
+        "--loop-k",
+        choices=("values", "bands"),
+        default="values",
+        help="with --self-motion: 'values' computes K at every point of every loop (the report's "
+        "K quantiles); 'bands' only compares K with the thresholds where an extreme may cross "
+        "one: the same measures in about half the self-motion time, no K quantiles",
+    )
     add_options(p, seed="base seed (default 0)")
     p.add_argument(
         "--workers", type=workers_arg, default=None, help="threads (default: every core)"
@@ -160,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
                 store=args.store or True,
                 resume=args.resume,
                 progress=bar.update,
+                exact_loop_k=args.loop_k == "values",
             )
     print(result.table())
     print()

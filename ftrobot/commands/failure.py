@@ -267,6 +267,7 @@ def run(args: argparse.Namespace) -> int:
                     store=store / "pre",
                     resume=args.resume,
                     progress=bar.update,
+                    exact_loop_k=False,  # the loop method reads the joint intervals, not K
                 )
                 check_loops(arm, pre)
             position = None

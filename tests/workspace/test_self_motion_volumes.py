@@ -308,6 +308,15 @@ def test_cli_self_motion(tmp_path, capsys) -> None:  # type: ignore[no-untyped-d
     assert set(a["measures"]["V_FT_best(K>0.2)"]) == set(b["measures"]["V_FT(K>0.2)"])
     for name in b["measures"]:
         assert a["measures"][name] == b["measures"][name]
+    banded = tmp_path / "bands.json"
+    assert main([*base, *store, "--self-motion", "--loop-k", "bands", "--json", str(banded)]) == 0
+    c = json.loads(banded.read_text())
+    assert c["measures"] == a["measures"]  # the same measures, every field
+    assert c["self_motion"]["distribution"]["k_best"] is None
+    assert a["self_motion"]["distribution"]["k_best"]["mean"] > 0
+    assert c["self_motion"]["steps"] == a["self_motion"]["steps"]
+    assert main([*base, "--self-motion", "--loop-k", "nope"]) == 2
+    capsys.readouterr()
     assert main([*base, "--self-motion", "--task", "position"]) == 2
     assert "6-D task" in _one_line(capsys.readouterr().err)
 
