@@ -115,12 +115,14 @@ def replay_stages(
     lower: np.ndarray,
     measured: set[int],
     size: int,
+    start: np.ndarray | None = None,
 ) -> list[int]:
     """Designs reaching each stage by rounds of ``size``: ``uppers[k]`` are the bounds after
     stage ``k`` (0 the screen, then each refining stage); returns the count per refining stage
-    and, last, the designs measured in full."""
+    and, last, the designs measured in full. ``start``: the stage each design has already
+    had (the store's refining stages; not counted again)."""
     last = len(uppers) - 1
-    level = np.zeros(len(lower), dtype=int)
+    level = np.zeros(len(lower), dtype=int) if start is None else start.copy()
     status = np.zeros(len(lower), dtype=int)  # 0 pending, 1 full, 2 dropped
     for i in measured:
         status[i] = 1
@@ -152,6 +154,9 @@ def main() -> None:
     parser.add_argument("--schedule", action="append", default=None, metavar="N1,N2,...")
     parser.add_argument("--full-cost", type=float, default=None, metavar="CPU_S",
                         help="CPU-s of a full design (default: the store's mean)")  # fmt: skip
+    parser.add_argument("--refine-cost", type=float, default=None, metavar="CPU_S",
+                        help="CPU-s of a refining stage (default: the store's mean at its "
+                        "samples, else the screen's scaled)")  # fmt: skip
     args = parser.parse_args()
     with SweepStore.read(args.store) as store:
         designs, params = store.designs(), store.meta["params"]
@@ -211,18 +216,25 @@ def main() -> None:
         a_k = interval_error(float(params["alpha"]), m, levels)
         low = bounds_matrix(full_blocks, r, obj, a_k, upper=False)
         ups = [bounds_matrix([d["screen"] for d in designs], r, obj, a_k, upper=True)]
+        # the store's own schedule: designs it refined start at their stage, with its bounds
+        own = counts == [int(x) for x in params.get("refine_samples") or ()]
+        start = np.array([len(d.get("refine") or ()) if own else 0 for d in designs])
         ups += [
             bounds_matrix(
-                [scaled(d["screen"], obj.ft, n, n_screen) for d in designs], r, obj, a_k,
-                upper=True,
+                [d["refine"][k] if start[i] > k else scaled(d["screen"], obj.ft, n, n_screen)
+                 for i, d in enumerate(designs)],
+                r, obj, a_k, upper=True,
             )
-            for n in counts
+            for k, n in enumerate(counts)
         ]  # fmt: skip
-        *refined, total = replay_stages(order, ups, low, measured, size)
-        cpu = sum(k * refine_cost(designs, params, n, screen_cost * n / n_screen)
+        *refined, total = replay_stages(order, ups, low, measured, size, start)
+        cpu = sum(k * (args.refine_cost if args.refine_cost is not None else
+                       refine_cost(designs, params, n, screen_cost * n / n_screen))
                   for k, n in zip(refined, counts, strict=True))  # fmt: skip
         cpu += (total - len(measured)) * cost
-        stages = ", ".join(f"{k} refined at {n}" for k, n in zip(refined, counts, strict=True))
+        stages = ", ".join(
+            f"{k} more refined at {n}" for k, n in zip(refined, counts, strict=True)
+        )
         print(
             f"schedule {spec}: {stages}, {total} measured in full; {cpu:,.0f} CPU-s more"
             + "".join(f"; {cpu / w / 3600:.1f} h on {w} workers" for w in args.workers)
