@@ -232,9 +232,7 @@ def main() -> None:
                        refine_cost(designs, params, n, screen_cost * n / n_screen))
                   for k, n in zip(refined, counts, strict=True))  # fmt: skip
         cpu += (total - len(measured)) * cost
-        stages = ", ".join(
-            f"{k} more refined at {n}" for k, n in zip(refined, counts, strict=True)
-        )
+        stages = ", ".join(f"{k} more refined at {n}" for k, n in zip(refined, counts, strict=True))
         print(
             f"schedule {spec}: {stages}, {total} measured in full; {cpu:,.0f} CPU-s more"
             + "".join(f"; {cpu / w / 3600:.1f} h on {w} workers" for w in args.workers)
