@@ -18,6 +18,7 @@ import numpy as np
 
 from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel
+from ftrobot.exceptions import StoreError
 from ftrobot.files import file_sha256
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
@@ -35,6 +36,8 @@ from ftrobot.workspace.run_store import RunStore, params_digest
 from ftrobot.workspace.sampling import workspace_positions
 from ftrobot.workspace.self_motion_volumes import (
     SelfMotionVolumes,
+    loop_arrays_from,
+    self_motion_estimates,
     self_motion_volumes,
     trace_sample_loops,
 )
@@ -263,8 +266,8 @@ def analyze(
     report = estimate_volumes(results, reach.r_max, opts, thresholds)
     loops = None
     if opts.self_motion:
-        loops = self_motion_volumes(
-            engine, reach.r_max, opts, results, thresholds, exact_k=exact_loop_k
+        loops = _self_motion_stage(
+            engine, reach.r_max, opts, results, thresholds, exact_loop_k, run_store, resume
         )
         report = VolumeReport({**report.measures, **loops.measures}, report.readings, report.counts)
     return Analysis(
@@ -281,6 +284,51 @@ def analyze(
         store=None if folder is None else Path(folder),
         self_motion=loops,
     )
+
+
+#: File names (without ``.npz``) of a run store's self-motion loops, by :func:`analyze`'s mode.
+LOOP_FILES = {True: "loops_values", False: "loops_bands"}
+
+
+def _self_motion_stage(
+    engine: BatchEngine,
+    r_max: float,
+    options: VolumeOptions,
+    results: SampleResults,
+    thresholds: Thresholds,
+    exact_k: bool,
+    run_store: RunStore | None,
+    resume: bool,
+) -> SelfMotionVolumes:
+    """The self-motion stage of :func:`analyze`, saved in the run store and reused on resume.
+
+    With a store, the loops are saved once traced (``loops_values.npz``, or
+    ``loops_bands.npz`` in the threshold mode, atomically, with the
+    parameters' SHA-256); a resumed run reads them back instead of tracing
+    again (the threshold mode also takes the every-point file, whose K values
+    fall in the right bands). Their ``seconds`` is then 0.
+
+    Raises:
+        StoreError: A saved loops file is corrupt or of other parameters (named, left in place).
+    """
+    if run_store is not None and resume:
+        for exact in (exact_k, True):
+            saved = run_store.load_arrays(LOOP_FILES[exact])
+            if saved is None:
+                continue
+            try:
+                loops = loop_arrays_from(saved, len(results), options.restarts + 1, engine.n)
+            except ValueError as e:
+                raise StoreError(
+                    f"resume file {run_store.arrays_path(LOOP_FILES[exact])} is corrupt ({e}); "
+                    "delete that file to trace the loops again (the chunks are kept)"
+                ) from e
+            measures = self_motion_estimates(loops, r_max, options, thresholds)
+            return SelfMotionVolumes(loops, measures, 0.0, exact)
+    sm = self_motion_volumes(engine, r_max, options, results, thresholds, exact_k=exact_k)
+    if run_store is not None:
+        run_store.save_arrays(LOOP_FILES[exact_k], sm.loops._asdict())
+    return sm
 
 
 def stored_volumes(

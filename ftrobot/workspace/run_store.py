@@ -21,6 +21,11 @@ checked before it is used:
   one length, with integer flags, counts and crossings in their ranges, K
   values that are NaN or in ``0..MAX_K_THRESHOLD``, the start of its file
   name and the parameters' SHA-256.
+
+A later stage of the run can keep its own arrays beside the chunks
+(:meth:`RunStore.save_arrays`, ``<name>.npz``, with the same SHA-256): the
+self-motion loops of :func:`ftrobot.workspace.analysis.analyze`, which a
+resumed run reads back (and checks) instead of tracing again.
 """
 
 from __future__ import annotations
@@ -300,6 +305,52 @@ class RunStore:
         )
         make_folder(self.folder, make_parents=self.make_parents)
         atomic_write_bytes(self.chunk_path(start), buf.getvalue())
+
+    def arrays_path(self, name: str) -> Path:
+        """File of the named arrays of a later stage (``<name>.npz``)."""
+        return self.folder / f"{name}.npz"
+
+    def save_arrays(self, name: str, arrays: Mapping[str, np.ndarray]) -> None:
+        """Write a later stage's arrays (the loops) atomically, with the parameters' SHA-256.
+
+        Raises:
+            OutputPathError: The folder cannot be made or the file written.
+        """
+        buf = io.BytesIO()
+        np.savez_compressed(buf, params_sha256=np.array(self.sha256), **arrays)  # type: ignore[arg-type]
+        make_folder(self.folder, make_parents=self.make_parents)
+        atomic_write_bytes(self.arrays_path(name), buf.getvalue())
+
+    def load_arrays(self, name: str) -> dict[str, np.ndarray] | None:
+        """A later stage's arrays saved by :meth:`save_arrays`, or ``None`` if there is no file.
+
+        Only the file and the parameters' SHA-256 are checked here; the caller
+        checks the arrays themselves.
+
+        Raises:
+            StoreError: The file is corrupt or was made with other parameters
+                (it is named and left in place).
+        """
+        path = self.arrays_path(name)
+        if not path.exists() and not path.is_symlink():
+            return None
+        fix = "delete that file to recompute it (the chunks are kept)"
+        try:
+            if not stat.S_ISREG(os.stat(path).st_mode):
+                raise StoreError(f"resume file {path} is not a regular file; {fix}")
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {key: np.asarray(data[key]) for key in data.files}
+        except StoreError:
+            raise
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as e:
+            raise StoreError(f"resume file {path} is corrupt ({type(e).__name__}); {fix}") from e
+        sha = arrays.pop("params_sha256", None)
+        if sha is None or sha.shape != () or sha.dtype.kind != "U" or str(sha) != self.sha256:
+            raise StoreError(
+                f"resume file {path} was made with other parameters than its store's "
+                f"manifest (copied from another store?); {fix}"
+            )
+        return arrays
 
     def load_chunks(self) -> dict[int, SampleResults]:
         """Every saved chunk, by start sample, each checked (see the module docstring).

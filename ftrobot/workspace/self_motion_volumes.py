@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -168,6 +168,48 @@ def empty_loop_arrays(count: int, loops: int = 1, n: int = 7) -> LoopArrays:
         np.full((count, loops, n), np.nan),
         np.full((count, loops), tk.NOT_TRACED, np.int64),
     )
+
+
+def loop_arrays_from(
+    arrays: Mapping[str, np.ndarray], count: int, loops: int, n: int
+) -> LoopArrays:
+    """:class:`LoopArrays` from saved arrays (``LoopArrays._asdict()``), each one checked.
+
+    Every field must be there with the kind of number and the shape of
+    :func:`empty_loop_arrays` (``count`` samples, room for ``loops`` loops of
+    ``n`` joints), stop codes in :data:`~ftrobot.kinematics.trace_kernel.STOP_REASONS`
+    or ``NOT_TRACED``, checks :data:`CHECK_OK` or :data:`CHECK_MISMATCH` and
+    K values NaN or in ``0..MAX_K_THRESHOLD``.
+
+    Raises:
+        ValueError: Saying which array is wrong.
+    """
+    from ftrobot.validate import MAX_K_THRESHOLD
+
+    out = []
+    for name, like in zip(LoopArrays._fields, empty_loop_arrays(count, loops, n), strict=True):
+        if name not in arrays:
+            raise ValueError(f"no array {name}")
+        a = np.asarray(arrays[name])
+        if a.shape != like.shape or a.dtype.kind != like.dtype.kind:
+            raise ValueError(
+                f"{name} is a {a.dtype} array of shape {a.shape}, not {like.dtype} {like.shape}"
+            )
+        out.append(a.astype(like.dtype, copy=False))
+    got = LoopArrays(*out)
+    for name in ("stop", "loop_stop"):
+        codes = getattr(got, name)
+        if np.any((codes < tk.NOT_TRACED) | (codes >= len(tk.STOP_REASONS))):
+            last = len(tk.STOP_REASONS) - 1
+            raise ValueError(f"{name} holds codes outside {tk.NOT_TRACED}..{last}")
+    if np.any((got.check != CHECK_OK) & (got.check != CHECK_MISMATCH)):
+        raise ValueError("check holds values other than 0 and 1")
+    for name in ("k_start", "k_max", "k_min", "k_best"):
+        k = getattr(got, name)
+        known = k[~np.isnan(k)]
+        if np.any(~np.isfinite(known) | (known < 0) | (known > MAX_K_THRESHOLD)):
+            raise ValueError(f"{name} values outside 0..{MAX_K_THRESHOLD:g}")
+    return got
 
 
 class _Found(NamedTuple):
@@ -713,6 +755,7 @@ __all__ = [
     "SelfMotionVolumes",
     "band_thresholds",
     "joint_intervals",
+    "loop_arrays_from",
     "loop_masks",
     "on_loop",
     "pose_solutions",

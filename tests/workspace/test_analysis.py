@@ -320,3 +320,56 @@ def test_resumed_json_is_bit_identical_at_float32_boundaries(tmp_path) -> None: 
     for data in (first, second):
         data.pop("seconds")
     assert first == second
+
+
+def test_resumed_self_motion_reads_its_saved_loops(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The loops are saved with the chunks; a resumed run reads them instead of tracing again."""
+    from ftrobot.workspace import analysis as module
+    from ftrobot.workspace.run_store import RunStore
+
+    arm = load_robot("robot1")
+    options = VolumeOptions(samples=150, chunk=100, restarts=1, seed=4, self_motion=True)
+    store = tmp_path / "s"
+    first = analyze(arm, options, reach_samples=2000, store=store)
+    assert first.self_motion is not None and first.self_motion.seconds > 0
+    assert (store / "loops_values.npz").is_file()
+
+    def no_trace(*args: object, **kwargs: object) -> None:
+        raise AssertionError("loops traced again")
+
+    real_trace = module.self_motion_volumes
+    monkeypatch.setattr(module, "self_motion_volumes", no_trace)
+    for exact in (True, False):  # the threshold mode may read the every-point loops
+        again = analyze(
+            arm, options, reach_samples=2000, store=store, resume=True, exact_loop_k=exact
+        )
+        assert again.self_motion is not None and again.self_motion.seconds == 0.0
+        assert again.self_motion.exact_k
+        for a, b in zip(first.self_motion.loops, again.self_motion.loops, strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert again.to_json()["measures"] == first.to_json()["measures"]
+
+    # a threshold-mode run saves its own file, which an every-point resume does not take
+    monkeypatch.setattr(module, "self_motion_volumes", real_trace)
+    banded_store = tmp_path / "b"
+    banded = analyze(arm, options, reach_samples=2000, store=banded_store, exact_loop_k=False)
+    assert sorted(p.name for p in banded_store.glob("loops_*")) == ["loops_bands.npz"]
+    exact = analyze(arm, options, reach_samples=2000, store=banded_store, resume=True)
+    assert exact.self_motion is not None and exact.self_motion.seconds > 0  # traced
+    assert exact.to_json()["measures"] == banded.to_json()["measures"]
+
+    # a damaged file is named, left in place, and the run refused
+    params = module.run_params(arm, options, IKOptions(), 2000)
+    saved = first.self_motion.loops._asdict()
+    RunStore(store, params).save_arrays("loops_values", {**saved, "stop": saved["stop"][:-1]})
+    with pytest.raises(StoreError, match=r"loops_values\.npz is corrupt \(stop is a"):
+        analyze(arm, options, reach_samples=2000, store=store, resume=True)
+    RunStore(store, {**params, "robot": "other"}).save_arrays("loops_values", saved)
+    with pytest.raises(StoreError, match="other parameters"):
+        analyze(arm, options, reach_samples=2000, store=store, resume=True)
+    (store / "loops_values.npz").write_bytes(b"not a zip file")
+    with pytest.raises(StoreError, match=r"loops_values\.npz is corrupt"):
+        analyze(arm, options, reach_samples=2000, store=store, resume=True)
+    assert (store / "loops_values.npz").read_bytes() == b"not a zip file"
