@@ -250,6 +250,15 @@ def _shifted_cholesky(jac, task, shift, a):
                 s += jac[row0 + i, k] * jac[row0 + j, k]
             a[i, j] = s
         a[i, i] -= shift
+    return cholesky_in_place(a, m)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def cholesky_in_place(a, m):
+    """Lower Cholesky factor of ``a[:m, :m]`` (its lower triangle is read) in place.
+
+    Returns False, leaving ``a`` partly overwritten, if it is not positive definite.
+    """
     for j in range(m):
         s = a[j, j]
         for k in range(j):

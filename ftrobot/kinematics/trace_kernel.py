@@ -68,6 +68,7 @@ from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.ik_kernel import project_limits
 from ftrobot.kinematics.k_kernel import (
     TaskRows,
+    cholesky_in_place,
     det_sign,
     det_signs,
     k_above,
@@ -272,20 +273,7 @@ def _factor(jac, inv_len, a):
                 s += jac[i, k] * jac[j, k]
             a[i, j] = s * si * sj
             a[j, i] = a[i, j]
-    for j in range(6):
-        s = a[j, j]
-        for k in range(j):
-            s -= a[j, k] * a[j, k]
-        if not s > 0.0:
-            return False
-        d = math.sqrt(s)
-        a[j, j] = d
-        for i in range(j + 1, 6):
-            s = a[i, j]
-            for k in range(j):
-                s -= a[i, k] * a[j, k]
-            a[i, j] = s / d
-    return True
+    return cholesky_in_place(a, 6)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
