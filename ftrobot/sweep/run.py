@@ -594,7 +594,7 @@ def _compute_jobs(
         for i in range(0, len(orders), batch_size)
     }  # fmt: skip
     later = any(stage in ("full", "refine") for _o, stage, _l in jobs)
-    screened = {d["order"]: d["r_max_m"] for d in store.designs()} if later else {}
+    screened = store.r_max_by_order() if later else {}
     computed = 0
     errors: list[str] = []
     try:

@@ -315,6 +315,10 @@ class SweepStore:
         """Orders already in the store."""
         return {r[0] for r in self._query('SELECT "order" FROM designs')}
 
+    def r_max_by_order(self) -> dict[str, float]:
+        """Each stored design's R_max [m], by order (no JSON column is read)."""
+        return {r[0]: r[1] for r in self._query('SELECT "order", r_max_m FROM designs')}
+
     def count(self) -> int:
         """Number of designs in the store."""
         return int(self._query("SELECT COUNT(*) FROM designs")[0][0])

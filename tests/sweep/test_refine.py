@@ -189,3 +189,25 @@ def test_refined_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: igno
     assert "refining stage 1 (200 samples)" in text
     with SweepStore.read(store) as s:
         assert s.designs() == designs
+
+
+def test_a_later_stage_with_another_r_max_is_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A refining or full row whose R_max is not the screen's is not committed (the store changed)."""
+    import sqlite3
+
+    common = ["sweep", "--measures", "full", "--orders", "1234567,7642315", "--samples", "300"]
+    common += ["--failure-angles", "1", "--screen-angles", "1", "--reach-samples", "1000"]
+    common += ["--batch-size", "1", "--workers", "1", "--no-progress", "--screen-samples", "100"]
+    store = tmp_path / "s.sqlite"
+    assert main([*common, "--screen-only", "--store", str(store)]) == 0
+    conn = sqlite3.connect(store)
+    with conn:
+        conn.execute('UPDATE designs SET r_max_m = r_max_m + 1 WHERE "order" = ?', ("1234567",))
+    conn.close()
+    capsys.readouterr()
+    assert main([*common, "--store", str(store)]) != 0
+    err = capsys.readouterr().err
+    assert "design 1234567: R_max" in err and "in the screen" in err
+    with SweepStore.read(store) as s:
+        tampered = {d["order"]: d for d in s.designs()}["1234567"]
+    assert "measures" not in tampered and not tampered.get("refine")

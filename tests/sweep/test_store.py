@@ -45,6 +45,7 @@ def test_one_row_per_design(tmp_path: Path) -> None:
         assert store.count() == 2
         assert store.orders() == {"1234567", "7642315"}
         designs = store.designs()
+        assert store.r_max_by_order() == {d["order"]: d["r_max_m"] for d in designs}
     assert [d["order"] for d in designs] == ["1234567", "7642315"]  # lexicographic
     assert designs[1]["r_max_m"] == 7.9
     assert designs[0]["dh"] == DH
