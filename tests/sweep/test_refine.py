@@ -192,7 +192,7 @@ def test_refined_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: igno
 
 
 def test_a_later_stage_with_another_r_max_is_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
-    """A refining or full row whose R_max is not the screen's is not committed (the store changed)."""
+    """A refining or full row whose R_max is not the screen's is not committed."""
     import sqlite3
 
     common = ["sweep", "--measures", "full", "--orders", "1234567,7642315", "--samples", "300"]
