@@ -312,7 +312,7 @@ def _self_motion_stage(
         StoreError: A saved loops file is corrupt or of other parameters (named, left in place).
     """
     if run_store is not None and resume:
-        for exact in (exact_k, True):
+        for exact in (True,) if exact_k else (False, True):
             saved = run_store.load_arrays(LOOP_FILES[exact])
             if saved is None:
                 continue
