@@ -35,6 +35,7 @@ nav:
   - After a failure: failure.md
   - Self-motion: self_motion.md
   - Design search: design_search.md
+  - Design search runs: design_search_runs.md
   - Reliability: reliability.md
   - API reference: api.md
 

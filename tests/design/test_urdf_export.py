@@ -29,6 +29,18 @@ def test_committed_urdf_is_regenerated_identically(name: str) -> None:
     )
 
 
+@pytest.mark.parametrize(
+    "path", sorted((REPO / "urdf").glob("recommended_*.urdf")), ids=lambda p: p.stem
+)
+def test_committed_recommended_arm_is_its_order_synthesized(path) -> None:  # type: ignore[no-untyped-def]
+    """``urdf/recommended_ORDER.urdf`` holds the bytes ``ftrobot design --order ORDER --urdf`` writes."""
+    order = path.stem.removeprefix("recommended_")
+    syn = synthesize(PAPER_JACOBIAN, [int(c) for c in order])
+    assert dh_to_urdf(syn.dh, path.stem) == path.read_text(), (
+        f"{path.name} is stale: run ftrobot design --order {order} --urdf urdf/{path.name}"
+    )
+
+
 @pytest.mark.parametrize("name", ["robot1", "robot2"])
 def test_both_loaders_read_it(name: str) -> None:
     path = REPO / "urdf" / f"{name}.urdf"
