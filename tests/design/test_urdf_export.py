@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -32,8 +33,8 @@ def test_committed_urdf_is_regenerated_identically(name: str) -> None:
 @pytest.mark.parametrize(
     "path", sorted((REPO / "urdf").glob("recommended_*.urdf")), ids=lambda p: p.stem
 )
-def test_committed_recommended_arm_is_its_order_synthesized(path) -> None:  # type: ignore[no-untyped-def]
-    """``urdf/recommended_ORDER.urdf`` holds the bytes ``ftrobot design --order ORDER --urdf`` writes."""
+def test_committed_recommended_arm_is_its_order_synthesized(path: Path) -> None:
+    """``urdf/recommended_ORDER.urdf`` holds what ``ftrobot design --order ORDER --urdf`` writes."""
     order = path.stem.removeprefix("recommended_")
     syn = synthesize(PAPER_JACOBIAN, [int(c) for c in order])
     assert dh_to_urdf(syn.dh, path.stem) == path.read_text(), (
