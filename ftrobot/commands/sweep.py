@@ -122,6 +122,15 @@ def add_parser(sub: Any) -> None:
         "(the same command without it resumes there; the store's parameters are the same)",
     )
     p.add_argument(
+        "--loop-cache",
+        default=None,
+        metavar="DIR|none",
+        help="with --self-motion and a screen: folder where each stage keeps its designs' "
+        "self-motion loops for their next stage, which then traces only its new samples (the "
+        "same numbers; default STORE.loops beside the store, removed when nothing is pending; "
+        "none: trace every loop in every stage)",
+    )
+    p.add_argument(
         "--round",
         type=positive_int,
         default=DEFAULT_ROUND,
@@ -315,6 +324,7 @@ def run(args: argparse.Namespace) -> int:
     _check_k_min(args, jacobian.shape[1])
     synthesize(jacobian, orders[0])  # a Jacobian that cannot be built fails here, not in workers
     params = _params(args, jacobian)
+    loop_cache = _loop_cache(args, params)
     if args.scheduler is not None and not os.path.lexists(args.store):
         with sweep_client(args.scheduler, quiet=True):  # unreachable: refused before the store
             pass
@@ -345,9 +355,12 @@ def run(args: argparse.Namespace) -> int:
                             client,
                             batch_size=args.batch_size,
                             progress=bar.update,
+                            loop_cache=loop_cache,
                         )
                 if params.screened and not errors and not args.screen_only:
-                    measured, errors = _full_stage(args, jacobian, params, store, client)
+                    measured, errors = _full_stage(
+                        args, jacobian, params, store, client, loop_cache
+                    )
                     print(f"full measures of {measured} designs")
             print(f"computed {computed} designs in {time.perf_counter() - t0:.1f} s")
         else:
@@ -392,8 +405,28 @@ def _pending(store: Any, params: Any, n: int) -> bool:
     return bool(designs) and bool(screen_state(designs, params.alpha, n, params.levels).pending)
 
 
+def _loop_cache(args: argparse.Namespace, params: Any) -> str | None:
+    """The ``--loop-cache`` folder: ``STORE.loops`` by default, ``None`` when off or unused.
+
+    Raises:
+        OutputPathError: The folder is a file, not writable, or its parent is missing.
+    """
+    from ftrobot.files import check_output_folder
+
+    if args.loop_cache == "none" or not (params.self_motion and params.screened):
+        return None
+    folder = args.loop_cache or f"{args.store}.loops"
+    check_output_folder(folder)
+    return str(folder)
+
+
 def _full_stage(
-    args: argparse.Namespace, jacobian: Any, params: Any, store: Any, client: Any
+    args: argparse.Namespace,
+    jacobian: Any,
+    params: Any,
+    store: Any,
+    client: Any,
+    loop_cache: str | None,
 ) -> tuple[int, list[str]]:
     """The full measures of the designs the screen keeps, with a progress bar."""
     from ftrobot.sweep.run import run_full_stage
@@ -417,6 +450,7 @@ def _full_stage(
             round_size=args.round,
             progress=bar.update,
             on_round=on_round,
+            loop_cache=loop_cache,
         )
 
 

@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ftrobot.arm.model import ArmModel
+    from ftrobot.sweep.loop_cache import DesignLoops
     from ftrobot.sweep.run import SweepParams
     from ftrobot.workspace.analysis import Analysis
     from ftrobot.workspace.failure import FailureAnalysis, FailureOptions
@@ -130,7 +131,9 @@ def failure_summary(failure: FailureAnalysis) -> dict[str, Any]:
     return out
 
 
-def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, dict[str, Any]]:
+def full_measures(
+    arm: ArmModel, seed: int, params: SweepParams, loops: DesignLoops | None = None
+) -> tuple[Any, dict[str, Any]]:
     """``(reach, measures)`` of one design: ``analyze`` then ``failure_analysis``.
 
     The self-motion loops are traced in the tracer's threshold mode
@@ -141,6 +144,9 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
         arm: The design's arm (loaded from its URDF).
         seed: The design's seed (:func:`~ftrobot.sweep.run.design_seed`).
         params: Sweep parameters (samples, restarts, thresholds, reach samples, grid).
+        loops: The design's entry in the sweep's loop cache
+            (:mod:`ftrobot.sweep.loop_cache`): its latest screen-like stage's
+            loops are reused, and removed once the measures are taken.
     """
     from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
@@ -148,7 +154,12 @@ def full_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, d
     assert params.samples is not None and params.failure_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
     options = _volume_options(params, seed, params.samples, False, bool(params.self_motion))
-    pre = analyze(arm, options, reach_samples=params.reach_samples, exact_loop_k=False)
+    head = _head(loops, options, arm)
+    pre = analyze(
+        arm, options, reach_samples=params.reach_samples, exact_loop_k=False, loops_head=head
+    )
+    if loops is not None:
+        loops.discard()
     grid = FailureOptions(angle_count=params.failure_angles)
     out = volume_measures(pre)
     if params.loops:
@@ -199,7 +210,9 @@ def screen_angles(grid: Sequence[float], design_index: int, count: int) -> tuple
     return tuple(sorted({*keep, grid[design_index]}))
 
 
-def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any, dict[str, Any]]:
+def screen_measures(
+    arm: ArmModel, seed: int, params: SweepParams, loops: DesignLoops | None = None
+) -> tuple[Any, dict[str, Any]]:
     """``(reach, screen measures)``: the full stage's volumes, a subset of the locks at few samples.
 
     The volumes are cheap next to the post-failure workspaces (one arm against
@@ -214,6 +227,10 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
         seed: The design's seed (the same as the full stage's).
         params: Sweep parameters (``screen_samples`` set, and ``screen_angles``
             unless the loop method counts every lock).
+        loops: The design's entry in the sweep's loop cache
+            (:mod:`ftrobot.sweep.loop_cache`): with ``params.self_motion`` the
+            loops of an earlier stage's samples are reused, and this stage's
+            kept for the next.
     """
     from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
@@ -224,8 +241,11 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
     self_motion = bool(params.self_motion)
     volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
                       reach_samples=params.reach_samples)  # fmt: skip
-    pre = analyze(arm, _volume_options(params, seed, params.screen_samples, True, self_motion),
-                  reach_samples=params.reach_samples, exact_loop_k=False)  # fmt: skip
+    options = _volume_options(params, seed, params.screen_samples, True, self_motion)
+    pre = analyze(arm, options, reach_samples=params.reach_samples, exact_loop_k=False,
+                  loops_head=_head(loops, options, arm))  # fmt: skip
+    if loops is not None and pre.self_motion is not None:
+        loops.keep(pre.self_motion.loops)
     retained: list[list[float | None]] = []
     if params.loops:  # every lock of the grid, from the loops of the screen's samples
         from ftrobot.workspace.failure_loops import loop_failure
@@ -258,6 +278,13 @@ def screen_measures(arm: ArmModel, seed: int, params: SweepParams) -> tuple[Any,
         out["failure"]["method"] = "loops"
     out["cost"] = _cost(t0, c0)
     return volumes.reach, out
+
+
+def _head(loops: DesignLoops | None, options: Any, arm: ArmModel) -> Any:
+    """The cached loops of a design's first samples for a run with ``options``, if any."""
+    if loops is None or not options.self_motion:
+        return None
+    return loops.head(options.samples, options.restarts + 1, arm.n)
 
 
 def _cost(t0: float, c0: float) -> dict[str, float]:

@@ -324,6 +324,7 @@ def evaluate_design(
     workdir: str | Path,
     stage: Stage = "design",
     level: int = 0,
+    loop_cache: str | Path | None = None,
 ) -> dict[str, Any]:
     """DH table, K, R_max (and the measures) of one order, as a store row.
 
@@ -342,6 +343,10 @@ def evaluate_design(
             (:func:`~ftrobot.sweep.measures.full_measures`), for
             :meth:`~ftrobot.sweep.store.SweepStore.set_measures`.
         level: The refining stage (0-based), for ``stage="refine"``.
+        loop_cache: Folder of the sweep's loop cache (:mod:`ftrobot.sweep.loop_cache`):
+            with ``params.self_motion``, the screen-like stages keep their
+            loops there and the later stages reuse them (the same row);
+            ``None``: every stage traces all its loops.
     """
     from ftrobot.arm.model import load_arm
     from ftrobot.design.synthesis import synthesize
@@ -358,14 +363,19 @@ def evaluate_design(
     urdf.write_text(dh_to_urdf(syn.dh, name), encoding="utf-8")
     arm = load_arm(urdf, "tool", name=name)
     seed = design_seed(params.base_seed, syn.order)
+    loops = None
+    if loop_cache is not None and params.self_motion and stage in ("screen", "refine", "full"):
+        from ftrobot.sweep.loop_cache import DesignLoops, LoopCache
+
+        loops = DesignLoops(LoopCache.of_sweep(loop_cache, params), syn.order_string)
     measures: dict[str, Any] | None = None
     screen: dict[str, Any] | None = None
     if stage == "full" or (stage == "design" and params.measures == "full"):
-        reach, measures = full_measures(arm, seed, params)
+        reach, measures = full_measures(arm, seed, params, loops)
     elif stage == "screen":
-        reach, screen = screen_measures(arm, seed, params)
+        reach, screen = screen_measures(arm, seed, params, loops)
     elif stage == "refine":
-        reach, screen = screen_measures(arm, seed, refining(params, level))
+        reach, screen = screen_measures(arm, seed, refining(params, level), loops)
         return {
             "order": syn.order_string,
             "r_max_m": reach.r_max,
@@ -439,6 +449,7 @@ def evaluate_batch(
     params: dict[str, Any],
     stage: Stage = "design",
     level: int = 0,
+    loop_cache: str | None = None,
 ) -> list[dict[str, Any]]:
     """The Dask task: :func:`evaluate_design` for each order of a batch.
 
@@ -454,7 +465,8 @@ def evaluate_batch(
     with tempfile.TemporaryDirectory(prefix="ftrobot-sweep-") as tmp:
         rows = []
         for text in orders:
-            row = evaluate_design(j, parse_order(text, j.shape[1]), p, tmp, stage, level)
+            order = parse_order(text, j.shape[1])
+            row = evaluate_design(j, order, p, tmp, stage, level, loop_cache)
             row["worker"] = worker
             rows.append(row)
     return rows
@@ -469,6 +481,7 @@ def run_sweep(
     *,
     batch_size: int = DEFAULT_BATCH,
     progress: Callable[[int], None] | None = None,
+    loop_cache: str | Path | None = None,
 ) -> tuple[int, list[str]]:
     """Compute the orders missing from ``store`` on a Dask ``client``.
 
@@ -484,6 +497,8 @@ def run_sweep(
         client: A ``distributed.Client``.
         batch_size: Orders per task.
         progress: Called with the number of designs each batch added.
+        loop_cache: Folder of the loop cache the screen writes for the later
+            stages (:mod:`ftrobot.sweep.loop_cache`; ``None``: none).
 
     Returns:
         ``(designs computed, error messages of failed batches)``.
@@ -492,7 +507,7 @@ def run_sweep(
     missing = [format_order(o) for o in orders if format_order(o) not in have]
     stage: Stage = "screen" if params.screened else "design"
     return _compute_jobs(jacobian, [(missing, stage, 0)], params, store, client, batch_size,
-                         progress)  # fmt: skip
+                         progress, loop_cache)  # fmt: skip
 
 
 def run_full_stage(
@@ -505,6 +520,7 @@ def run_full_stage(
     round_size: int = DEFAULT_ROUND,
     progress: Callable[[int], None] | None = None,
     on_round: Callable[[Any], None] | None = None,
+    loop_cache: str | Path | None = None,
 ) -> tuple[int, list[str]]:
     """The full measures of the screened designs the screen cannot drop, in rounds.
 
@@ -526,6 +542,10 @@ def run_full_stage(
         progress: Called with the number of designs each batch measured in full.
         on_round: Called with the :class:`~ftrobot.sweep.screen.ScreenState`
             before each round (and once at the end).
+        loop_cache: Folder of the sweep's loop cache (:mod:`ftrobot.sweep.loop_cache`):
+            each stage reuses the loops of the design's previous one. Before
+            each round the files of designs no longer pending are removed,
+            and the folder once nothing is pending.
 
     Returns:
         ``(designs measured in full, error messages of failed batches)``.
@@ -538,6 +558,11 @@ def run_full_stage(
         raise InvalidOptionError(f"round size must be >= 1, got {round_size}")
     n = np.asarray(jacobian).shape[1]
     computed = 0
+    cache = None
+    if loop_cache is not None and params.self_motion:
+        from ftrobot.sweep.loop_cache import LoopCache
+
+        cache = LoopCache.of_sweep(loop_cache, params)
     while True:
         designs = store.designs()
         if not designs:
@@ -545,6 +570,10 @@ def run_full_stage(
         state = screen_state(designs, params.alpha, n, params.levels)
         if on_round is not None:
             on_round(state)
+        if cache is not None:  # no batch is out between rounds
+            cache.prune(set(state.pending))
+            if not state.pending:
+                cache.clear()
         if not state.pending:
             return computed, []
         todo = state.pending[:round_size]
@@ -556,7 +585,7 @@ def run_full_stage(
         ]
         jobs = [job for job in jobs if job[0]]
         measured, errors = _compute_jobs(
-            jacobian, jobs, params, store, client, batch_size, progress
+            jacobian, jobs, params, store, client, batch_size, progress, loop_cache
         )
         computed += measured
         if errors:
@@ -575,6 +604,7 @@ def _compute_jobs(
     client: Any,
     batch_size: int,
     progress: Callable[[int], None] | None,
+    loop_cache: str | Path | None = None,
 ) -> tuple[int, list[str]]:
     """Submit every job's batches at once; commit each row as its batch arrives.
 
@@ -585,10 +615,11 @@ def _compute_jobs(
 
     jac = np.asarray(jacobian, dtype=float).tolist()
     pj = params.to_json()
+    cache = None if loop_cache is None else str(loop_cache)
     if batch_size < 1:
         raise InvalidOptionError(f"batch size must be >= 1, got {batch_size}")
     futures = {
-        client.submit(evaluate_batch, jac, orders[i : i + batch_size], pj, stage, level,
+        client.submit(evaluate_batch, jac, orders[i : i + batch_size], pj, stage, level, cache,
                       pure=False): stage
         for orders, stage, level in jobs
         for i in range(0, len(orders), batch_size)

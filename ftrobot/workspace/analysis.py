@@ -35,6 +35,7 @@ from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, params_digest
 from ftrobot.workspace.sampling import workspace_positions
 from ftrobot.workspace.self_motion_volumes import (
+    LoopArrays,
     SelfMotionVolumes,
     loop_arrays_from,
     self_motion_estimates,
@@ -212,6 +213,7 @@ def analyze(
     resume: bool = False,
     progress: Callable[[int], None] | None = None,
     exact_loop_k: bool = True,
+    loops_head: LoopArrays | None = None,
 ) -> Analysis:
     """R_max (Section III-D) then V_r, V_6d and V_FT (Eq. (11)-(13)) of one arm.
 
@@ -228,6 +230,10 @@ def analyze(
             of every loop (the default); False: the tracer's threshold mode,
             the same measures in about half the self-motion time but no K
             quantiles (:func:`~ftrobot.workspace.self_motion_volumes.self_motion_volumes`).
+        loops_head: With ``options.self_motion``, the loops of the first
+            samples as a run at fewer samples traced them, in the same mode
+            (``exact_loop_k``): only the later samples' loops are traced, for
+            the same numbers (:func:`~ftrobot.workspace.self_motion_volumes.trace_sample_loops`).
 
     Raises:
         StoreError: ``store`` was made with other parameters, or a file in it
@@ -267,8 +273,9 @@ def analyze(
     loops = None
     if opts.self_motion:
         loops = _self_motion_stage(
-            engine, reach.r_max, opts, results, thresholds, exact_loop_k, run_store, resume
-        )
+            engine, reach.r_max, opts, results, thresholds, exact_loop_k, run_store, resume,
+            loops_head,
+        )  # fmt: skip
         report = VolumeReport({**report.measures, **loops.measures}, report.readings, report.counts)
     return Analysis(
         robot=arm.name,
@@ -299,6 +306,7 @@ def _self_motion_stage(
     exact_k: bool,
     run_store: RunStore | None,
     resume: bool,
+    head: LoopArrays | None = None,
 ) -> SelfMotionVolumes:
     """The self-motion stage of :func:`analyze`, saved in the run store and reused on resume.
 
@@ -325,7 +333,9 @@ def _self_motion_stage(
                 ) from e
             measures = self_motion_estimates(loops, r_max, options, thresholds)
             return SelfMotionVolumes(loops, measures, 0.0, exact)
-    sm = self_motion_volumes(engine, r_max, options, results, thresholds, exact_k=exact_k)
+    sm = self_motion_volumes(
+        engine, r_max, options, results, thresholds, exact_k=exact_k, head=head
+    )
     if run_store is not None:
         run_store.save_arrays(LOOP_FILES[exact_k], sm.loops._asdict())
     return sm

@@ -445,6 +445,7 @@ def trace_sample_loops(
     *,
     all_solutions: bool = True,
     k_bands: Sequence[float] | None = None,
+    head: LoopArrays | None = None,
 ) -> LoopArrays:
     """Trace the loops of the 6-D-reached samples of a volume run chunk by chunk.
 
@@ -466,6 +467,13 @@ def trace_sample_loops(
             consecutive thresholds as the extreme, enough for
             :func:`loop_masks` at those thresholds; ``k_max`` likewise
             (of the loop, or of the pose once an earlier loop reached the top band).
+        head: The loops of the run's first ``len(head.stop)`` samples, as a run
+            with the same arm, seed, options, ``trace``, ``all_solutions`` and
+            ``k_bands`` at fewer samples traced them (the samples of a run are
+            the first of any longer run's, and a sample's loops depend on
+            nothing else): they are taken as they are and only the later
+            samples traced, for the same arrays as tracing all. A head that
+            does not fit this run (:func:`head_fits`) is not used.
 
     Raises:
         InvalidOptionError: The task is not the 6-D one or the arm has not 7 joints.
@@ -489,7 +497,12 @@ def trace_sample_loops(
         params = np.concatenate([params, bands])
         params[tk.P_K_COUNT] = bands.size
     out = empty_loop_arrays(len(results), options.restarts + 1, engine.n)
-    for start in range(0, len(results), options.chunk):
+    first = 0
+    if head is not None and head_fits(head, results, options.restarts + 1, engine.n):
+        first = len(head.stop)
+        for whole, piece in zip(out, head, strict=True):
+            whole[:first] = piece
+    for start in range(first, len(results), options.chunk):
         stop = min(start + options.chunk, len(results))
         block = workspace_samples(
             options.seed, start, stop, radius, c.lower, c.upper, options.restarts
@@ -521,6 +534,34 @@ def trace_sample_loops(
             "the options or the robot changed between the two runs"
         )
     return out
+
+
+def head_fits(head: LoopArrays, results: SampleResults, loops: int, n: int) -> bool:
+    """Whether ``head`` can stand for the loops of the first samples of a run with ``results``.
+
+    Every array has the kind and shape of :func:`empty_loop_arrays` for
+    ``len(head.stop) <= len(results)`` samples (room for ``loops`` loops of
+    ``n`` joints); exactly the samples the run reached in 6-D are traced,
+    each with a passed check, the design flag of its classification and K at
+    its first solution equal to the classification's ``k_any``. A head of
+    another arm, seed or options fails the last test at its first traced
+    sample (K to the last bit).
+    """
+    count = len(head.stop)
+    if count > len(results):
+        return False
+    for a, like in zip(head, empty_loop_arrays(count, loops, n), strict=True):
+        if a.shape != like.shape or a.dtype.kind != like.dtype.kind:
+            return False
+    traced = head.stop != tk.NOT_TRACED
+    flags = results.flags[:count]
+    design = ((flags & POSE_DESIGN) != 0).astype(np.int64)
+    return bool(
+        np.array_equal(traced, (flags & POSE_ANY) != 0)
+        and np.all(head.check[traced] == CHECK_OK)
+        and np.array_equal(head.design[traced], design[traced])
+        and np.array_equal(head.k_start[traced], results.k_any[:count][traced])
+    )
 
 
 def pose_solutions(
@@ -713,18 +754,27 @@ def self_motion_volumes(
     *,
     all_solutions: bool = True,
     exact_k: bool = True,
+    head: LoopArrays | None = None,
 ) -> SelfMotionVolumes:
     """Trace the loops of a run (:func:`trace_sample_loops`) and estimate the measures.
 
     ``exact_k=False``: the tracer's threshold mode at the thresholds of the
     measures (``max(t, k_floor)``, as :func:`loop_masks` compares): the same
     measures at about half the cost, without the K quantiles of
-    :meth:`SelfMotionVolumes.distribution`.
+    :meth:`SelfMotionVolumes.distribution`. ``head``: the loops of the first
+    samples, from a shorter run in the same mode (:func:`trace_sample_loops`).
     """
     t0 = time.perf_counter()
     bands = None if exact_k else band_thresholds(thresholds, options.k_floor)
     loops = trace_sample_loops(
-        engine, r_max, options, results, trace, all_solutions=all_solutions, k_bands=bands
+        engine,
+        r_max,
+        options,
+        results,
+        trace,
+        all_solutions=all_solutions,
+        k_bands=bands,
+        head=head,
     )
     seconds = time.perf_counter() - t0
     measures = self_motion_estimates(loops, r_max, options, thresholds)
@@ -754,6 +804,7 @@ __all__ = [
     "LoopArrays",
     "SelfMotionVolumes",
     "band_thresholds",
+    "head_fits",
     "joint_intervals",
     "loop_arrays_from",
     "loop_masks",

@@ -1,0 +1,170 @@
+"""The loops a design's screen-like stage traced, kept on disk for its next stage.
+
+In a screened sweep with ``--self-motion`` every stage of a design traces the
+self-motion loops of its samples: the screen those of its ``screen_samples``,
+each refining stage those of its count, the full stage those of all
+``samples``. The samples of a stage are the first of every later stage's (one
+stream, :func:`~ftrobot.workspace.sampling.workspace_samples`), and the loops
+of a sample depend on nothing else. So a later stage takes the loops of the
+earlier stage's samples as they were traced and traces only the rest
+(:func:`~ftrobot.workspace.self_motion_volumes.trace_sample_loops`'s
+``head``): the same rows, bit for bit, at the cost of the new samples.
+
+The cache is an optimisation and nothing else. A missing, unreadable or
+mismatched file means the loops are traced again, and no row depends on
+whether it was there (tested). Files are written atomically, one per design
+(its latest stage's), named by the order, a digest of the sweep's parameters
+and the sample count; a design's file is removed once its full measures are
+taken, and the folder when the sweep has nothing pending. On a Dask cluster
+each worker reads and writes the folder it is given: a folder the workers
+share gives every stage its head; without one, a stage that misses the file
+traces its loops, as without a cache.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ftrobot.exceptions import OutputPathError
+from ftrobot.files import atomic_write_bytes
+
+if TYPE_CHECKING:
+    from ftrobot.sweep.run import SweepParams
+    from ftrobot.workspace.self_motion_volumes import LoopArrays
+
+#: Parameters that set how many samples a stage takes or which designs get it,
+#: not the loops of a sample: left out of the digest, so every stage shares it.
+STAGE_COUNTS = ("samples", "screen_samples", "refine_samples", "alpha", "screen_angles")
+
+
+def sweep_key(params: SweepParams) -> str:
+    """16 hex digits of the parameters that fix each sample's loops (code versions included)."""
+    from ftrobot import __version__
+    from ftrobot.workspace.analysis import ALGORITHM_VERSION
+
+    data = {k: v for k, v in params.to_json().items() if k not in STAGE_COUNTS}
+    data |= {"ftrobot": __version__, "algorithm_version": ALGORITHM_VERSION}
+    text = json.dumps(data, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class LoopCache:
+    """The loop files of one sweep in ``folder`` (see the module docstring).
+
+    Attributes:
+        folder: Where the files are (made when the first is written).
+        key: :func:`sweep_key` of the sweep's parameters.
+    """
+
+    folder: Path
+    key: str
+
+    @staticmethod
+    def of_sweep(folder: str | Path, params: SweepParams) -> LoopCache:
+        """The cache of a sweep with ``params`` in ``folder``."""
+        return LoopCache(Path(folder), sweep_key(params))
+
+    def path(self, order: str, samples: int) -> Path:
+        """The file of ``order``'s loops at ``samples`` samples."""
+        return self.folder / f"{order}-{self.key}-{samples}.npz"
+
+    def _files(self, order: str) -> list[tuple[int, Path]]:
+        out = []
+        for p in self.folder.glob(f"{order}-{self.key}-*.npz"):
+            count = p.name[: -len(".npz")].rsplit("-", 1)[-1]
+            if count.isdigit():
+                out.append((int(count), p))
+        return sorted(out)
+
+    def head(self, order: str, samples: int, loops: int, n: int) -> LoopArrays | None:
+        """The loops of ``order``'s first samples from its latest earlier stage, or ``None``.
+
+        The file of most samples, at most ``samples``; ``None`` when there is
+        none or it cannot be read as :class:`LoopArrays` of ``loops`` loops
+        of ``n`` joints (the caller then traces every loop).
+        """
+        from ftrobot.workspace.self_motion_volumes import loop_arrays_from
+
+        usable = [(c, p) for c, p in self._files(order) if c <= samples]
+        if not usable:
+            return None
+        count, path = usable[-1]
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+            return loop_arrays_from(arrays, count, loops, n)
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+            return None
+
+    def keep(self, order: str, loops: LoopArrays) -> None:
+        """Write ``order``'s loops (atomically) and remove its files of fewer samples.
+
+        A folder that cannot be written is skipped: the next stage then traces
+        its loops again.
+        """
+        count = len(loops.stop)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **loops._asdict())
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(self.path(order, count), buf.getvalue())
+        except (OSError, OutputPathError):
+            return
+        for c, p in self._files(order):
+            if c != count:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+
+    def discard(self, order: str) -> None:
+        """Remove every file of ``order``."""
+        for _c, p in self._files(order):
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+    def prune(self, keep: set[str]) -> None:
+        """Remove the files of every order not in ``keep`` (one listing of the folder)."""
+        for p in self.folder.glob(f"*-{self.key}-*.npz"):
+            if p.name.split("-", 1)[0] not in keep:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+
+    def clear(self) -> None:
+        """Remove every file of this sweep, and the folder if that leaves it empty."""
+        for p in self.folder.glob(f"*-{self.key}-*.npz"):
+            with contextlib.suppress(OSError):
+                p.unlink()
+        with contextlib.suppress(OSError):
+            self.folder.rmdir()
+
+
+@dataclass(frozen=True)
+class DesignLoops:
+    """One design's entry in a :class:`LoopCache`: what a stage reads and writes."""
+
+    cache: LoopCache
+    order: str
+
+    def head(self, samples: int, loops: int, n: int) -> LoopArrays | None:
+        """:meth:`LoopCache.head` of this design."""
+        return self.cache.head(self.order, samples, loops, n)
+
+    def keep(self, loops: LoopArrays) -> None:
+        """:meth:`LoopCache.keep` of this design."""
+        self.cache.keep(self.order, loops)
+
+    def discard(self) -> None:
+        """:meth:`LoopCache.discard` of this design."""
+        self.cache.discard(self.order)
+
+
+__all__ = ["STAGE_COUNTS", "DesignLoops", "LoopCache", "sweep_key"]

@@ -1,0 +1,246 @@
+"""The loop cache: each stage reuses the loops its design's previous stage traced.
+
+A later stage that takes the loops of its first samples from the cache gives
+the same row, bit for bit, as one that traces them all; a head is taken as it
+is (so it is really reused) unless it does not fit the run, and then every
+loop is traced; the files follow the stages (written, replaced, removed);
+and a missing, corrupt or foreign file only costs time.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ftrobot import PAPER_JACOBIAN
+from ftrobot.arm.model import load_arm
+from ftrobot.cli import main
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.sweep.loop_cache import DesignLoops, LoopCache, sweep_key
+from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest, refining
+from ftrobot.workspace.analysis import analyze
+from ftrobot.workspace.self_motion_volumes import (
+    LoopArrays,
+    band_thresholds,
+    head_fits,
+    trace_sample_loops,
+)
+
+from conftest import run_cli
+
+ORDER = "7642315"
+Q = [int(c) for c in ORDER]
+
+
+def params(**extra: Any) -> SweepParams:
+    """A screened loop-method sweep: screen at 100 samples, refining at 200, full at 300."""
+    given: dict[str, Any] = {
+        "self_motion": True,
+        "failure_method": "loops",
+        "screen_samples": 100,
+        "refine_samples": (200,),
+        "alpha": 0.05,
+        **extra,
+    }
+    return SweepParams(
+        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
+        measures="full",
+        reach_samples=1000,
+        ascent_starts=8,
+        base_seed=3,
+        samples=300,
+        k_min=(0.2, 0.0),
+        restarts=2,
+        failure_angles=2,
+        **given,
+    )
+
+
+def strip(value: Any) -> Any:
+    """``value`` without its ``cost`` and ``seconds`` keys, at every depth."""
+    if isinstance(value, dict):
+        return {k: strip(v) for k, v in value.items() if k not in ("cost", "seconds")}
+    if isinstance(value, list):
+        return [strip(v) for v in value]
+    return value
+
+
+def files(folder: Path) -> list[str]:
+    return sorted(p.name.rsplit("-", 1)[-1] for p in folder.glob("*.npz"))
+
+
+def test_every_stage_with_the_cache_gives_the_rows_of_tracing_all(tmp_path: Path) -> None:
+    p = params()
+    cache = tmp_path / "loops"
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    rows = {}
+    for stage, level, left in (("screen", 0, ["100.npz"]), ("refine", 0, ["200.npz"]),
+                               ("full", 0, [])):  # fmt: skip
+        rows[stage] = (
+            evaluate_design(PAPER_JACOBIAN, Q, p, plain, stage, level),  # type: ignore[arg-type]
+            evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, stage, level, cache),  # type: ignore[arg-type]
+        )
+        assert files(cache) == left, stage  # one file per design: its latest stage's
+    for stage, (traced, cached) in rows.items():
+        assert strip(cached) == strip(traced), stage
+    screen = rows["refine"][0]["refine"]
+    assert screen["failure"]["samples"] == 200 and screen["V_FT_best(K>0.2)"]["samples"] == 200
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    """Robot 2 analysed at 300 and at 120 samples (threshold mode), and its loops at 300."""
+    tmp = tmp_path_factory.mktemp("head")
+    urdf = tmp / "r2.urdf"
+    assert main(["design", "--order", ORDER, "--urdf", str(urdf)]) == 0
+    arm = load_arm(urdf, "tool")
+    from ftrobot.workspace.options import VolumeOptions
+
+    opts = VolumeOptions(samples=300, seed=11, restarts=2, k_min=(0.2, 0.0), self_motion=True)
+    full = analyze(arm, opts, reach_samples=1000, exact_loop_k=False)
+    short = analyze(arm, replace(opts, samples=120), reach_samples=1000, exact_loop_k=False)
+    assert full.self_motion is not None and short.self_motion is not None
+    return arm, opts, full, short.self_motion.loops
+
+
+def _trace(runs: Any, head: LoopArrays | None) -> LoopArrays:
+    arm, opts, full, _ = runs
+    bands = band_thresholds(full.thresholds, opts.k_floor)
+    return trace_sample_loops(
+        BatchEngine(arm), full.reach.r_max, opts, full.results, k_bands=bands, head=head
+    )
+
+
+def _equal(a: LoopArrays, b: LoopArrays) -> bool:
+    return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(a, b, strict=True))
+
+
+def test_a_head_gives_the_arrays_of_tracing_all(runs) -> None:  # type: ignore[no-untyped-def]
+    _arm, _opts, full, head = runs
+    assert full.self_motion is not None
+    every = full.self_motion.loops
+    assert _equal(_trace(runs, head), every)
+    assert _equal(LoopArrays(*(a[:120] for a in every)), head)  # the first samples' loops
+    assert int(np.sum(head.stop != -1)) > 10  # the head holds traced loops
+
+
+def test_a_fitting_head_is_taken_as_it_is(runs) -> None:  # type: ignore[no-untyped-def]
+    _arm, _opts, full, head = runs
+    i = int(np.flatnonzero(head.stop != -1)[0])
+    marked = LoopArrays(*(a.copy() for a in head))
+    marked.length[i] = 123.0  # not one of the fields head_fits checks
+    assert head_fits(marked, full.results, 3, 7)
+    out = _trace(runs, marked)
+    assert out.length[i] == 123.0  # reused, not traced again
+    assert full.self_motion is not None
+    assert np.array_equal(out.length[120:], full.self_motion.loops.length[120:], equal_nan=True)
+
+
+@pytest.mark.parametrize("change", ["k_start", "traced", "check", "design", "longer", "shape"])
+def test_a_head_that_does_not_fit_is_traced_again(runs, change: str) -> None:  # type: ignore[no-untyped-def]
+    _arm, _opts, full, head = runs
+    assert full.self_motion is not None
+    h = LoopArrays(*(a.copy() for a in head))
+    i = int(np.flatnonzero(h.stop != -1)[0])
+    j = int(np.flatnonzero(h.stop == -1)[0])
+    if change == "k_start":  # another arm or seed: K differs in its last bit
+        h.k_start[i] = np.nextafter(h.k_start[i], 1.0)
+    elif change == "traced":
+        h.stop[j] = 0
+    elif change == "check":
+        h.check[i] = 1
+    elif change == "design":
+        h.design[i] = 1 - h.design[i]
+    elif change == "longer":
+        h = LoopArrays(*(np.concatenate([a, a]) for a in full.self_motion.loops))
+    else:
+        h = h._replace(lo=h.lo[:, :2], hi=h.hi[:, :2])
+    assert not head_fits(h, full.results, 3, 7)
+    assert _equal(_trace(runs, h), full.self_motion.loops)
+
+
+def test_the_files_follow_the_design(tmp_path: Path, runs) -> None:  # type: ignore[no-untyped-def]
+    _arm, _opts, full, head = runs
+    assert full.self_motion is not None
+    cache = LoopCache.of_sweep(tmp_path / "c", params())
+    assert cache.head(ORDER, 300, 3, 7) is None  # nothing yet, and no folder made
+    assert not (tmp_path / "c").exists()
+    cache.keep(ORDER, head)
+    cache.keep("1234567", head)
+    got = cache.head(ORDER, 300, 3, 7)
+    assert got is not None and _equal(got, head)
+    assert cache.head(ORDER, 119, 3, 7) is None  # a head of more samples than the run's
+    assert cache.head(ORDER, 300, 2, 7) is None  # another restart count
+    cache.keep(ORDER, full.self_motion.loops)  # the next stage replaces the file
+    assert sorted(p.name for p in cache.folder.iterdir()) == sorted(
+        [cache.path(ORDER, 300).name, cache.path("1234567", 120).name]
+    )
+    cache.prune({ORDER})
+    assert [p.name for p in cache.folder.iterdir()] == [cache.path(ORDER, 300).name]
+    DesignLoops(cache, ORDER).discard()
+    assert not list(cache.folder.iterdir())
+    cache.keep(ORDER, head)
+    cache.clear()
+    assert not cache.folder.exists()
+
+
+def test_a_corrupt_or_foreign_file_is_not_read(tmp_path: Path, runs) -> None:  # type: ignore[no-untyped-def]
+    head = runs[3]
+    cache = LoopCache.of_sweep(tmp_path, params())
+    cache.path(ORDER, 120).write_bytes(b"not an npz")
+    assert cache.head(ORDER, 300, 3, 7) is None
+    cache.keep(ORDER, head._replace(stop=head.stop.astype(float)))  # a float stop code
+    assert cache.head(ORDER, 300, 3, 7) is None
+    other = LoopCache.of_sweep(tmp_path, replace(params(), restarts=3))
+    cache.keep(ORDER, head)
+    assert other.head(ORDER, 300, 3, 7) is None  # another sweep's key
+
+
+def test_the_key_ignores_the_stage_counts_only() -> None:
+    p = params()
+    assert sweep_key(p) == sweep_key(refining(p, 0))
+    assert sweep_key(p) == sweep_key(replace(p, samples=400, alpha=0.1))
+    for other in (replace(p, base_seed=4), replace(p, restarts=3), replace(p, reach_samples=999),
+                  replace(p, jacobian_sha256="0" * 64), replace(p, k_min=(0.3, 0.0))):  # fmt: skip
+        assert sweep_key(other) != sweep_key(p)
+
+
+def test_cli_sweep_with_its_default_cache_leaves_no_folder(tmp_path: Path) -> None:
+    """The rows of a sweep with the cache are those of one without; the folder goes at the end."""
+    common = ["sweep", "--measures", "full", "--orders", "7642315,1234567", "--samples", "300"]
+    common += ["--failure-angles", "1", "--reach-samples", "1000", "--self-motion"]
+    common += ["--failure-method", "loops", "--screen-samples", "100", "--refine-samples", "200"]
+    common += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    cached, plain = tmp_path / "cached.sqlite", tmp_path / "plain.sqlite"
+    assert main([*common, "--store", str(cached)]) == 0
+    assert main([*common, "--store", str(plain), "--loop-cache", "none"]) == 0
+    assert not Path(f"{cached}.loops").exists() and not Path(f"{plain}.loops").exists()
+
+    def rows(path: Path) -> list[Any]:
+        conn = sqlite3.connect(path)
+        cols = '"order", seed, r_max_m, dh, measures, screen, refine'
+        out = conn.execute(f'SELECT {cols} FROM designs ORDER BY "order"').fetchall()
+        conn.close()
+        import json
+
+        return [[strip(json.loads(c)) if isinstance(c, str) and c[:1] in "[{" else c
+                 for c in row] for row in out]  # fmt: skip
+
+    assert rows(cached) == rows(plain)
+
+
+def test_cli_refuses_a_loop_cache_that_is_a_file(tmp_path: Path) -> None:
+    f = tmp_path / "f.txt"
+    f.write_text("x")
+    argv = ["sweep", "--measures", "full", "--orders", "7642315", "--samples", "300"]
+    argv += ["--self-motion", "--failure-method", "loops", "--screen-samples", "100"]
+    argv += ["--store", str(tmp_path / "s.sqlite"), "--loop-cache", str(f), "--no-progress"]
+    code, _out, err = run_cli(argv)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "not a folder" in err
+    assert not (tmp_path / "s.sqlite").exists()
