@@ -27,7 +27,12 @@ their screen fractions). Prints
   screen's CPU time per design times ``N`` over the screen's samples, an
   upper estimate: the screen's volume run at the full samples does not grow
   with ``N``). Without ``--schedule``, the store's own
-  refining stages, if it has any.
+  refining stages, if it has any. With ``--loop-cache FIXED,MS`` each
+  schedule is also costed as a sweep with the loop cache
+  (:mod:`ftrobot.sweep.loop_cache`), where a stage traces only the samples
+  beyond its design's previous stage: ``REFINE`` CPU-s a refining stage and
+  ``FULL`` a full one, plus ``MS`` milliseconds a sample the stage adds
+  (``benchmarks/bench_loop_cache.py`` measures them).
 
 A projection, not a measurement: the screen estimates are noisy, and the
 least of 90 noisy lock estimates is biased low, so the count is rough (the
@@ -36,12 +41,13 @@ check line says by how much the measured designs moved).
 Usage::
 
     python benchmarks/screen_projection.py results/ranking_loops.sqlite [--at 4000 10000] \
-        [--schedule 4000 --schedule 2000,8000 ...] [--full-cost 22]
+        [--schedule 4000 --schedule 2000,8000 ...] [--full-cost 22] [--loop-cache 0.9,1.9,0.5]
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -129,8 +135,8 @@ def replay_stages(
     full = sorted(measured)
     reached = [0] * len(uppers)
     while True:
-        if full:
-            pend = np.flatnonzero(status == 0)
+        pend = np.flatnonzero(status == 0)
+        if full and pend.size:
             up = np.array([uppers[level[i]][i] for i in pend]).reshape(len(pend), -1)
             beats = (lower[full][None, :, :] > up[:, None, :]).all(axis=2).any(axis=1)
             status[pend[beats]] = 2
@@ -157,6 +163,10 @@ def main() -> None:
     parser.add_argument("--refine-cost", type=float, default=None, metavar="CPU_S",
                         help="CPU-s of a refining stage (default: the store's mean at its "
                         "samples, else the screen's scaled)")  # fmt: skip
+    parser.add_argument("--loop-cache", default=None, metavar="REFINE,FULL,MS",
+                        help="also cost each schedule with the loop cache: REFINE CPU-s a "
+                        "refining stage, FULL a full one, plus MS ms a sample beyond the "
+                        "previous stage's")  # fmt: skip
     args = parser.parse_args()
     with SweepStore.read(args.store) as store:
         designs, params = store.designs(), store.meta["params"]
@@ -237,6 +247,19 @@ def main() -> None:
             f"schedule {spec}: {stages}, {total} measured in full; {cpu:,.0f} CPU-s more"
             + "".join(f"; {cpu / w / 3600:.1f} h on {w} workers" for w in args.workers)
         )
+        if args.loop_cache:
+            fixed_r, fixed_f, ms = (float(x) for x in args.loop_cache.split(","))
+            steps = [n_screen, *counts, n_full]
+            fixed = [fixed_r] * len(counts) + [fixed_f]
+            per = [f + ms / 1000 * (b - a)
+                   for f, (a, b) in zip(fixed, itertools.pairwise(steps), strict=True)]  # fmt: skip
+            cached = sum(k * c for k, c in zip(refined, per, strict=False))
+            cached += (total - len(measured)) * per[-1]
+            print(
+                f"  with the loop cache: stages at {', '.join(f'{c:.1f}' for c in per)} CPU-s, "
+                f"{cached:,.0f} CPU-s more"
+                + "".join(f"; {cached / w / 3600:.1f} h on {w} workers" for w in args.workers)
+            )
 
 
 if __name__ == "__main__":
