@@ -357,3 +357,20 @@ def test_design_refuses_a_jacobian_file_that_is_not_6_by_n(
     captured = capsys.readouterr()
     assert len(captured.err.strip().splitlines()) == 1
     assert "Jacobian" in captured.err
+
+
+def test_the_committed_optimised_jacobian_meets_the_acceptance() -> None:
+    """``docs/data/jacobian_optimized.csv``, the input of the optimised ranking: K >= 0.57 with
+    |w_i| = 1, w_i . v_i = 0 and |v_i| = 1 m within 1e-9, and the robot synthesized from it
+    has that K at its design point within 1e-6."""
+    from conftest import REPO
+
+    jac = load_jacobian(REPO / "docs" / "data" / "jacobian_optimized.csv")
+    assert jac.shape == (6, 7)
+    k = fault_tolerance(jac).k
+    assert k >= 0.57
+    res = revolute_residuals(jac)
+    for name in ("norm", "orthogonality", "length"):
+        assert np.max(getattr(res, name)) <= 1e-9, name
+    syn = synthesize(jac, range(1, 8))
+    assert abs(fault_tolerance(syn.jacobian).k - k) <= 1e-6
