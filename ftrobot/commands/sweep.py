@@ -127,8 +127,9 @@ def add_parser(sub: Any) -> None:
         metavar="DIR|none",
         help="with --self-motion and a screen: folder where each stage keeps its designs' "
         "self-motion loops for their next stage, which then traces only its new samples (the "
-        "same numbers; default STORE.loops beside the store, removed when nothing is pending; "
-        "none: trace every loop in every stage)",
+        "same numbers; default STORE.loops beside the store, removed when nothing is pending, "
+        "and none with --scheduler, whose workers need a folder they share; none: trace every "
+        "loop in every stage)",
     )
     p.add_argument(
         "--round",
@@ -406,18 +407,26 @@ def _pending(store: Any, params: Any, n: int) -> bool:
 
 
 def _loop_cache(args: argparse.Namespace, params: Any) -> str | None:
-    """The ``--loop-cache`` folder: ``STORE.loops`` by default, ``None`` when off or unused.
+    """The ``--loop-cache`` folder, absolute, or ``None`` when off or unused.
+
+    The default is ``STORE.loops`` with local workers, and none with
+    ``--scheduler``: the workers of another machine may not see this one's
+    folders (give one they share to have the cache there).
 
     Raises:
         OutputPathError: The folder is a file, not writable, or its parent is missing.
     """
+    import os
+
     from ftrobot.files import check_output_folder
 
     if args.loop_cache == "none" or not (params.self_motion and params.screened):
         return None
+    if args.loop_cache is None and args.scheduler is not None:
+        return None
     folder = args.loop_cache or f"{args.store}.loops"
     check_output_folder(folder)
-    return str(folder)
+    return os.path.abspath(folder)
 
 
 def _full_stage(

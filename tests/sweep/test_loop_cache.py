@@ -244,3 +244,21 @@ def test_cli_refuses_a_loop_cache_that_is_a_file(tmp_path: Path) -> None:
     code, _out, err = run_cli(argv)
     assert code == 2 and len(err.strip().splitlines()) == 1 and "not a folder" in err
     assert not (tmp_path / "s.sqlite").exists()
+
+
+def test_the_default_folder_is_beside_the_store_and_none_with_a_scheduler(tmp_path: Path) -> None:
+    import argparse
+
+    from ftrobot.commands.sweep import _loop_cache
+
+    store = str(tmp_path / "s.sqlite")
+    ns = argparse.Namespace(loop_cache=None, store=store, scheduler=None)
+    assert _loop_cache(ns, params()) == f"{store}.loops"
+    unscreened = params(screen_samples=None, alpha=None, refine_samples=None)
+    assert _loop_cache(ns, unscreened) is None  # no later stage to reuse the loops
+    ns.scheduler = "tcp://127.0.0.1:8786"  # workers elsewhere may not see this folder
+    assert _loop_cache(ns, params()) is None
+    ns.loop_cache = str(tmp_path / "shared")
+    assert _loop_cache(ns, params()) == str(tmp_path / "shared")
+    ns.loop_cache = "none"
+    assert _loop_cache(ns, params()) is None
