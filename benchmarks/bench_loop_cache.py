@@ -25,16 +25,8 @@ from typing import Any
 from bench_sweep_cost import sweep_params
 
 from ftrobot import PAPER_JACOBIAN
+from ftrobot.sweep.measures import without_cost
 from ftrobot.sweep.run import evaluate_design
-
-
-def strip(value: Any) -> Any:
-    """``value`` without its ``cost`` and ``seconds`` keys, at every depth."""
-    if isinstance(value, dict):
-        return {k: strip(v) for k, v in value.items() if k not in ("cost", "seconds")}
-    if isinstance(value, list):
-        return [strip(v) for v in value]
-    return value
 
 
 def stages(order: list[int], params: Any, folder: Path, cache: Path | None) -> list[Any]:
@@ -71,7 +63,7 @@ def main(argv: list[str] | None = None) -> None:
             cached = stages(order, params, folder, folder / "cache")
             name = "".join(map(str, order))
             for (stage, a, ta), (_s, b, tb) in zip(plain, cached, strict=True):
-                assert strip(a) == strip(b), f"{name} {stage}: the rows differ"
+                assert without_cost(a) == without_cost(b), f"{name} {stage}: the rows differ"
                 totals[0] += ta
                 totals[1] += tb
                 print(f"{name}  {stage:12s} {ta:7.2f} / {tb:7.2f}  ({tb / ta:.2f})")

@@ -20,23 +20,14 @@ import argparse
 import sys
 import tempfile
 import time
-from typing import Any
 
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.jacobian.files import load_jacobian
+from ftrobot.sweep.measures import without_cost
 from ftrobot.sweep.run import evaluate_design, jacobian_digest, params_from_json
 from ftrobot.sweep.store import SweepStore
 
 COLUMN = {"full": "measures", "screen": "screen", "refine": "refine"}
-
-
-def strip(value: Any) -> Any:
-    """``value`` without its ``cost`` and ``seconds`` keys, at every depth."""
-    if isinstance(value, dict):
-        return {k: strip(v) for k, v in value.items() if k not in ("cost", "seconds")}
-    if isinstance(value, list):
-        return [strip(v) for v in value]
-    return value
 
 
 def main() -> None:
@@ -64,7 +55,7 @@ def main() -> None:
             t0 = time.process_time()
             row = evaluate_design(jacobian, [int(c) for c in order], params, tmp, args.stage)
             new = row.get("measures") or row.get("screen") or row.get("refine")
-            same = strip(new) == strip(stored)
+            same = without_cost(new) == without_cost(stored)
             different += not same
             cpu, before = time.process_time() - t0, stored["cost"]["cpu_seconds"]
             verdict = "SAME" if same else "DIFFERENT"

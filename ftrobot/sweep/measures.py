@@ -287,5 +287,18 @@ def _head(loops: DesignLoops | None, options: Any, arm: ArmModel) -> Any:
     return loops.head(options.samples, options.restarts + 1, arm.n)
 
 
+def without_cost(value: Any) -> Any:
+    """A row or block without its ``cost`` and ``seconds`` keys, at every depth.
+
+    What stays is what the measurement gives: two runs of the same design at
+    the same parameters agree on it bit for bit, however long each took.
+    """
+    if isinstance(value, dict):
+        return {k: without_cost(v) for k, v in value.items() if k not in ("cost", "seconds")}
+    if isinstance(value, list):
+        return [without_cost(v) for v in value]
+    return value
+
+
 def _cost(t0: float, c0: float) -> dict[str, float]:
     return {"seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0}

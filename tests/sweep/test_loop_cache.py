@@ -22,7 +22,8 @@ from ftrobot.arm.model import load_arm
 from ftrobot.cli import main
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.sweep.loop_cache import DesignLoops, LoopCache, sweep_key
-from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest, refining
+from ftrobot.sweep.measures import without_cost
+from ftrobot.sweep.run import SweepParams, evaluate_design, refining
 from ftrobot.workspace.analysis import analyze
 from ftrobot.workspace.self_motion_volumes import (
     LoopArrays,
@@ -31,7 +32,7 @@ from ftrobot.workspace.self_motion_volumes import (
     trace_sample_loops,
 )
 
-from conftest import run_cli
+from conftest import run_cli, small_full_sweep_params
 
 ORDER = "7642315"
 Q = [int(c) for c in ORDER]
@@ -45,29 +46,11 @@ def params(**extra: Any) -> SweepParams:
         "screen_samples": 100,
         "refine_samples": (200,),
         "alpha": 0.05,
+        "base_seed": 3,
+        "failure_angles": 2,
         **extra,
     }
-    return SweepParams(
-        jacobian_sha256=jacobian_digest(PAPER_JACOBIAN),
-        measures="full",
-        reach_samples=1000,
-        ascent_starts=8,
-        base_seed=3,
-        samples=300,
-        k_min=(0.2, 0.0),
-        restarts=2,
-        failure_angles=2,
-        **given,
-    )
-
-
-def strip(value: Any) -> Any:
-    """``value`` without its ``cost`` and ``seconds`` keys, at every depth."""
-    if isinstance(value, dict):
-        return {k: strip(v) for k, v in value.items() if k not in ("cost", "seconds")}
-    if isinstance(value, list):
-        return [strip(v) for v in value]
-    return value
+    return replace(small_full_sweep_params(), **given)
 
 
 def files(folder: Path) -> list[str]:
@@ -88,7 +71,7 @@ def test_every_stage_with_the_cache_gives_the_rows_of_tracing_all(tmp_path: Path
         )
         assert files(cache) == left, stage  # one file per design: its latest stage's
     for stage, (traced, cached) in rows.items():
-        assert strip(cached) == strip(traced), stage
+        assert without_cost(cached) == without_cost(traced), stage
     screen = rows["refine"][0]["refine"]
     assert screen["failure"]["samples"] == 200 and screen["V_FT_best(K>0.2)"]["samples"] == 200
 
@@ -229,7 +212,7 @@ def test_cli_sweep_with_its_default_cache_leaves_no_folder(tmp_path: Path) -> No
         conn.close()
         import json
 
-        return [[strip(json.loads(c)) if isinstance(c, str) and c[:1] in "[{" else c
+        return [[without_cost(json.loads(c)) if isinstance(c, str) and c[:1] in "[{" else c
                  for c in row] for row in out]  # fmt: skip
 
     assert rows(cached) == rows(plain)
