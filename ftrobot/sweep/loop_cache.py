@@ -14,8 +14,9 @@ The cache is an optimisation and nothing else. A missing, unreadable or
 mismatched file means the loops are traced again, and no row depends on
 whether it was there (tested). Files are written atomically, one per design
 (its latest stage's), named by the order, a digest of the sweep's parameters
-and the sample count; a design's file is removed once its full measures are
-taken, and the folder when the sweep has nothing pending. On a Dask cluster
+and of the code (:func:`sweep_key`) and the sample count; a design's file is
+removed once its full measures are taken, and the folder when the sweep has
+nothing pending. On a Dask cluster
 each worker reads and writes the folder it is given: a folder the workers
 share gives every stage its head; without one, a stage that misses the file
 traces its loops, as without a cache.
@@ -47,12 +48,23 @@ STAGE_COUNTS = ("samples", "screen_samples", "refine_samples", "alpha", "screen_
 
 
 def sweep_key(params: SweepParams) -> str:
-    """16 hex digits of the parameters that fix each sample's loops (code versions included)."""
+    """16 hex digits of what fixes each sample's loops: the parameters and the code.
+
+    The sweep's parameters but the stage counts, ftrobot's version, the
+    algorithm version and the digest of every kernel source
+    (:func:`~ftrobot.kinematics.kernel_cache.sources_digest`): files traced by
+    other code, even an edited working tree of the same version, are not read.
+    """
     from ftrobot import __version__
+    from ftrobot.kinematics.kernel_cache import sources_digest
     from ftrobot.workspace.analysis import ALGORITHM_VERSION
 
     data = {k: v for k, v in params.to_json().items() if k not in STAGE_COUNTS}
-    data |= {"ftrobot": __version__, "algorithm_version": ALGORITHM_VERSION}
+    data |= {
+        "ftrobot": __version__,
+        "algorithm_version": ALGORITHM_VERSION,
+        "kernels": sources_digest(),
+    }
     text = json.dumps(data, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

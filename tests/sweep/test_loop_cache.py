@@ -194,6 +194,14 @@ def test_the_key_ignores_the_stage_counts_only() -> None:
         assert sweep_key(other) != sweep_key(p)
 
 
+def test_the_key_changes_with_the_kernel_sources(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ftrobot.kinematics.kernel_cache as kc
+
+    before = sweep_key(params())
+    monkeypatch.setattr(kc, "sources_digest", lambda: "0" * 64)
+    assert sweep_key(params()) != before
+
+
 def test_cli_sweep_with_its_default_cache_leaves_no_folder(tmp_path: Path) -> None:
     """The rows of a sweep with the cache are those of one without; the folder goes at the end."""
     common = ["sweep", "--measures", "full", "--orders", "7642315,1234567", "--samples", "300"]
