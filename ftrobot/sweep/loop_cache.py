@@ -151,10 +151,14 @@ class LoopCache:
                     p.unlink()
 
     def clear(self) -> None:
-        """Remove every file of this sweep, and the folder if that leaves it empty."""
-        for p in self.folder.glob(f"*-{self.key}-*.npz"):
-            with contextlib.suppress(OSError):
-                p.unlink()
+        """Remove every file of this sweep, and the folder if that leaves it empty.
+
+        Also the temporary files of writes that an interrupted worker left.
+        """
+        for pattern in (f"*-{self.key}-*.npz", f".*-{self.key}-*.npz.*.tmp"):
+            for p in self.folder.glob(pattern):
+                with contextlib.suppress(OSError):
+                    p.unlink()
         with contextlib.suppress(OSError):
             self.folder.rmdir()
 

@@ -169,6 +169,7 @@ def test_the_files_follow_the_design(tmp_path: Path, runs) -> None:  # type: ign
     DesignLoops(cache, ORDER).discard()
     assert not list(cache.folder.iterdir())
     cache.keep(ORDER, head)
+    (cache.folder / f".{cache.path(ORDER, 120).name}.x1y2.tmp").write_bytes(b"")  # a killed write
     cache.clear()
     assert not cache.folder.exists()
 
