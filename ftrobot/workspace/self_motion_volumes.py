@@ -539,10 +539,10 @@ def trace_sample_loops(
 def head_fits(head: LoopArrays, results: SampleResults, loops: int, n: int) -> bool:
     """Whether ``head`` can stand for the loops of the first samples of a run with ``results``.
 
-    Every array has the kind and shape of :func:`empty_loop_arrays` for
-    ``len(head.stop) <= len(results)`` samples (room for ``loops`` loops of
-    ``n`` joints); exactly the samples the run reached in 6-D are traced,
-    each with a passed check, the design flag of its classification and K at
+    The arrays pass :func:`loop_arrays_from` for ``len(head.stop) <=
+    len(results)`` samples (room for ``loops`` loops of ``n`` joints);
+    exactly the samples the run reached in 6-D are traced, each with a
+    passed check, the design flag of its classification and K at
     its first solution equal to the classification's ``k_any``. A head of
     another arm, seed or options fails the last test at its first traced
     sample (K to the last bit).
@@ -550,9 +550,10 @@ def head_fits(head: LoopArrays, results: SampleResults, loops: int, n: int) -> b
     count = len(head.stop)
     if count > len(results):
         return False
-    for a, like in zip(head, empty_loop_arrays(count, loops, n), strict=True):
-        if a.shape != like.shape or a.dtype.kind != like.dtype.kind:
-            return False
+    try:
+        loop_arrays_from(head._asdict(), count, loops, n)
+    except ValueError:
+        return False
     traced = head.stop != tk.NOT_TRACED
     flags = results.flags[:count]
     design = ((flags & POSE_DESIGN) != 0).astype(np.int64)
