@@ -125,11 +125,11 @@ def add_parser(sub: Any) -> None:
         "--loop-cache",
         default=None,
         metavar="DIR|none",
-        help="with --self-motion and a screen: folder where each stage keeps its designs' "
-        "self-motion loops for their next stage, which then traces only its new samples (the "
-        "same numbers; default STORE.loops beside the store, removed when nothing is pending, "
-        "and none with --scheduler, whose workers need a folder they share; none: trace every "
-        "loop in every stage)",
+        help="with a screen: folder where the screen keeps each design's volume run and each "
+        "stage its self-motion loops (--self-motion) for the next, which then runs only what "
+        "is new (the same numbers; default STORE.loops beside the store, removed when nothing "
+        "is pending, and none with --scheduler, whose workers need a folder they share; none: "
+        "run everything in every stage)",
     )
     p.add_argument(
         "--round",
@@ -420,7 +420,7 @@ def _loop_cache(args: argparse.Namespace, params: Any) -> str | None:
 
     from ftrobot.files import check_output_folder
 
-    if args.loop_cache == "none" or not (params.self_motion and params.screened):
+    if args.loop_cache == "none" or not params.screened:
         return None
     if args.loop_cache is None and args.scheduler is not None:
         return None

@@ -1,4 +1,4 @@
-"""The loops a design's screen-like stage traced, kept on disk for its next stage.
+"""The loops and the volume run a design's screen-like stage made, kept on disk for its next stage.
 
 In a screened sweep with ``--self-motion`` every stage of a design traces the
 self-motion loops of its samples: the screen those of its ``screen_samples``,
@@ -10,11 +10,19 @@ earlier stage's samples as they were traced and traces only the rest
 (:func:`~ftrobot.workspace.self_motion_volumes.trace_sample_loops`'s
 ``head``): the same rows, bit for bit, at the cost of the new samples.
 
+Every stage also runs the IK of all ``samples`` for the volumes (V_r, V_6d,
+V_FT), at the same options: the screen keeps that run (R_max, the wrist
+reach and each sample's results, :class:`~ftrobot.workspace.analysis.VolumeRun`)
+in the same folder, and the refining and full stages take it
+(:func:`~ftrobot.workspace.analysis.analyze`'s ``volume_run``) instead of
+running it again.
+
 The cache is an optimisation and nothing else. A missing, unreadable or
 mismatched file means the loops are traced again, and no row depends on
 whether it was there (tested). Files are written atomically, one per design
-(its latest stage's), named by the order, a digest of the sweep's parameters
-and of the code (:func:`sweep_key`) and the sample count; a design's file is
+(its latest stage's loops, ``ORDER-KEY-N.npz``, and its volume run,
+``ORDER-KEY-vN.npz``), named by the order, a digest of the sweep's parameters
+and of the code (:func:`sweep_key`) and the sample count; a design's files are
 removed once its full measures are taken, and the folder when the sweep has
 nothing pending. On a Dask cluster
 each worker reads and writes the folder it is given: a folder the workers
@@ -40,6 +48,7 @@ from ftrobot.files import atomic_write_bytes
 
 if TYPE_CHECKING:
     from ftrobot.sweep.run import SweepParams
+    from ftrobot.workspace.analysis import VolumeRun
     from ftrobot.workspace.self_motion_volumes import LoopArrays
 
 #: Parameters that set how many samples a stage takes or which designs get it,
@@ -90,6 +99,10 @@ class LoopCache:
         """The file of ``order``'s loops at ``samples`` samples."""
         return self.folder / f"{order}-{self.key}-{samples}.npz"
 
+    def volume_path(self, order: str, samples: int) -> Path:
+        """The file of ``order``'s volume run at ``samples`` samples."""
+        return self.folder / f"{order}-{self.key}-v{samples}.npz"
+
     def _files(self, order: str) -> list[tuple[int, Path]]:
         out = []
         for p in self.folder.glob(f"{order}-{self.key}-*.npz"):
@@ -137,9 +150,53 @@ class LoopCache:
                 with contextlib.suppress(OSError):
                     p.unlink()
 
+    def volume_run(self, order: str, samples: int) -> VolumeRun | None:
+        """``order``'s volume run at ``samples`` samples, or ``None``.
+
+        ``None`` when there is no such file or it cannot be read as one: every
+        per-sample field 1-D of ``samples`` entries, a valid reach, a wrist
+        reach of two values or none (the caller then runs the volumes).
+        """
+        from ftrobot.exceptions import FileFormatError
+        from ftrobot.workspace.analysis import VolumeRun
+        from ftrobot.workspace.reach import ReachResult, WristReach
+        from ftrobot.workspace.results import FIELDS, SampleResults
+
+        path = self.volume_path(order, samples)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+            if any(arrays[f].shape != (samples,) for f in FIELDS):
+                return None
+            results = SampleResults.from_arrays(arrays)
+            reach = ReachResult.from_dict(json.loads(str(arrays["reach"])))
+            wrist_values = np.asarray(arrays["wrist"], dtype=float)
+            if wrist_values.shape not in ((0,), (2,)):
+                return None
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, FileFormatError):
+            return None
+        wrist = WristReach(*map(float, wrist_values)) if len(wrist_values) else None
+        return VolumeRun(reach, wrist, results)
+
+    def keep_volume_run(self, order: str, run: VolumeRun) -> None:
+        """Write ``order``'s volume run (atomically); a folder that cannot be written is skipped."""
+        wrist = [] if run.wrist is None else [run.wrist.last, run.wrist.second_last]
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf,
+            reach=np.array(json.dumps(run.reach.to_dict())),
+            wrist=np.array(wrist, dtype=float),
+            **run.results.to_arrays(),  # type: ignore[arg-type]
+        )
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(self.volume_path(order, len(run.results)), buf.getvalue())
+        except (OSError, OutputPathError):
+            return
+
     def discard(self, order: str) -> None:
-        """Remove every file of ``order``."""
-        for _c, p in self._files(order):
+        """Remove every file of ``order``: its loops and its volume runs."""
+        for p in self.folder.glob(f"{order}-{self.key}-*.npz"):
             with contextlib.suppress(OSError):
                 p.unlink()
 
@@ -177,6 +234,14 @@ class DesignLoops:
     def keep(self, loops: LoopArrays) -> None:
         """:meth:`LoopCache.keep` of this design."""
         self.cache.keep(self.order, loops)
+
+    def volume_run(self, samples: int) -> VolumeRun | None:
+        """:meth:`LoopCache.volume_run` of this design."""
+        return self.cache.volume_run(self.order, samples)
+
+    def keep_volume_run(self, run: VolumeRun) -> None:
+        """:meth:`LoopCache.keep_volume_run` of this design."""
+        self.cache.keep_volume_run(self.order, run)
 
     def discard(self) -> None:
         """:meth:`LoopCache.discard` of this design."""

@@ -145,8 +145,9 @@ def full_measures(
         seed: The design's seed (:func:`~ftrobot.sweep.run.design_seed`).
         params: Sweep parameters (samples, restarts, thresholds, reach samples, grid).
         loops: The design's entry in the sweep's loop cache
-            (:mod:`ftrobot.sweep.loop_cache`): its latest screen-like stage's
-            loops are reused, and removed once the measures are taken.
+            (:mod:`ftrobot.sweep.loop_cache`): its screen's volume run and its
+            latest screen-like stage's loops are reused, and removed once the
+            measures are taken.
     """
     from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis
@@ -156,7 +157,12 @@ def full_measures(
     options = _volume_options(params, seed, params.samples, False, bool(params.self_motion))
     head = _head(loops, options, arm)
     pre = analyze(
-        arm, options, reach_samples=params.reach_samples, exact_loop_k=False, loops_head=head
+        arm,
+        options,
+        reach_samples=params.reach_samples,
+        exact_loop_k=False,
+        loops_head=head,
+        volume_run=_volume_run(loops, options, params.reach_samples),
     )
     if loops is not None:
         loops.discard()
@@ -228,9 +234,11 @@ def screen_measures(
         params: Sweep parameters (``screen_samples`` set, and ``screen_angles``
             unless the loop method counts every lock).
         loops: The design's entry in the sweep's loop cache
-            (:mod:`ftrobot.sweep.loop_cache`): with ``params.self_motion`` the
-            loops of an earlier stage's samples are reused, and this stage's
-            kept for the next.
+            (:mod:`ftrobot.sweep.loop_cache`): the volume run at
+            ``params.samples`` is taken from it if an earlier stage left it,
+            else kept there; with ``params.self_motion`` the loops of an
+            earlier stage's samples are reused, and this stage's kept for the
+            next.
     """
     from ftrobot.workspace.analysis import analyze
     from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
@@ -239,11 +247,14 @@ def screen_measures(
     assert params.screen_samples is not None
     t0, c0 = time.perf_counter(), time.process_time()
     self_motion = bool(params.self_motion)
-    volumes = analyze(arm, _volume_options(params, seed, params.samples, screen=False),
-                      reach_samples=params.reach_samples)  # fmt: skip
+    volume_options = _volume_options(params, seed, params.samples, screen=False)
+    earlier = _volume_run(loops, volume_options, params.reach_samples)
+    volumes = analyze(arm, volume_options, reach_samples=params.reach_samples, volume_run=earlier)
+    if loops is not None and earlier is None:
+        loops.keep_volume_run(volumes.volume_run)
     options = _volume_options(params, seed, params.screen_samples, True, self_motion)
     pre = analyze(arm, options, reach_samples=params.reach_samples, exact_loop_k=False,
-                  loops_head=_head(loops, options, arm))  # fmt: skip
+                  loops_head=_head(loops, options, arm), reach=volumes.reach)  # fmt: skip
     if loops is not None and pre.self_motion is not None:
         loops.keep(pre.self_motion.loops)
     retained: list[list[float | None]] = []
@@ -278,6 +289,23 @@ def screen_measures(
         out["failure"]["method"] = "loops"
     out["cost"] = _cost(t0, c0)
     return volumes.reach, out
+
+
+def _volume_run(loops: DesignLoops | None, options: Any, reach_samples: int) -> Any:
+    """The cached volume run of a design at ``options``'s samples, if it fits them.
+
+    It fits when its reach is of ``reach_samples`` at the options' seed and its
+    wrist reach is there exactly when the options test the wrist; the cache's
+    key (:func:`~ftrobot.sweep.loop_cache.sweep_key`) vouches for the rest.
+    """
+    if loops is None:
+        return None
+    run = loops.volume_run(options.samples)
+    if run is None or (run.reach.samples, run.reach.seed) != (reach_samples, options.seed):
+        return None
+    if (run.wrist is not None) != options.wrist_test:
+        return None
+    return run
 
 
 def _head(loops: DesignLoops | None, options: Any, arm: ArmModel) -> Any:

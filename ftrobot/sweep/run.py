@@ -344,9 +344,10 @@ def evaluate_design(
             :meth:`~ftrobot.sweep.store.SweepStore.set_measures`.
         level: The refining stage (0-based), for ``stage="refine"``.
         loop_cache: Folder of the sweep's loop cache (:mod:`ftrobot.sweep.loop_cache`):
-            with ``params.self_motion``, the screen-like stages keep their
-            loops there and the later stages reuse them (the same row);
-            ``None``: every stage traces all its loops.
+            in a screened sweep the screen keeps its volume run there and,
+            with ``params.self_motion``, the screen-like stages their loops;
+            the later stages reuse them (the same row). ``None``: every stage
+            runs everything.
     """
     from ftrobot.arm.model import load_arm
     from ftrobot.design.synthesis import synthesize
@@ -364,7 +365,7 @@ def evaluate_design(
     arm = load_arm(urdf, "tool", name=name)
     seed = design_seed(params.base_seed, syn.order)
     loops = None
-    if loop_cache is not None and params.self_motion and stage in ("screen", "refine", "full"):
+    if loop_cache is not None and params.screened and stage in ("screen", "refine", "full"):
         from ftrobot.sweep.loop_cache import DesignLoops, LoopCache
 
         loops = DesignLoops(LoopCache.of_sweep(loop_cache, params), syn.order_string)
@@ -543,7 +544,8 @@ def run_full_stage(
         on_round: Called with the :class:`~ftrobot.sweep.screen.ScreenState`
             before each round (and once at the end).
         loop_cache: Folder of the sweep's loop cache (:mod:`ftrobot.sweep.loop_cache`):
-            each stage reuses the loops of the design's previous one. Before
+            each stage reuses the volume run and the loops of the design's
+            previous ones. Before
             each round the files of designs no longer pending are removed,
             and the folder once nothing is pending.
 
@@ -559,7 +561,7 @@ def run_full_stage(
     n = np.asarray(jacobian).shape[1]
     computed = 0
     cache = None
-    if loop_cache is not None and params.self_motion:
+    if loop_cache is not None:
         from ftrobot.sweep.loop_cache import LoopCache
 
         cache = LoopCache.of_sweep(loop_cache, params)
@@ -590,6 +592,25 @@ def run_full_stage(
         computed += measured
         if errors:
             return computed, errors
+
+
+#: Largest relative difference between the R_max of a design's stages that is
+#: taken as one design on two machines (:func:`same_reach`).
+REACH_RTOL = 1e-12
+
+
+def same_reach(later: float, screen: float | None) -> bool:
+    """Whether a later stage's R_max is the screen's: equal, or equal to :data:`REACH_RTOL`.
+
+    On one machine the stages of a design give the same R_max bit for bit.
+    A ranking resumed on another machine is not bit-identical: the BLAS
+    kernels OpenBLAS picks for its CPU round the synthesis's dot products
+    differently (the DH table differs in its last bits, and so does every
+    number after it, by about 1e-16 relative). Such a design is the same
+    design; a stage of another design, Jacobian or reach would differ by far
+    more than 1e-12.
+    """
+    return screen is not None and abs(later - screen) <= REACH_RTOL * abs(screen)
 
 
 #: One group of work: orders, their stage and refining stage (``level``).
@@ -639,7 +660,7 @@ def _compute_jobs(
             for row in rows:
                 if stage not in ("full", "refine"):
                     computed += store.add(row)
-                elif row["r_max_m"] != screened.get(row["order"]):
+                elif not same_reach(row["r_max_m"], screened.get(row["order"])):
                     errors.append(
                         f"StoreError: design {row['order']}: R_max {row['r_max_m']!r} in the "
                         f"{stage} stage, {screened.get(row['order'])!r} in the screen"

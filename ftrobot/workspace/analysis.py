@@ -12,13 +12,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ftrobot.arm.ik import IKOptions
 from ftrobot.arm.model import ArmModel
-from ftrobot.exceptions import StoreError
+from ftrobot.exceptions import InvalidOptionError, StoreError
 from ftrobot.files import file_sha256
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.classify import POS_ANY, POSE_ANY
@@ -46,6 +46,24 @@ from ftrobot.workspace.volumes import classify_samples, run_volumes
 
 #: Version of the numbers' recipe; stored with results to refuse mixing.
 ALGORITHM_VERSION = "3"
+
+
+class VolumeRun(NamedTuple):
+    """What an analysis measured before its estimates: R_max, the wrist reach, each sample.
+
+    :attr:`Analysis.volume_run` gives it; :func:`analyze`'s ``volume_run``
+    takes it back, so a later analysis of the same arm at the same options and
+    samples (with the self-motion stage, say) skips the IK of every sample.
+
+    Attributes:
+        reach: The R_max estimate.
+        wrist: The wrist reach (``None``: no wrist test).
+        results: The per-sample results.
+    """
+
+    reach: ReachResult
+    wrist: WristReach | None
+    results: SampleResults
 
 
 @dataclass(frozen=True)
@@ -86,6 +104,11 @@ class Analysis:
     def r_max(self) -> float:
         """Maximum reach [m]."""
         return self.reach.r_max
+
+    @property
+    def volume_run(self) -> VolumeRun:
+        """R_max, the wrist reach and each sample's results: :func:`analyze`'s ``volume_run``."""
+        return VolumeRun(self.reach, self.wrist, self.results)
 
     def table(self) -> str:
         """The estimates in Table II's layout, with standard errors and 95% intervals."""
@@ -214,6 +237,8 @@ def analyze(
     progress: Callable[[int], None] | None = None,
     exact_loop_k: bool = True,
     loops_head: LoopArrays | None = None,
+    reach: ReachResult | None = None,
+    volume_run: VolumeRun | None = None,
 ) -> Analysis:
     """R_max (Section III-D) then V_r, V_6d and V_FT (Eq. (11)-(13)) of one arm.
 
@@ -234,13 +259,33 @@ def analyze(
             samples as a run at fewer samples traced them, in the same mode
             (``exact_loop_k``): only the later samples' loops are traced, for
             the same numbers (:func:`~ftrobot.workspace.self_motion_volumes.trace_sample_loops`).
+        reach: R_max as an earlier run measured it for this arm, with the
+            same ``reach_samples`` and seed: taken instead of measured again
+            (the same numbers).
+        volume_run: An earlier analysis's :attr:`Analysis.volume_run` for
+            this arm, with the same options but ``self_motion``, the same
+            samples and ``reach_samples``: its R_max, wrist reach and
+            per-sample results are taken and only what follows them runs (K
+            at the design point, the estimates, the self-motion stage), for
+            the numbers of running it all. The caller vouches for the arm and
+            the options; not with ``store``.
 
     Raises:
         StoreError: ``store`` was made with other parameters, or a file in it
             is corrupt.
+        InvalidOptionError: ``reach`` or ``volume_run`` is not of these
+            samples, seed or wrist test, or comes with ``store``.
     """
     opts = options or VolumeOptions()
     ik_opts = ik or IKOptions()
+    if volume_run is not None:
+        _check_volume_run(volume_run, opts, reach, store)
+        reach = volume_run.reach
+    if reach is not None and (reach.samples, reach.seed) != (reach_samples, opts.seed):
+        raise InvalidOptionError(
+            f"the given R_max is of {reach.samples} reach samples at seed {reach.seed}, not "
+            f"{reach_samples} at seed {opts.seed}: pass the reach of a run with these, or none"
+        )
     params = run_params(arm, opts, ik_opts, reach_samples)
     folder = default_store(arm, params) if store is True else store or None
     run_store = RunStore(folder, params, make_parents=store is True) if folder else None
@@ -248,24 +293,30 @@ def analyze(
     manifest = run_store.read_manifest() if run_store is not None else None
     engine = BatchEngine(arm, ik_opts)
     t0 = time.perf_counter()
-    stored = run_store.stored_reach(arm.tool_position) if resume and run_store else None
-    reach = stored or max_reach(engine, reach_samples, opts.seed)
+    if reach is None:
+        stored = run_store.stored_reach(arm.tool_position) if resume and run_store else None
+        reach = stored or max_reach(engine, reach_samples, opts.seed)
     wrist = None
-    if opts.wrist_test:
+    if volume_run is not None:
+        wrist = volume_run.wrist
+    elif opts.wrist_test:
         wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), opts.seed)
     reach_seconds = time.perf_counter() - t0
     t1 = time.perf_counter()
-    results = stored_volumes(
-        engine,
-        reach.r_max,
-        opts,
-        run_store,
-        manifest=manifest,
-        manifest_extra={"reach": reach.to_dict()},
-        resume=resume,
-        progress=progress,
-        wrist=wrist,
-    )
+    if volume_run is not None:
+        results = volume_run.results
+    else:
+        results = stored_volumes(
+            engine,
+            reach.r_max,
+            opts,
+            run_store,
+            manifest=manifest,
+            manifest_extra={"reach": reach.to_dict()},
+            resume=resume,
+            progress=progress,
+            wrist=wrist,
+        )
     seconds = time.perf_counter() - t1
     k_design = arm.k(arm.design_q, opts.task)
     thresholds = Thresholds.resolve(opts, k_design)
@@ -291,6 +342,25 @@ def analyze(
         store=None if folder is None else Path(folder),
         self_motion=loops,
     )
+
+
+def _check_volume_run(
+    run: VolumeRun, options: VolumeOptions, reach: ReachResult | None, store: Any
+) -> None:
+    """Refuse a :class:`VolumeRun` that cannot be this analysis's (see :func:`analyze`)."""
+    why = None
+    if store:
+        why = "it comes with a store (the store's own chunks are its resume)"
+    elif len(run.results) != options.samples:
+        why = f"it holds {len(run.results)} samples, not {options.samples}"
+    elif (run.wrist is None) == options.wrist_test:
+        why = f"its wrist test is {'off' if run.wrist is None else 'on'}, not as these options"
+    elif reach is not None and reach.to_dict() != run.reach.to_dict():
+        why = "the given reach is not its own"
+    if why is not None:
+        raise InvalidOptionError(
+            f"cannot take an earlier volume run: {why}; run the analysis without it"
+        )
 
 
 #: File names (without ``.npz``) of a run store's self-motion loops, by :func:`analyze`'s mode.

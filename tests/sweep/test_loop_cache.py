@@ -1,10 +1,11 @@
-"""The loop cache: each stage reuses the loops its design's previous stage traced.
+"""The loop cache: each stage reuses the loops and the volume run of its design's earlier stages.
 
-A later stage that takes the loops of its first samples from the cache gives
-the same row, bit for bit, as one that traces them all; a head is taken as it
-is (so it is really reused) unless it does not fit the run, and then every
-loop is traced; the files follow the stages (written, replaced, removed);
-and a missing, corrupt or foreign file only costs time.
+A later stage that takes the loops of its first samples and the screen's
+volume run from the cache gives the same row, bit for bit, as one that runs
+them again; a head or a volume run is taken as it is (so it is really reused)
+unless it does not fit the run, and then it is run again; the files follow
+the stages (written, replaced, removed); and a missing, corrupt or foreign
+file only costs time.
 """
 
 from __future__ import annotations
@@ -20,11 +21,13 @@ import pytest
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.arm.model import load_arm
 from ftrobot.cli import main
+from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.sweep.loop_cache import DesignLoops, LoopCache, sweep_key
-from ftrobot.sweep.measures import without_cost
+from ftrobot.sweep.measures import _volume_run, without_cost
 from ftrobot.sweep.run import SweepParams, evaluate_design, refining
-from ftrobot.workspace.analysis import analyze
+from ftrobot.workspace.analysis import VolumeRun, analyze
+from ftrobot.workspace.classify import INSIDE, POS_ANY, POSE_ANY
 from ftrobot.workspace.self_motion_volumes import (
     LoopArrays,
     band_thresholds,
@@ -63,13 +66,13 @@ def test_every_stage_with_the_cache_gives_the_rows_of_tracing_all(tmp_path: Path
     plain = tmp_path / "plain"
     plain.mkdir()
     rows = {}
-    for stage, level, left in (("screen", 0, ["100.npz"]), ("refine", 0, ["200.npz"]),
-                               ("full", 0, [])):  # fmt: skip
+    stages = [("screen", 0, ["100.npz", "v300.npz"]), ("refine", 0, ["200.npz", "v300.npz"])]
+    for stage, level, left in [*stages, ("full", 0, [])]:
         rows[stage] = (
             evaluate_design(PAPER_JACOBIAN, Q, p, plain, stage, level),  # type: ignore[arg-type]
             evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, stage, level, cache),  # type: ignore[arg-type]
         )
-        assert files(cache) == left, stage  # one file per design: its latest stage's
+        assert files(cache) == left, stage  # its latest stage's loops, the screen's volume run
     for stage, (traced, cached) in rows.items():
         assert without_cost(cached) == without_cost(traced), stage
     screen = rows["refine"][0]["refine"]
@@ -201,6 +204,82 @@ def test_the_key_changes_with_the_kernel_sources(monkeypatch: pytest.MonkeyPatch
     before = sweep_key(params())
     monkeypatch.setattr(kc, "sources_digest", lambda: "0" * 64)
     assert sweep_key(params()) != before
+
+
+def test_a_cached_volume_run_is_taken_as_it_is(tmp_path: Path) -> None:
+    """A later stage counts the cached run's samples: one marked sample moves V_r by one."""
+    p = params()
+    cache = tmp_path / "loops"
+    evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, "screen", 0, cache)
+    entry = DesignLoops(LoopCache.of_sweep(cache, p), ORDER)
+    run = entry.volume_run(300)
+    assert run is not None
+    flags = run.results.flags
+    # a sample past the refining stage's 200 (its loops are not in the head), reached in 3-D only
+    tail = flags[200:]
+    i = 200 + int(np.flatnonzero(((tail & POS_ANY) > 0) & ((tail & POSE_ANY) == 0))[0])
+    flags[i] = INSIDE  # now reached by nothing
+    entry.keep_volume_run(run)
+    plain = evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, "refine", 0)
+    marked = evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, "refine", 0, cache)
+    count = plain["refine"]["V_r"]["count"]
+    assert marked["refine"]["V_r"]["count"] == count - 1
+    assert marked["refine"]["V_6d"] == plain["refine"]["V_6d"]
+
+
+def test_a_volume_run_that_does_not_fit_is_run_again(tmp_path: Path) -> None:
+    p = params()
+    cache = tmp_path / "loops"
+    screen = evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, "screen", 0, cache)
+    entry = DesignLoops(LoopCache.of_sweep(cache, p), ORDER)
+    run = entry.volume_run(300)
+    assert run is not None
+    from ftrobot.sweep.measures import _volume_options
+
+    opts = _volume_options(p, screen["seed"], 300, screen=False)
+    assert _volume_run(entry, opts, p.reach_samples) is not None  # it fits the run it came from
+    assert _volume_run(entry, replace(opts, samples=299), p.reach_samples) is None
+    assert _volume_run(entry, replace(opts, seed=opts.seed + 1), p.reach_samples) is None
+    assert _volume_run(entry, opts, p.reach_samples + 1) is None
+    assert _volume_run(entry, replace(opts, wrist_test=False), p.reach_samples) is None
+    assert _volume_run(None, opts, p.reach_samples) is None
+    path = entry.cache.volume_path(ORDER, 300)
+    for bad in (b"not an npz", None):
+        if bad is None:  # a per-sample field of the wrong length
+            entry.keep_volume_run(VolumeRun(run.reach, run.wrist, run.results.head(299)))
+            entry.cache.volume_path(ORDER, 299).replace(path)
+        else:
+            path.write_bytes(bad)
+        assert entry.volume_run(300) is None
+        again = evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, "refine", 0, cache)
+        plain = evaluate_design(PAPER_JACOBIAN, Q, p, tmp_path, "refine", 0)
+        assert without_cost(again) == without_cost(plain)
+
+
+def test_analyze_with_an_earlier_volume_run_gives_its_numbers(runs) -> None:  # type: ignore[no-untyped-def]
+    arm, opts, full, _ = runs
+    plain = analyze(arm, replace(opts, self_motion=False), reach_samples=1000)
+    taken = analyze(arm, opts, reach_samples=1000, exact_loop_k=False, volume_run=plain.volume_run)
+    assert taken.results is plain.results and taken.reach is plain.reach
+    assert taken.report.measures == full.report.measures
+    small = analyze(arm, replace(opts, samples=120, self_motion=False), reach_samples=1000,
+                    reach=plain.reach)  # fmt: skip
+    assert small.reach is plain.reach
+    alone = analyze(arm, replace(opts, samples=120, self_motion=False), reach_samples=1000)
+    assert small.report.measures == alone.report.measures
+    run = plain.volume_run
+    bad = [
+        dict(volume_run=run, store=str(Path("/nonexistent"))),
+        dict(volume_run=VolumeRun(plain.reach, plain.wrist, plain.results.head(299))),
+        dict(volume_run=VolumeRun(plain.reach, None, plain.results)),
+        dict(reach=replace(plain.reach, r_max=plain.reach.r_max + 1e-9), volume_run=run),
+        dict(reach=replace(plain.reach, seed=plain.reach.seed + 1)),
+    ]
+    for kwargs in bad:
+        with pytest.raises(InvalidOptionError, match=r"earlier volume run|given R_max"):
+            analyze(arm, opts, reach_samples=1000, **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(InvalidOptionError, match="reach samples"):
+        analyze(arm, opts, reach_samples=999, reach=plain.reach)
 
 
 def test_cli_sweep_with_its_default_cache_leaves_no_folder(tmp_path: Path) -> None:

@@ -211,3 +211,16 @@ def test_a_later_stage_with_another_r_max_is_refused(tmp_path: Path, capsys) -> 
     with SweepStore.read(store) as s:
         tampered = {d["order"]: d for d in s.designs()}["1234567"]
     assert "measures" not in tampered and not tampered.get("refine")
+
+
+def test_the_r_max_of_another_machine_is_the_same_design() -> None:
+    """Last-bit differences (another CPU's BLAS kernels) pass; any real difference does not."""
+    import numpy as np
+
+    from ftrobot.sweep.run import same_reach
+
+    r = 9.07087664920679  # design 1354726 on an AVX-512 machine; 9.070876649206795 on Zen 3
+    assert same_reach(r, r) and same_reach(9.070876649206795, r)
+    assert same_reach(float(np.nextafter(np.nextafter(r, 10.0), 10.0)), r)
+    assert not same_reach(r * (1 + 1e-11), r) and not same_reach(r + 1e-9, r)
+    assert not same_reach(r, None)
