@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -34,6 +35,26 @@ TABLE_I = np.array(
     ],
     dtype=float,
 )
+
+
+_NUMBER = re.compile(r"-?\d+\.\d+(?:[eE][-+]?\d+)?|-?\d+[eE][-+]?\d+")
+
+
+def assert_equal_but_rounding(got: str, committed: str, what: str) -> None:
+    """The two texts are one file but for the last bits of their decimal numbers.
+
+    A synthesized arm's numbers are the same bit for bit on one machine, not
+    across CPUs whose BLAS kernels round the synthesis's dot products
+    otherwise (about 1e-16 relative; :func:`ftrobot.sweep.run.same_reach`).
+    Everything but the numbers must match exactly, and each number to 1e-12.
+    """
+    skeleton_got, skeleton_committed = _NUMBER.sub("#", got), _NUMBER.sub("#", committed)
+    assert skeleton_got == skeleton_committed, f"{what} is stale (its text differs)"
+    a = np.array([float(x) for x in _NUMBER.findall(got)])
+    b = np.array([float(x) for x in _NUMBER.findall(committed)])
+    assert a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=1e-12), (
+        f"{what} is stale (its numbers differ by up to {np.max(np.abs(a - b)):.3g})"
+    )
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:

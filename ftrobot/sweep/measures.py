@@ -44,6 +44,8 @@ stage's estimand exactly, and runs no locked arm at all.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
@@ -328,5 +330,46 @@ def without_cost(value: Any) -> Any:
     return value
 
 
-def _cost(t0: float, c0: float) -> dict[str, float]:
-    return {"seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0}
+def _cost(t0: float, c0: float) -> dict[str, Any]:
+    return {
+        "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,
+        "platform": platform_fingerprint(),
+    }
+
+
+@functools.cache
+def platform_fingerprint() -> str:
+    """The CPU, the BLAS kernels and the numeric libraries a row's numbers came from.
+
+    A design's numbers are the same bit for bit on one machine and software
+    stack, but not across CPUs: OpenBLAS picks its kernels by CPU (its
+    ``architecture``, e.g. ``Haswell`` on AVX2 machines and ``SkylakeX`` on
+    AVX-512 ones), and they round the synthesis's dot products differently.
+    Every stage's ``cost`` records this string, so a reproduction check knows
+    which rows to expect bit for bit here. Kept in ``cost``, it is not a
+    measure (:func:`without_cost` drops it).
+    """
+    import platform
+
+    import numba
+    import numpy
+    import scipy
+    from threadpoolctl import threadpool_info
+
+    cpu = platform.processor() or platform.machine()
+    with contextlib.suppress(OSError):
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    blas = sorted(
+        {
+            f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
+            for i in threadpool_info()
+            if i.get("user_api") == "blas"
+        }
+    )
+    libs = f"numpy {numpy.__version__}, scipy {scipy.__version__}, numba {numba.__version__}"
+    return f"{cpu}; {platform.machine()}; BLAS {', '.join(blas) or 'unknown'}; {libs}"

@@ -19,14 +19,14 @@ from ftrobot import (
 from ftrobot.arm.robots import paper_robot_urdf
 from ftrobot.exceptions import InvalidOptionError
 
-from conftest import REPO, finite_difference_jacobian
+from conftest import REPO, assert_equal_but_rounding, finite_difference_jacobian
 
 
 @pytest.mark.parametrize("name", ["robot1", "robot2"])
 def test_committed_urdf_is_regenerated_identically(name: str) -> None:
     committed = (REPO / "urdf" / f"{name}.urdf").read_text()
-    assert paper_robot_urdf(name) == committed, (
-        f"urdf/{name}.urdf is stale: run python -m ftrobot.regenerate"
+    assert_equal_but_rounding(
+        paper_robot_urdf(name), committed, f"urdf/{name}.urdf (run python -m ftrobot.regenerate)"
     )
 
 
@@ -34,11 +34,14 @@ def test_committed_urdf_is_regenerated_identically(name: str) -> None:
     "path", sorted((REPO / "urdf").glob("recommended_*.urdf")), ids=lambda p: p.stem
 )
 def test_committed_recommended_arm_is_its_order_synthesized(path: Path) -> None:
-    """``urdf/recommended_ORDER.urdf`` holds what ``ftrobot design --order ORDER --urdf`` writes."""
+    """``urdf/recommended_ORDER.urdf`` holds what ``ftrobot design --order ORDER --urdf`` writes
+    (bit for bit on the machine that wrote it, to 1e-12 on others)."""
     order = path.stem.removeprefix("recommended_")
     syn = synthesize(PAPER_JACOBIAN, [int(c) for c in order])
-    assert dh_to_urdf(syn.dh, path.stem) == path.read_text(), (
-        f"{path.name} is stale: run ftrobot design --order {order} --urdf urdf/{path.name}"
+    assert_equal_but_rounding(
+        dh_to_urdf(syn.dh, path.stem),
+        path.read_text(),
+        f"{path.name} (run ftrobot design --order {order} --urdf urdf/{path.name})",
     )
 
 

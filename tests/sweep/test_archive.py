@@ -9,6 +9,7 @@ import sqlite3
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from ftrobot.cli import main
@@ -143,7 +144,13 @@ def test_the_committed_archives_restore_into_stores_of_the_paper_ranking(
     assert params.failure_method == "loops" and params.self_motion
     for d in designs[:: max(1, len(designs) // 20)]:
         assert d["seed"] == design_seed(params.base_seed, [int(c) for c in d["order"]])
-        assert d["dh"] == synthesize(PAPER_JACOBIAN, d["order"]).dh.to_json_rows()
+        here = synthesize(PAPER_JACOBIAN, d["order"]).dh.to_json_rows()
+        # equal on the machine that ran the ranking; on a CPU whose BLAS kernels round
+        # otherwise, the synthesis differs in the last bits only (ftrobot.sweep.run.same_reach)
+        assert [sorted(row) for row in d["dh"]] == [sorted(row) for row in here]
+        stored = np.array([[row[k] for k in sorted(row)] for row in d["dh"]])
+        ours = np.array([[row[k] for k in sorted(row)] for row in here])
+        assert np.allclose(stored, ours, rtol=1e-12, atol=1e-12)
 
 
 def test_a_store_upgraded_while_archived_keeps_one_archive(tmp_path: Path) -> None:

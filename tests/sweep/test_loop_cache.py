@@ -24,7 +24,7 @@ from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.sweep.loop_cache import DesignLoops, LoopCache, sweep_key
-from ftrobot.sweep.measures import _volume_run, without_cost
+from ftrobot.sweep.measures import _volume_run, platform_fingerprint, without_cost
 from ftrobot.sweep.run import SweepParams, evaluate_design, refining
 from ftrobot.workspace.analysis import VolumeRun, analyze
 from ftrobot.workspace.classify import INSIDE, POS_ANY, POSE_ANY
@@ -77,6 +77,9 @@ def test_every_stage_with_the_cache_gives_the_rows_of_tracing_all(tmp_path: Path
         assert without_cost(cached) == without_cost(traced), stage
     screen = rows["refine"][0]["refine"]
     assert screen["failure"]["samples"] == 200 and screen["V_FT_best(K>0.2)"]["samples"] == 200
+    # each stage's cost records where its numbers came from (the CPU's BLAS kernels round them)
+    here = platform_fingerprint()
+    assert "BLAS openblas" in here and rows["full"][1]["measures"]["cost"]["platform"] == here
 
 
 @pytest.fixture(scope="module")
