@@ -10,24 +10,52 @@ threshold mode) keeps them, on real designs::
     NUMBA_NUM_THREADS=1 python benchmarks/remeasure_check.py results/ranking_paper.sqlite \
         full 1345267,1432576 [--jacobian J.csv]
 
-Prints one line per design (SAME or DIFFERENT, with the CPU time of the new
-measurement and the stored one) and the count that differ; exits 1 if any do.
+Prints one line per design, with the CPU time of the new measurement and the
+stored one, and the count that differ; exits 1 if any do. A design is SAME
+when every cell is equal. A design stored on another platform (its ``cost``
+records the CPU, BLAS kernels and libraries,
+:func:`~ftrobot.sweep.measures.platform_fingerprint`; rows from before it did
+record none) is expected to differ in the last bits: it is ROUNDING when every
+integer (each count and sample total) is equal and every other number agrees
+to 1e-9 relative, and DIFFERENT otherwise, as is any inexact design of this
+platform.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 import time
+from typing import Any
 
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.jacobian.files import load_jacobian
-from ftrobot.sweep.measures import without_cost
+from ftrobot.sweep.measures import platform_fingerprint, without_cost
 from ftrobot.sweep.run import evaluate_design, jacobian_digest, params_from_json
 from ftrobot.sweep.store import SweepStore
 
 COLUMN = {"full": "measures", "screen": "screen", "refine": "refine"}
+
+
+def rounding_only(a: Any, b: Any) -> tuple[bool, float]:
+    """``(every integer and key equal, largest relative difference of the other numbers)``."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return False, math.inf
+        parts = [rounding_only(a[k], b[k]) for k in a]
+    elif isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return False, math.inf
+        parts = [rounding_only(x, y) for x, y in zip(a, b, strict=True)]
+    elif isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+        if (math.isnan(a) and math.isnan(b)) or a == b:
+            return True, 0.0
+        return True, abs(a - b) / max(abs(a), abs(b))
+    else:
+        return a == b, 0.0
+    return all(ok for ok, _ in parts), max((d for _, d in parts), default=0.0)
 
 
 def main() -> None:
@@ -56,10 +84,23 @@ def main() -> None:
             row = evaluate_design(jacobian, [int(c) for c in order], params, tmp, args.stage)
             new = row.get("measures") or row.get("screen") or row.get("refine")
             same = without_cost(new) == without_cost(stored)
-            different += not same
+            here = stored["cost"].get("platform") == platform_fingerprint()
+            verdict = "SAME"
+            if not same:
+                exact, worst = rounding_only(without_cost(new), without_cost(stored))
+                rounding = not here and exact and worst <= 1e-9
+                verdict = (
+                    f"ROUNDING (largest relative difference {worst:.1e})"
+                    if rounding
+                    else (f"DIFFERENT (integers {'equal' if exact else 'differ'}, {worst:.1e})")
+                )
+                different += not rounding
+            where = "this platform" if here else "another platform"
             cpu, before = time.process_time() - t0, stored["cost"]["cpu_seconds"]
-            verdict = "SAME" if same else "DIFFERENT"
-            line = f"{order} {args.stage}: {verdict}, {cpu:.1f} CPU-s (stored {before:.1f})"
+            line = (
+                f"{order} {args.stage}: {verdict}, {cpu:.1f} CPU-s (stored {before:.1f}, "
+                f"on {where})"
+            )
             print(line, flush=True)
     print(f"different: {different}")
     sys.exit(1 if different else 0)
