@@ -242,7 +242,9 @@ def write_front(
     """Write each front design's URDF and DH table to ``folder``; their records.
 
     Each front design ``ORDER`` is synthesized again from ``jacobian`` (the
-    sweep's: its digest is checked) and written as ``design_ORDER.urdf`` and
+    sweep's: its digest is checked, and its DH table must be the stored one, to
+    the last bits another machine's BLAS kernels change,
+    :func:`~ftrobot.sweep.run.same_dh`) and written as ``design_ORDER.urdf`` and
     ``design_ORDER_dh.csv``. The records hold the order, whether it is the
     recommended arm, the files, its objectives and the ``ftrobot analyze`` and
     ``ftrobot failure`` arguments that reproduce its numbers; with a
@@ -256,7 +258,7 @@ def write_front(
     from ftrobot.design.synthesis import synthesize
     from ftrobot.design.urdf_export import write_urdf
     from ftrobot.files import atomic_write_text
-    from ftrobot.sweep.run import jacobian_digest
+    from ftrobot.sweep.run import jacobian_digest, same_dh
 
     params = dict(meta.get("params") or {})
     if jacobian_digest(jacobian) != params.get("jacobian_sha256"):
@@ -270,16 +272,22 @@ def write_front(
     proven = None
     if certificate is not None:
         proven = best_certified_index(values, mask, orders, certificate)
+    front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
+    synthesized = {}
+    for i in front:  # every table checked before any file is written
+        d = done[i]
+        syn = synthesize(jacobian, d["order"])
+        if not same_dh(d["dh"], syn.dh.to_json_rows()):
+            raise StoreError(
+                f"{path}: design {d['order']} does not synthesize to its stored DH table; "
+                "the synthesis has changed since the sweep: run the sweep again"
+            )
+        synthesized[i] = syn
     out_dir = Path(folder)
     out_dir.mkdir(parents=True, exist_ok=True)
     records = []
-    for i in sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i])):
-        d = done[i]
-        syn = synthesize(jacobian, d["order"])
-        if syn.dh.to_json_rows() != d["dh"]:
-            raise StoreError(
-                f"{path}: design {d['order']} does not synthesize to its stored DH table"
-            )
+    for i in front:
+        d, syn = done[i], synthesized[i]
         name = f"design_{d['order']}"
         urdf = write_urdf(syn.dh, out_dir / f"{name}.urdf", name=name)
         dh_csv = out_dir / f"{name}_dh.csv"

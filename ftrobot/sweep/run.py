@@ -45,10 +45,11 @@ list, one object per design in lexicographic order, with
 from __future__ import annotations
 
 import itertools
+import math
 import os
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -611,6 +612,21 @@ def same_reach(later: float, screen: float | None) -> bool:
     more than 1e-12.
     """
     return screen is not None and abs(later - screen) <= REACH_RTOL * abs(screen)
+
+
+def same_dh(stored: Sequence[Mapping[str, float]], here: Sequence[Mapping[str, float]]) -> bool:
+    """Whether a stored DH table (``to_json_rows``) is the one synthesized here.
+
+    Equal rows and keys, and every value equal to :data:`REACH_RTOL` relative (or
+    1e-12 absolute, for the zeros of Table I's layout): on another machine's BLAS
+    kernels the synthesis differs in the last bits only (:func:`same_reach`), while
+    another order or Jacobian gives another table.
+    """
+    return len(stored) == len(here) and all(
+        sorted(a) == sorted(b)
+        and all(math.isclose(a[k], b[k], rel_tol=REACH_RTOL, abs_tol=1e-12) for k in a)
+        for a, b in zip(stored, here, strict=False)
+    )
 
 
 #: One group of work: orders, their stage and refining stage (``level``).

@@ -122,29 +122,42 @@ def test_cli_archive_and_restore(tmp_path: Path, capsys) -> None:  # type: ignor
         assert err.startswith("ftrobot") and len(err.splitlines()) == 1
 
 
-@pytest.mark.parametrize("name", ["ranking_paper", "named_paper"])
-def test_the_committed_archives_restore_into_stores_of_the_paper_ranking(
-    name: str, tmp_path: Path
+@pytest.mark.parametrize(
+    ("name", "jacobian"),
+    [
+        ("ranking_paper", None),
+        ("named_paper", None),
+        ("ranking_optimized", "docs/data/jacobian_optimized.csv"),
+    ],
+)
+def test_the_committed_archives_restore_into_stores_of_the_documented_rankings(
+    name: str, jacobian: str | None, tmp_path: Path
 ) -> None:
-    """The archives in docs/data restore; their rows are the paper Jacobian's designs, each
-    with its own seed and DH table, at the parameters of the documented ranking command."""
+    """The archives in docs/data restore; their rows are their Jacobian's designs (Eq. (6),
+    or the committed optimised one), each with its own seed and DH table, at the parameters
+    of the documented ranking command."""
     from ftrobot import PAPER_JACOBIAN
     from ftrobot.design.synthesis import synthesize
+    from ftrobot.jacobian.files import load_jacobian
     from ftrobot.sweep.run import design_seed, jacobian_digest, params_from_json
 
     from conftest import REPO
 
+    folder = REPO / "docs" / "data" / "stores" / name
+    if not folder.exists() and name == "ranking_optimized":
+        pytest.skip("the optimised ranking has not been archived yet")
+    jac = PAPER_JACOBIAN if jacobian is None else load_jacobian(REPO / jacobian)
     store = tmp_path / f"{name}.sqlite"
-    count = restore(REPO / "docs" / "data" / "stores" / name, store)
+    count = restore(folder, store)
     with SweepStore.read(store) as s:
         designs, params = s.designs(), params_from_json(s.params)
     assert count == len(designs) >= 2
-    assert params.jacobian_sha256 == jacobian_digest(PAPER_JACOBIAN)
+    assert params.jacobian_sha256 == jacobian_digest(jac)
     assert (params.samples, params.screen_samples, params.refine_samples) == (20000, 1000, (4000,))
     assert params.failure_method == "loops" and params.self_motion
     for d in designs[:: max(1, len(designs) // 20)]:
         assert d["seed"] == design_seed(params.base_seed, [int(c) for c in d["order"]])
-        here = synthesize(PAPER_JACOBIAN, d["order"]).dh.to_json_rows()
+        here = synthesize(jac, d["order"]).dh.to_json_rows()
         # equal on the machine that ran the ranking; on a CPU whose BLAS kernels round
         # otherwise, the synthesis differs in the last bits only (ftrobot.sweep.run.same_reach)
         assert [sorted(row) for row in d["dh"]] == [sorted(row) for row in here]

@@ -17,6 +17,7 @@ from ftrobot.jacobian.matrix import ROBOT1_ORDER, ROBOT2_ORDER, format_order
 from ftrobot.sweep.pareto import (
     best_certified_index,
     front_mask,
+    front_orders,
     front_table,
     pareto_front,
     recommended_index,
@@ -124,6 +125,52 @@ def test_design_best_writes_the_front(store: Path, tmp_path: Path, capsys) -> No
     again = tmp_path / f"design_{r0['order']}.urdf"
     assert main(["design", "--order", r0["order"], "--urdf", str(again)]) == 0
     assert again.read_bytes() == Path(r0["urdf"]).read_bytes()
+
+
+def _with_stored_dh(store: Path, copy: Path, change: Any) -> str:
+    """``store`` copied to ``copy`` with its first front design's stored DH table changed."""
+    import shutil
+    import sqlite3
+
+    shutil.copyfile(store, copy)
+    with SweepStore.read(copy) as s:
+        order = front_orders(s.designs())[0]
+    con = sqlite3.connect(copy)
+    with con:
+        (dh,) = con.execute("SELECT dh FROM designs WHERE `order` = ?", (order,)).fetchone()
+        rows = json.loads(dh)
+        rows[2]["d_m"] = change(rows[2]["d_m"])
+        con.execute("UPDATE designs SET dh = ? WHERE `order` = ?", (json.dumps(rows), order))
+    con.close()
+    return order
+
+
+def test_design_best_takes_other_last_bits_only(store: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A stored DH table that differs from this machine's synthesis in its last bits (another
+    CPU's BLAS kernels) is the same design; one that differs by more is refused, one line."""
+    from ftrobot.sweep.run import same_dh
+
+    rows = [{"alpha_deg": -90.0, "a_m": 1.0, "d_m": 0.0, "theta_deg": 12.5}]
+    assert same_dh(rows, [dict(rows[0], theta_deg=float(np.nextafter(12.5, 13.0)))])
+    assert not same_dh(rows, [dict(rows[0], d_m=1e-9)])
+    assert not same_dh(rows, [dict(rows[0], theta_deg=12.5 + 1e-9)])
+    assert not same_dh(rows, [{"alpha_deg": -90.0, "a_m": 1.0, "d_m": 0.0}])
+    assert not same_dh(rows, rows + rows)
+
+    ulps = tmp_path / "ulps.sqlite"
+    order = _with_stored_dh(store, ulps, lambda v: float(np.nextafter(np.nextafter(v, 9), 9)))
+    folder = tmp_path / "front"
+    assert main(["design", "--best", str(ulps), "--urdf", str(folder)]) == 0
+    assert (folder / f"design_{order}.urdf").exists()
+    capsys.readouterr()
+
+    changed = tmp_path / "changed.sqlite"
+    order = _with_stored_dh(store, changed, lambda v: v + 1e-6)
+    before, folder = sha(changed), tmp_path / "front2"
+    assert main(["design", "--best", str(changed), "--urdf", str(folder)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"design {order} does not synthesize" in err
+    assert sha(changed) == before and not folder.exists()
 
 
 def _rmax_store(tmp_path: Path) -> Path:
