@@ -25,7 +25,12 @@ import numpy as np
 
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.sweep.certificate import Certificate, store_certificate
-from ftrobot.sweep.pareto import best_certified_index, pareto_front, recommended_index
+from ftrobot.sweep.pareto import (
+    best_certified_index,
+    maximin_index,
+    pareto_front,
+    recommended_index,
+)
 from ftrobot.sweep.report import NAMED
 from ftrobot.sweep.run import jacobian_digest
 from ftrobot.sweep.store import SweepStore
@@ -116,7 +121,8 @@ def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str], cert: 
     """Markdown table of the front, largest R_max first, the recommended design marked."""
     objectives, done, values, mask = pareto_front(designs)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders)
+    best = recommended_index(values, mask, orders, cert)
+    maximin = maximin_index(values, mask, orders)
     proven = best_certified_index(values, mask, orders, cert)
     lines = [
         f"Front objective for fault tolerance: {objectives.ft}; "
@@ -129,6 +135,7 @@ def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str], cert: 
         m = done[i]["measures"]
         tags = [names[orders[i]]] if orders[i] in names else []
         tags += ["**recommended**"] if i == best else []
+        tags += ["maximin pick"] if i == maximin and i != best else []
         tags += ["certified"] if cert.certified(orders[i]) else []
         tags += ["**best certified**"] if i == proven else []
         lines.append(

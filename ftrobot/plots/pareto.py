@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ftrobot.plots.figure import pyplot, save
-from ftrobot.sweep.pareto import pareto_front, recommended_index
+from ftrobot.sweep.pareto import maximin_index, pareto_front, recommended_index
 from ftrobot.sweep.report import NAMED, stderr_of
 
 if TYPE_CHECKING:
@@ -35,6 +35,10 @@ def plot_pareto(
 ) -> Path:
     """Six panels, one per pair of objectives; the front in colour, the recommended arm starred.
 
+    The recommended arm is :func:`~ftrobot.sweep.pareto.recommended_index`'s: with a
+    ``certificate`` that proves a front design, the best certified one, and the
+    maximin pick over the whole front, if it is another design, is an open star.
+
     Args:
         designs: Records of a sweep store (:meth:`ftrobot.sweep.store.SweepStore.designs`).
         path: Output image (``.png``, ``.pdf``, ``.svg``).
@@ -49,7 +53,8 @@ def plot_pareto(
     """
     objectives, done, values, mask = pareto_front(designs)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders)
+    best = recommended_index(values, mask, orders, certificate)
+    maximin = maximin_index(values, mask, orders)
     # The report's measure behind each objective (R_max has no standard error).
     names = ("r_max_m", "V_6d", objectives.ft, "least_retained_6d")
     errors = np.array([[stderr_of(dict(d), n) for n in names] for d in done])
@@ -78,6 +83,11 @@ def plot_pareto(
             ax.plot(
                 values[certified, i], values[certified, j], "o", ms=9, mfc="none",
                 mew=1.4, color="tab:green", label="certified on the true front",
+            )  # fmt: skip
+        if maximin != best:
+            ax.plot(
+                values[maximin, i], values[maximin, j], "*", ms=12, mfc="none", mew=1.2,
+                color="tab:red", label="maximin pick (not certified)",
             )  # fmt: skip
         ax.plot(values[best, i], values[best, j], "*", ms=14, color="tab:red", label="recommended")
         for k, order in enumerate(orders):

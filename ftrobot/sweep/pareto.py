@@ -10,14 +10,16 @@ at least as good on every objective and better on one, comparing the
 full-stage estimates (the screen's safety is a statement about the true
 values, :mod:`ftrobot.sweep.screen`).
 
-The **recommended arm** is the front design whose worst objective, scaled to
+The **maximin pick** is the front design whose worst objective, scaled to
 ``[0, 1]`` by the least and largest value among the designs with full
 measures, is largest (ties: the larger sum of the scaled objectives, then the
 smaller order): the design that gives up least on any one objective. The
 **best certified** design is the same rule over the front designs that
-:mod:`ftrobot.sweep.certificate` proves on the true front: while a sweep is
-unfinished, the recommended arm may still be dominated by a design not yet
-measured, the best certified one may not.
+:mod:`ftrobot.sweep.certificate` proves on the true front. The **recommended
+arm** is the best certified design when the certificate proves one, and the
+maximin pick otherwise: the maximin pick may be dominated by a design not yet
+measured, or by a measured one within its intervals, the best certified one
+may not.
 """
 
 from __future__ import annotations
@@ -77,8 +79,8 @@ def pareto_front(
     return objectives, done, values, front_mask(values)
 
 
-def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str]) -> int:
-    """Index (into ``values``) of the recommended front design (see the module docstring)."""
+def maximin_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str]) -> int:
+    """Index (into ``values``) of the maximin pick of the front (see the module docstring)."""
     lo, hi = values.min(axis=0), values.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     scaled = (values - lo) / span
@@ -89,13 +91,31 @@ def recommended_index(values: np.ndarray, mask: np.ndarray, orders: Sequence[str
 def best_certified_index(
     values: np.ndarray, mask: np.ndarray, orders: Sequence[str], certificate: Certificate
 ) -> int | None:
-    """The recommended arm's rule over the certified front designs only (``None``: none).
+    """The maximin rule over the certified front designs only (``None``: none).
 
     The scales are those of every design with full measures, as for
-    :func:`recommended_index`: the best design proven on the true front.
+    :func:`maximin_index`: the best design proven on the true front.
     """
     proven = mask & np.array([certificate.certified(o) for o in orders], dtype=bool)
-    return recommended_index(values, proven, orders) if proven.any() else None
+    return maximin_index(values, proven, orders) if proven.any() else None
+
+
+def recommended_index(
+    values: np.ndarray,
+    mask: np.ndarray,
+    orders: Sequence[str],
+    certificate: Certificate | None = None,
+) -> int:
+    """Index of the recommended arm: the best certified design, else the maximin pick.
+
+    Without a ``certificate`` (or when it proves no front design) this is
+    :func:`maximin_index`; with one, :func:`best_certified_index` where it exists.
+    """
+    if certificate is not None:
+        proven = best_certified_index(values, mask, orders, certificate)
+        if proven is not None:
+            return proven
+    return maximin_index(values, mask, orders)
 
 
 def certificate_line(cert: Certificate, front: Sequence[str]) -> str:
@@ -134,7 +154,8 @@ def front_table(
 
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders)
+    maximin = maximin_index(values, mask, orders)
+    best = recommended_index(values, mask, orders, certificate)
     if objectives.ft.startswith("V_FT("):
         note = (
             f" ({objectives.ft} stands in for V_FT_best, which only a sweep with --self-motion "
@@ -160,6 +181,8 @@ def front_table(
         tags = [named[orders[i]]] if orders[i] in named else []
         if i == best:
             tags.append("recommended")
+        elif i == maximin:
+            tags.append("maximin pick")
         lock = f"joint {least['joint']} at {np.degrees(least['angle_rad']):.0f} deg"
         rivals = ""
         if certificate is not None:
@@ -167,7 +190,7 @@ def front_table(
             rivals = f"  {certificate.rival_count(orders[i]):>6}"
             if certificate.certified(orders[i]):
                 tags.append("certified")
-            if i == proven and i != best:
+            if i == proven:
                 tags.append("best certified")
         lines.append(
             f"{orders[i]:>8} {values[i, 0]:>9.3f} "
@@ -176,15 +199,20 @@ def front_table(
             f"{values[i, 3]:>17.2f} ± {100 * (least['stderr'] or 0.0):<4.2f}  "
             f"{lock}" + rivals + (f"  ({', '.join(tags)})" if tags else "")
         )
-    if certificate is not None and not certificate.certified(orders[best]):
-        listed = certificate.rivals[orders[best]]
+    if certificate is not None and not certificate.certified(orders[maximin]):
+        listed = certificate.rivals[orders[maximin]]
         shown = ", ".join(listed[:10]) + (", ..." if len(listed) > 10 else "")
+        head = (
+            f"The recommended arm is {orders[best]}, the best certified design (the maximin "
+            f"over the certified front); the maximin pick over the whole front, {orders[maximin]}, "
+            if proven is not None
+            else f"The recommended {orders[maximin]}, the maximin pick, "
+        )
         lines.append(
-            f"The recommended {orders[best]} is not certified: "
-            f"{certificate.rival_count(orders[best])} designs may dominate it"
+            head + f"is not certified: {certificate.rival_count(orders[maximin])} designs may "
+            "dominate it"
             + (f" ({shown})" if listed else "")
-            + "; their full measures would settle it"
-            + (f". The best certified design is {orders[proven]}" if proven is not None else "")
+            + "; more samples of them, or their full measures, would settle it"
         )
     return "\n".join(lines)
 
@@ -196,10 +224,15 @@ def front_orders(designs: Sequence[Mapping[str, Any]], path: str = "the store") 
     return [done[i]["order"] for i in idx]
 
 
-def recommended_order(designs: Sequence[Mapping[str, Any]], path: str = "the store") -> str:
-    """Order of the recommended front design."""
+def recommended_order(
+    designs: Sequence[Mapping[str, Any]],
+    path: str = "the store",
+    certificate: Certificate | None = None,
+) -> str:
+    """Order of the recommended arm (:func:`recommended_index`)."""
     _, done, values, mask = pareto_front(designs, path)
-    return str(done[recommended_index(values, mask, [d["order"] for d in done])]["order"])
+    orders = [d["order"] for d in done]
+    return orders[recommended_index(values, mask, orders, certificate)]
 
 
 def reproduce_args(
@@ -246,8 +279,9 @@ def write_front(
     the last bits another machine's BLAS kernels change,
     :func:`~ftrobot.sweep.run.same_dh`) and written as ``design_ORDER.urdf`` and
     ``design_ORDER_dh.csv``. The records hold the order, whether it is the
-    recommended arm, the files, its objectives and the ``ftrobot analyze`` and
-    ``ftrobot failure`` arguments that reproduce its numbers; with a
+    recommended arm (:func:`recommended_index`) and the ``maximin`` pick, the
+    files, its objectives and the ``ftrobot analyze`` and ``ftrobot failure``
+    arguments that reproduce its numbers; with a
     ``certificate``, also whether it is ``certified`` on the true front, its
     number of ``rivals`` and whether it is the ``best_certified`` design
     (:func:`best_certified_index`).
@@ -268,7 +302,8 @@ def write_front(
         )
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders)
+    best = recommended_index(values, mask, orders, certificate)
+    maximin = maximin_index(values, mask, orders)
     proven = None
     if certificate is not None:
         proven = best_certified_index(values, mask, orders, certificate)
@@ -303,6 +338,7 @@ def write_front(
             {
                 "order": d["order"],
                 "recommended": bool(i == best),
+                "maximin": bool(i == maximin),
                 **proof,
                 "urdf": str(urdf),
                 "dh_csv": str(dh_csv),

@@ -127,6 +127,47 @@ def test_design_best_writes_the_front(store: Path, tmp_path: Path, capsys) -> No
     assert again.read_bytes() == Path(r0["urdf"]).read_bytes()
 
 
+def test_the_recommended_arm_is_the_best_certified_design(store: Path, tmp_path: Path) -> None:
+    """With a front design proven on the true front, the recommended arm is the best certified
+    one, in the report, the records of `design --best` and the plot; the maximin pick over the
+    whole front, when it is another design, is named as such; with none proven, it is the
+    maximin pick."""
+    from ftrobot.plots.pareto import plot_pareto
+    from ftrobot.sweep.certificate import Certificate
+    from ftrobot.sweep.pareto import maximin_index, recommended_order, write_front
+
+    with SweepStore.read(store) as s:
+        designs, meta = s.designs(), s.meta
+    _, done, values, mask = pareto_front(designs)
+    orders = [d["order"] for d in done]
+    maximin = orders[maximin_index(values, mask, orders)]
+    others = [o for o in front_orders(designs) if o != maximin]
+    assert others, "the fixture's front has one design"
+
+    def cert(proven: set[str]) -> Certificate:
+        return Certificate(0.05, 1e-6, 3, 0, {o: [] if o in proven else ["x"] for o in orders})
+
+    proven = cert({others[0]})
+    assert recommended_order(designs, certificate=proven) == others[0]
+    assert recommended_order(designs, certificate=cert(set())) == maximin
+    assert recommended_order(designs) == maximin
+    text = front_table(designs, certificate=proven)
+    line = {ln.split()[0]: ln for ln in text.splitlines() if ln.split()[0] in orders}
+    assert "recommended," in line[others[0]] and "best certified" in line[others[0]]
+    assert "maximin pick" in line[maximin] and "recommended" not in line[maximin]
+    assert f"The recommended arm is {others[0]}, the best certified design" in text
+    assert f"the maximin pick over the whole front, {maximin}, is not certified" in text
+    records = write_front(designs, meta, PAPER_JACOBIAN, tmp_path / "front", certificate=proven)
+    by = {r["order"]: r for r in records}
+    assert by[others[0]]["recommended"] and by[others[0]]["best_certified"]
+    assert by[maximin]["maximin"] and not by[maximin]["recommended"]
+    assert sum(r["recommended"] for r in records) == sum(r["maximin"] for r in records) == 1
+    # none proven: the maximin pick is recommended, and the report says it is not certified
+    text = front_table(designs, certificate=cert(set()))
+    assert f"The recommended {maximin}, the maximin pick, is not certified" in text
+    assert_nontrivial_png(plot_pareto(designs, tmp_path / "front.png", certificate=proven))
+
+
 def _with_stored_dh(store: Path, copy: Path, change: Any) -> str:
     """``store`` copied to ``copy`` with its first front design's stored DH table changed."""
     import shutil
