@@ -144,8 +144,6 @@ def test_the_committed_archives_restore_into_stores_of_the_documented_rankings(
     from conftest import REPO
 
     folder = REPO / "docs" / "data" / "stores" / name
-    if not folder.exists() and name == "ranking_optimized":
-        pytest.skip("the optimised ranking has not been archived yet")
     jac = PAPER_JACOBIAN if jacobian is None else load_jacobian(REPO / jacobian)
     store = tmp_path / f"{name}.sqlite"
     count = restore(folder, store)
