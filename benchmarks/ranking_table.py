@@ -25,12 +25,7 @@ import numpy as np
 
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.sweep.certificate import Certificate, store_certificate
-from ftrobot.sweep.pareto import (
-    best_certified_index,
-    maximin_index,
-    pareto_front,
-    recommended_index,
-)
+from ftrobot.sweep.pareto import front_picks, pareto_front
 from ftrobot.sweep.report import NAMED
 from ftrobot.sweep.run import jacobian_digest
 from ftrobot.sweep.store import SweepStore
@@ -121,9 +116,7 @@ def front(designs: Sequence[Mapping[str, Any]], names: Mapping[str, str], cert: 
     """Markdown table of the front, largest R_max first, the recommended design marked."""
     objectives, done, values, mask = pareto_front(designs)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders, cert)
-    maximin = maximin_index(values, mask, orders)
-    proven = best_certified_index(values, mask, orders, cert)
+    best, maximin, proven = front_picks(values, mask, orders, cert)
     lines = [
         f"Front objective for fault tolerance: {objectives.ft}; "
         f"{int(mask.sum())} of {len(done)} designs on the front.",

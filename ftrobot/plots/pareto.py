@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ftrobot.plots.figure import pyplot, save
-from ftrobot.sweep.pareto import maximin_index, pareto_front, recommended_index
+from ftrobot.sweep.pareto import front_picks, pareto_front
 from ftrobot.sweep.report import NAMED, stderr_of
 
 if TYPE_CHECKING:
@@ -35,7 +35,7 @@ def plot_pareto(
 ) -> Path:
     """Six panels, one per pair of objectives; the front in colour, the recommended arm starred.
 
-    The recommended arm is :func:`~ftrobot.sweep.pareto.recommended_index`'s: with a
+    The recommended arm is that of :func:`~ftrobot.sweep.pareto.front_picks`: with a
     ``certificate`` that proves a front design, the best certified one, and the
     maximin pick over the whole front, if it is another design, is an open star.
 
@@ -53,8 +53,7 @@ def plot_pareto(
     """
     objectives, done, values, mask = pareto_front(designs)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders, certificate)
-    maximin = maximin_index(values, mask, orders)
+    best, maximin, _ = front_picks(values, mask, orders, certificate)
     # The report's measure behind each objective (R_max has no standard error).
     names = ("r_max_m", "V_6d", objectives.ft, "least_retained_6d")
     errors = np.array([[stderr_of(dict(d), n) for n in names] for d in done])

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -100,22 +100,41 @@ def best_certified_index(
     return maximin_index(values, proven, orders) if proven.any() else None
 
 
+class Picks(NamedTuple):
+    """Indices (into ``values``) of the front's named designs (see the module docstring)."""
+
+    recommended: int
+    maximin: int
+    best_certified: int | None
+
+
+def front_picks(
+    values: np.ndarray,
+    mask: np.ndarray,
+    orders: Sequence[str],
+    certificate: Certificate | None = None,
+) -> Picks:
+    """The recommended arm, the maximin pick and the best certified design (``None``: none).
+
+    The recommended arm is the best certified design (:func:`best_certified_index`)
+    where the ``certificate`` proves a front design, else the maximin pick
+    (:func:`maximin_index`).
+    """
+    maximin = maximin_index(values, mask, orders)
+    proven = None
+    if certificate is not None:
+        proven = best_certified_index(values, mask, orders, certificate)
+    return Picks(maximin if proven is None else proven, maximin, proven)
+
+
 def recommended_index(
     values: np.ndarray,
     mask: np.ndarray,
     orders: Sequence[str],
     certificate: Certificate | None = None,
 ) -> int:
-    """Index of the recommended arm: the best certified design, else the maximin pick.
-
-    Without a ``certificate`` (or when it proves no front design) this is
-    :func:`maximin_index`; with one, :func:`best_certified_index` where it exists.
-    """
-    if certificate is not None:
-        proven = best_certified_index(values, mask, orders, certificate)
-        if proven is not None:
-            return proven
-    return maximin_index(values, mask, orders)
+    """Index of the recommended arm (:func:`front_picks`)."""
+    return front_picks(values, mask, orders, certificate).recommended
 
 
 def certificate_line(cert: Certificate, front: Sequence[str]) -> str:
@@ -154,8 +173,7 @@ def front_table(
 
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
-    maximin = maximin_index(values, mask, orders)
-    best = recommended_index(values, mask, orders, certificate)
+    best, maximin, proven = front_picks(values, mask, orders, certificate)
     if objectives.ft.startswith("V_FT("):
         note = (
             f" ({objectives.ft} stands in for V_FT_best, which only a sweep with --self-motion "
@@ -171,10 +189,8 @@ def front_table(
         + (f"{'worst lock':<18}  rivals" if certificate is not None else "worst lock"),
     ]
     front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
-    proven = None
     if certificate is not None:
         lines.insert(1, certificate_line(certificate, [orders[i] for i in front]))
-        proven = best_certified_index(values, mask, orders, certificate)
     for i in front:
         m = done[i]["measures"]
         least = {**m["failure"]["least_retained_6d"], **m["failure"]["least_retained_6d_lock"]}
@@ -302,11 +318,7 @@ def write_front(
         )
     objectives, done, values, mask = pareto_front(designs, path)
     orders = [d["order"] for d in done]
-    best = recommended_index(values, mask, orders, certificate)
-    maximin = maximin_index(values, mask, orders)
-    proven = None
-    if certificate is not None:
-        proven = best_certified_index(values, mask, orders, certificate)
+    best, maximin, proven = front_picks(values, mask, orders, certificate)
     front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
     synthesized = {}
     for i in front:  # every table checked before any file is written
