@@ -26,7 +26,9 @@ from pathlib import Path
 import ranking_table
 import screen_summary
 
+from ftrobot import PAPER_JACOBIAN
 from ftrobot.sweep.certificate import store_certificate
+from ftrobot.sweep.run import jacobian_digest
 from ftrobot.sweep.store import SweepStore
 
 #: Columns that depend on the state of a run, not on a design's numbers.
@@ -57,16 +59,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("store")
     ap.add_argument("--screen", type=Path, default=Path("docs/data/screen_paper.csv"))
-    ap.add_argument("--full", type=Path, default=Path("docs/data/full_stage_paper.csv"))
+    ap.add_argument(
+        "--full",
+        type=Path,
+        default=None,
+        help="default: docs/data/full_stage_paper.csv for a store of the paper's Jacobian",
+    )
     args = ap.parse_args()
     with SweepStore.read(args.store) as store:
         designs, meta = store.designs(), store.meta
+    paper = meta.get("params", {}).get("jacobian_sha256") == jacobian_digest(PAPER_JACOBIAN)
+    if args.full is None and paper:
+        args.full = Path("docs/data/full_stage_paper.csv")
     with tempfile.TemporaryDirectory() as tmp:
         screen_csv, full_csv = Path(tmp) / "screen.csv", Path(tmp) / "full.csv"
         screen_summary.write_csv(screen_summary.summarize(designs, meta), screen_csv)
         compare(args.screen, screen_csv, "screen")
         full = [d for d in designs if d.get("measures")]
-        if full:
+        if args.full is None:
+            print("full stage: no CSV to compare with (give --full for another Jacobian)")
+        elif full:
             ranking_table.write_csv(full, store_certificate(designs, meta), str(full_csv))
             compare(args.full, full_csv, "full stage")
         else:
