@@ -9,7 +9,6 @@ import sqlite3
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
 from ftrobot.cli import main
@@ -139,7 +138,7 @@ def test_the_committed_archives_restore_into_stores_of_the_documented_rankings(
     from ftrobot import PAPER_JACOBIAN
     from ftrobot.design.synthesis import synthesize
     from ftrobot.jacobian.files import load_jacobian
-    from ftrobot.sweep.run import design_seed, jacobian_digest, params_from_json
+    from ftrobot.sweep.run import design_seed, jacobian_digest, params_from_json, same_dh
 
     from conftest import REPO
 
@@ -157,11 +156,8 @@ def test_the_committed_archives_restore_into_stores_of_the_documented_rankings(
         assert d["seed"] == design_seed(params.base_seed, [int(c) for c in d["order"]])
         here = synthesize(jac, d["order"]).dh.to_json_rows()
         # equal on the machine that ran the ranking; on a CPU whose BLAS kernels round
-        # otherwise, the synthesis differs in the last bits only (ftrobot.sweep.run.same_reach)
-        assert [sorted(row) for row in d["dh"]] == [sorted(row) for row in here]
-        stored = np.array([[row[k] for k in sorted(row)] for row in d["dh"]])
-        ours = np.array([[row[k] for k in sorted(row)] for row in here])
-        assert np.allclose(stored, ours, rtol=1e-12, atol=1e-12)
+        # otherwise, the synthesis differs in the last bits only (the check design --best makes)
+        assert same_dh(d["dh"], here)
 
 
 def test_a_store_upgraded_while_archived_keeps_one_archive(tmp_path: Path) -> None:
