@@ -19,21 +19,44 @@ spread of a distribution includes their noise, alike for both stores, and
 the least retained fraction, a least over many noisy locks, is biased low
 in both. ``--plot PNG`` overlays the two histograms of each objective.
 
+``--full`` compares the two rankings' full measures instead (stores of the
+same schedule, finished or not):
+
+* the front of the designs measured in full in both stores together, and how
+  many of its designs come from each Jacobian;
+* the **pooled certificate** (:func:`ftrobot.sweep.certificate.certify` with
+  ``space = 2 n!``): the designs proven on the true front of both Jacobians'
+  orders together, every design of either store a possible rival, and the
+  recommended arm of the pool (:func:`ftrobot.sweep.pareto.front_picks`);
+* each store's own recommended arm, and the two side by side: each objective
+  with its standard error and the difference ``B - A`` with its standard
+  error and z (the two designs' samples are independent).
+
 Usage::
 
     python benchmarks/jacobian_comparison.py A.sqlite B.sqlite [--names A B] [--plot PNG]
+    python benchmarks/jacobian_comparison.py A.sqlite B.sqlite --full [--names A B]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-from ftrobot.sweep.screen import Objectives, dominance_counts, point_estimates
+from ftrobot.sweep.certificate import certify, store_certificate
+from ftrobot.sweep.pareto import front_picks, pareto_front
+from ftrobot.sweep.screen import (
+    Objectives,
+    dominance_counts,
+    point_estimates,
+    screen_state,
+    store_levels,
+)
 from ftrobot.sweep.store import SweepStore
 
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
@@ -56,13 +79,97 @@ def load(path: str) -> tuple[list[str], np.ndarray, dict[str, Any], Objectives]:
     return [d["order"] for d in designs], pts, params, obj
 
 
+def _errors(design: dict[str, Any], ft: str) -> np.ndarray:
+    """Standard errors of R_max (none: a search, not a sample), V_6d, ``ft`` [%] and the
+    least retained fraction [%] of a design with full measures."""
+    m = design["measures"]
+    least = m["failure"]["least_retained_6d"]
+    se = [0.0, m["V_6d"]["percent_stderr"], m[ft]["percent_stderr"], 100 * least["stderr"]]
+    return np.array([float(x or 0.0) for x in se])
+
+
+def full_comparison(a: str, b: str, names: tuple[str, str]) -> None:
+    """Print the ``--full`` comparison of two ranking stores (see the module docstring)."""
+    rows: dict[str, list[dict[str, Any]]] = {}
+    params: dict[str, dict[str, Any]] = {}
+    own = {}
+    for name, path in zip(names, (a, b), strict=True):
+        with SweepStore.read(path) as store:
+            designs, meta, params[name] = store.designs(), store.meta, store.params
+        objectives, done, values, mask = pareto_front(designs, path)
+        orders = [d["order"] for d in done]
+        cert = store_certificate(designs, meta)
+        own[name] = (done, values, front_picks(values, mask, orders, cert), cert)
+        p = meta.get("params") or {}
+        state = screen_state(designs, float(p.get("alpha") or 0.05), len(designs[0]["dh"]),
+                             store_levels(p)).counts()  # fmt: skip
+        print(
+            f"{name}: {len(done)} measured in full, {state['dropped']} dropped, "
+            f"{state['pending']} pending; {int(mask.sum())} on its front, "
+            f"{sum(cert.certified(o) for o in orders)} certified on its own true front ({path})"
+        )
+        rows[name] = [{**d, "order": f"{name}:{d['order']}"} for d in designs]
+    pa, pb = (params[n] for n in names)
+    differ = [k for k in (*SAME, "refine_samples", "alpha") if pa.get(k) != pb.get(k)]
+    if differ:
+        raise SystemExit(f"the stores differ in {', '.join(differ)}: not comparable")
+    pooled = rows[names[0]] + rows[names[1]]
+    n_joints = len(pooled[0]["dh"])
+    cert = certify(
+        pooled, float(pa.get("alpha") or 0.05), n_joints, levels=store_levels(pa),
+        space=2 * math.factorial(n_joints),
+    )  # fmt: skip
+    objectives, done, values, mask = pareto_front(pooled)
+    orders = [d["order"] for d in done]
+    picks = front_picks(values, mask, orders, cert)
+    for name in names:
+        on = [o for o, m in zip(orders, mask, strict=True) if m and o.startswith(name + ":")]
+        proven = [o for o in on if cert.certified(o)]
+        print(
+            f"pooled front: {len(on)} designs of {name}, {len(proven)} certified on the "
+            f"true front of both ({', '.join(o.split(':')[1] for o in proven) or 'none'})"
+        )
+    print(f"pooled certificate: each bound at error {cert.error:.2e}, alpha {cert.alpha}")
+    print(
+        f"pooled recommended arm: {orders[picks.recommended]} "
+        f"({'best certified' if picks.best_certified is not None else 'maximin pick'}); "
+        f"maximin pick {orders[picks.maximin]}"
+    )
+    best = {}
+    for name in names:
+        done_n, values_n, picks_n, _ = own[name]
+        i = picks_n.recommended
+        best[name] = (done_n[i], values_n[i], _errors(done_n[i], objectives.ft))
+        how = "best certified" if picks_n.best_certified is not None else "maximin pick"
+        rivals = cert.rivals[f"{name}:{done_n[i]['order']}"]
+        split = ", ".join(f"{sum(r.startswith(n + ':') for r in rivals)} of {n}" for n in names)
+        print(
+            f"{name}'s recommended arm: {done_n[i]['order']} ({how}); in the pool "
+            + ("certified" if not rivals else f"{len(rivals)} rivals ({split})")
+        )
+    (da, va, sa), (db, vb, sb) = (best[n] for n in names)
+    head_a, head_b = (f"{n} {d['order']}" for n, d in zip(names, (da, db), strict=True))
+    print(f"{'objective':28s} {head_a:>22s} {head_b:>22s} {'B - A':>16s} {'z':>7s}")
+    for i, label in enumerate(objectives.labels):
+        se = math.hypot(sa[i], sb[i])
+        z = (vb[i] - va[i]) / se if se > 0 else math.copysign(math.inf, vb[i] - va[i])
+        print(
+            f"{label:28s} {va[i]:13.3f} ± {sa[i]:5.2f} {vb[i]:13.3f} ± {sb[i]:5.2f} "
+            f"{vb[i] - va[i]:+9.3f} ± {se:4.2f} {z:+7.1f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("a")
     parser.add_argument("b")
     parser.add_argument("--names", nargs=2, default=("A", "B"))
     parser.add_argument("--plot", type=Path)
+    parser.add_argument("--full", action="store_true", help="compare the full measures")
     args = parser.parse_args()
+    if args.full:
+        full_comparison(args.a, args.b, tuple(args.names))
+        return
     oa, pa, qa, obj = load(args.a)
     ob, pb, qb, obj_b = load(args.b)
     na, nb = args.names

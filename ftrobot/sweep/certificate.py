@@ -38,6 +38,12 @@ designs at once. "True" has the meaning of :mod:`ftrobot.sweep.screen` (the
 values the Monte Carlo estimates converge to, R_max, restarts, IK and lock
 grid fixed). A design that is not certified may still be on the true front:
 the certificate is sufficient, not necessary.
+
+**Several Jacobians pooled.** The designs of sweeps of several Jacobians at
+the same counts, their orders made unique (``paper:4312657``), are certified
+together with ``space``: ``M`` is then the sum of their ``n!``, every bound is
+at the smaller error that ``M`` sets, and a certified design is on the true
+front of all of them at once.
 """
 
 from __future__ import annotations
@@ -121,6 +127,7 @@ def certify(
     n_joints: int,
     objectives: Objectives | None = None,
     levels: int = 1,
+    space: int | None = None,
 ) -> Certificate:
     """The certificate of every design with full measures (see the module docstring).
 
@@ -130,11 +137,21 @@ def certify(
         n_joints: Joints per design (``M = n!`` possible designs).
         objectives: The front objectives (default: those of the designs).
         levels: Screen-like stages of the sweep (:func:`~ftrobot.sweep.screen.store_levels`).
+        space: ``M``, when it is not ``n!``: the designs of several Jacobians' sweeps
+            pooled, with orders made unique across them, span the sum of their ``n!``.
+            A design certified then is on the true front of them all.
 
     Raises:
-        InvalidOptionError: No design has full or screen measures, or a bad ``alpha``.
+        InvalidOptionError: No design has full or screen measures, a bad ``alpha``,
+            or a ``space`` smaller than the designs given.
     """
-    m = math.factorial(n_joints)
+    m = math.factorial(n_joints) if space is None else int(space)
+    distinct = len({str(d["order"]) for d in designs})
+    if distinct > m:
+        raise InvalidOptionError(
+            f"{distinct} orders do not fit in a space of {m}: give the number of "
+            "possible designs (n! for each Jacobian pooled) as space"
+        )
     a = certificate_error(alpha, m, levels)
     if objectives is None:
         objectives = Objectives.of(designs)

@@ -152,3 +152,40 @@ def _estimates(block: dict[str, Any]) -> list[float]:
 def test_certify_needs_measures() -> None:
     with pytest.raises(InvalidOptionError, match="V_FT"):
         certify([screen_design("123", 1.0, None)], alpha=0.05, n_joints=3)
+
+
+def _pooled(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{**d, "order": f"{name}:{d['order']}"} for name, s in (("a", a), ("b", b)) for d in s]
+
+
+def test_two_jacobians_pooled() -> None:
+    """Two 3-joint sweeps pooled span M = 12: each bound at alpha / (9 * 12); a design
+    certified in the pool is certified in its own sweep (more rivals, wider bounds), and a
+    design of one sweep can lose its certificate to the other's."""
+    a = _store()
+    # b: its 132 has more V_6d than anything of a and a's reach, its others are poor
+    b = [
+        screen_design(o, 6.0, _screen(0.1, 0.005, 0.1), _full(0.10, 0.005, 0.10))
+        if o == "123"
+        else screen_design(o, 6.0, _screen(0.1, 0.005, 0.1))
+        for o in ORDERS3
+    ]
+    b[1] = screen_design("132", 10.0, _screen(0.8, 0.03, 0.35), _full(0.80, 0.03, 0.35))
+    pooled = certify(_pooled(a, b), alpha=0.05, n_joints=3, space=12)
+    assert pooled.designs == 12 and pooled.unmeasured == 0
+    assert pooled.error == pytest.approx(0.05 / (9 * 12))
+    own = {name: certify(s, alpha=0.05, n_joints=3) for name, s in (("a", a), ("b", b))}
+    for order in pooled.rivals:
+        name, o = order.split(":")
+        if pooled.certified(order):
+            assert own[name].certified(o)
+    # a's 123 (R 10, V_6d 0.3) and 132 (V_6d 0.7) are beaten everywhere by b's 132
+    assert own["a"].certified("123") and own["a"].certified("132")
+    assert "b:132" in pooled.rivals["a:123"] and "b:132" in pooled.rivals["a:132"]
+    assert pooled.certified("b:132")
+    # the pool is counted against its space: without it the orders overflow 3!
+    with pytest.raises(InvalidOptionError, match="space"):
+        certify(_pooled(a, b), alpha=0.05, n_joints=3)
+    # half the pool's orders unswept block every certificate
+    half = certify(_pooled(a, b), alpha=0.05, n_joints=3, space=18)
+    assert half.unmeasured == 6 and not any(half.certified(o) for o in half.rivals)
