@@ -18,6 +18,7 @@ from ftrobot import (
 )
 from ftrobot.arm.robots import paper_robot_urdf
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.jacobian.files import load_jacobian
 
 from conftest import REPO, assert_equal_but_rounding, finite_difference_jacobian
 
@@ -30,18 +31,28 @@ def test_committed_urdf_is_regenerated_identically(name: str) -> None:
     )
 
 
+#: Committed arms of a ranking: file prefix -> ``--jacobian`` of ``ftrobot design`` (None: Eq. 6).
+RANKED_ARMS = {"recommended": None, "optimized": "docs/data/jacobian_optimized.csv"}
+
+
 @pytest.mark.parametrize(
-    "path", sorted((REPO / "urdf").glob("recommended_*.urdf")), ids=lambda p: p.stem
+    "path",
+    sorted(p for prefix in RANKED_ARMS for p in (REPO / "urdf").glob(f"{prefix}_*.urdf")),
+    ids=lambda p: p.stem,
 )
-def test_committed_recommended_arm_is_its_order_synthesized(path: Path) -> None:
-    """``urdf/recommended_ORDER.urdf`` holds what ``ftrobot design --order ORDER --urdf`` writes
+def test_committed_ranked_arm_is_its_order_synthesized(path: Path) -> None:
+    """``urdf/recommended_ORDER.urdf`` holds what ``ftrobot design --order ORDER --urdf`` writes,
+    and ``urdf/optimized_ORDER.urdf`` the same with ``--jacobian docs/data/jacobian_optimized.csv``
     (bit for bit on the machine that wrote it, to 1e-12 on others)."""
-    order = path.stem.removeprefix("recommended_")
-    syn = synthesize(PAPER_JACOBIAN, [int(c) for c in order])
+    prefix, order = path.stem.split("_")
+    source = RANKED_ARMS[prefix]
+    jacobian = PAPER_JACOBIAN if source is None else load_jacobian(REPO / source)
+    syn = synthesize(jacobian, [int(c) for c in order])
+    option = "" if source is None else f" --jacobian {source}"
     assert_equal_but_rounding(
         dh_to_urdf(syn.dh, path.stem),
         path.read_text(),
-        f"{path.name} (run ftrobot design --order {order} --urdf urdf/{path.name})",
+        f"{path.name} (run ftrobot design{option} --order {order} --urdf urdf/{path.name})",
     )
 
 
