@@ -84,7 +84,7 @@ def _errors(design: dict[str, Any], ft: str) -> np.ndarray:
     least retained fraction [%] of a design with full measures."""
     m = design["measures"]
     least = m["failure"]["least_retained_6d"]
-    se = [0.0, m["V_6d"]["percent_stderr"], m[ft]["percent_stderr"], 100 * least["stderr"]]
+    se = [0.0, m["V_6d"]["percent_stderr"], m[ft]["percent_stderr"], 100 * (least["stderr"] or 0.0)]
     return np.array([float(x or 0.0) for x in se])
 
 
@@ -152,10 +152,10 @@ def full_comparison(a: str, b: str, names: tuple[str, str]) -> None:
     print(f"{'objective':28s} {head_a:>22s} {head_b:>22s} {'B - A':>16s} {'z':>7s}")
     for i, label in enumerate(objectives.labels):
         se = math.hypot(sa[i], sb[i])
-        z = (vb[i] - va[i]) / se if se > 0 else math.copysign(math.inf, vb[i] - va[i])
+        z = f"{(vb[i] - va[i]) / se:+7.1f}" if se > 0 else f"{'exact':>7s}"  # R_max: no noise
         print(
             f"{label:28s} {va[i]:13.3f} ± {sa[i]:5.2f} {vb[i]:13.3f} ± {sb[i]:5.2f} "
-            f"{vb[i] - va[i]:+9.3f} ± {se:4.2f} {z:+7.1f}"
+            f"{vb[i] - va[i]:+9.3f} ± {se:4.2f} {z}"
         )
 
 
