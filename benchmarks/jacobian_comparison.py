@@ -32,6 +32,8 @@ same schedule, finished or not):
   with its standard error and the difference ``B - A`` with its standard
   error and z (the two designs' samples are independent).
 
+``--full --plot PNG`` draws the pooled front, pair by pair of objectives.
+
 Usage::
 
     python benchmarks/jacobian_comparison.py A.sqlite B.sqlite [--names A B] [--plot PNG]
@@ -48,7 +50,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-from ftrobot.sweep.certificate import certify, store_certificate
+from ftrobot.sweep.certificate import Certificate, certify, store_certificate
 from ftrobot.sweep.pareto import front_picks, pareto_front
 from ftrobot.sweep.screen import (
     Objectives,
@@ -88,7 +90,52 @@ def _errors(design: dict[str, Any], ft: str) -> np.ndarray:
     return np.array([float(x or 0.0) for x in se])
 
 
-def full_comparison(a: str, b: str, names: tuple[str, str]) -> None:
+def plot_pooled(
+    values: np.ndarray,
+    mask: np.ndarray,
+    orders: list[str],
+    cert: Certificate,
+    names: tuple[str, str],
+    best: list[str],
+    labels: tuple[str, ...],
+    path: Path,
+) -> None:
+    """Six panels of the pooled front: each Jacobian's front designs in its colour, those
+    certified in the pool ringed in green, each store's recommended arm starred."""
+    from itertools import combinations
+
+    from ftrobot.plots.figure import pyplot, save
+
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.5))
+    of = np.array([o.split(":")[0] for o in orders])
+    proven = np.array([cert.certified(o) for o in orders], dtype=bool)
+    for ax, (i, j) in zip(axes.ravel(), combinations(range(4), 2), strict=True):
+        ax.scatter(values[:, i], values[:, j], s=6, color="0.8", label="measured designs")
+        for name, colour in zip(names, ("tab:blue", "tab:red"), strict=True):
+            on = mask & (of == name)
+            ax.plot(values[on, i], values[on, j], "o", ms=4, color=colour,
+                    label=f"{name}: on the pooled front")  # fmt: skip
+        ax.plot(values[proven, i], values[proven, j], "o", ms=9, mfc="none", mew=1.4,
+                color="tab:green", label="certified on the true front of both")  # fmt: skip
+        for order, colour in zip(best, ("tab:blue", "tab:red"), strict=True):
+            k = orders.index(order)
+            ax.plot(values[k, i], values[k, j], "*", ms=15, color=colour, mec="k", mew=0.6,
+                    label=f"{order.replace(':', ' ')} (its own recommended arm)")  # fmt: skip
+        ax.set_xlabel(labels[i])
+        ax.set_ylabel(labels[j])
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(
+        f"{names[0]} and {names[1]} pooled: {int(mask.sum())} of {len(orders)} designs with "
+        f"full measures on the front, {int((mask & proven).sum())} certified on the true front "
+        "of both"
+    )
+    fig.tight_layout()
+    print(f"wrote {save(fig, path)}")
+
+
+def full_comparison(a: str, b: str, names: tuple[str, str], plot: Path | None = None) -> None:
     """Print the ``--full`` comparison of two ranking stores (see the module docstring)."""
     rows: dict[str, list[dict[str, Any]]] = {}
     params: dict[str, dict[str, Any]] = {}
@@ -157,6 +204,9 @@ def full_comparison(a: str, b: str, names: tuple[str, str]) -> None:
             f"{label:28s} {va[i]:13.3f} ± {sa[i]:5.2f} {vb[i]:13.3f} ± {sb[i]:5.2f} "
             f"{vb[i] - va[i]:+9.3f} ± {se:4.2f} {z}"
         )
+    if plot:
+        pooled_best = [f"{n}:{d['order']}" for n, d in zip(names, (da, db), strict=True)]
+        plot_pooled(values, mask, orders, cert, names, pooled_best, objectives.labels, plot)
 
 
 def main() -> None:
@@ -168,7 +218,7 @@ def main() -> None:
     parser.add_argument("--full", action="store_true", help="compare the full measures")
     args = parser.parse_args()
     if args.full:
-        full_comparison(args.a, args.b, tuple(args.names))
+        full_comparison(args.a, args.b, tuple(args.names), args.plot)
         return
     oa, pa, qa, obj = load(args.a)
     ob, pb, qb, obj_b = load(args.b)
