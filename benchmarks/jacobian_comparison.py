@@ -52,6 +52,7 @@ from scipy.stats import mannwhitneyu
 
 from ftrobot.sweep.certificate import Certificate, certify, store_certificate
 from ftrobot.sweep.pareto import front_picks, pareto_front
+from ftrobot.sweep.report import stderr_of
 from ftrobot.sweep.screen import (
     Objectives,
     dominance_counts,
@@ -82,12 +83,9 @@ def load(path: str) -> tuple[list[str], np.ndarray, dict[str, Any], Objectives]:
 
 
 def _errors(design: dict[str, Any], ft: str) -> np.ndarray:
-    """Standard errors of R_max (none: a search, not a sample), V_6d, ``ft`` [%] and the
-    least retained fraction [%] of a design with full measures."""
-    m = design["measures"]
-    least = m["failure"]["least_retained_6d"]
-    se = [0.0, m["V_6d"]["percent_stderr"], m[ft]["percent_stderr"], 100 * (least["stderr"] or 0.0)]
-    return np.array([float(x or 0.0) for x in se])
+    """Standard errors of the four objectives of a design with full measures (as the front
+    plot's: 0 for R_max, a search, not a sample)."""
+    return np.array([stderr_of(design, n) for n in ("r_max_m", "V_6d", ft, "least_retained_6d")])
 
 
 def plot_pooled(

@@ -179,7 +179,7 @@ def test_two_jacobians_pooled() -> None:
         name, o = order.split(":")
         if pooled.certified(order):
             assert own[name].certified(o)
-    # a's 123 (R 10, V_6d 0.3) and 132 (V_6d 0.7) are beaten everywhere by b's 132
+    # b's 132 matches the reach of a's 123 (10) and beats it and a's 132 on all the rest
     assert own["a"].certified("123") and own["a"].certified("132")
     assert "b:132" in pooled.rivals["a:123"] and "b:132" in pooled.rivals["a:132"]
     assert pooled.certified("b:132")
