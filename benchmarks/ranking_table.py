@@ -23,11 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ftrobot import PAPER_JACOBIAN
 from ftrobot.sweep.certificate import Certificate, store_certificate
 from ftrobot.sweep.pareto import front_picks, pareto_front
-from ftrobot.sweep.report import NAMED
-from ftrobot.sweep.run import jacobian_digest
+from ftrobot.sweep.report import named_designs
 from ftrobot.sweep.store import SweepStore
 
 #: (label, where in a design's measures, scale to percent).
@@ -171,8 +169,7 @@ def main() -> None:
         every, meta = store.designs(), store.meta
         params = store.params
     designs = [d for d in every if d.get("measures")]
-    paper = params.get("jacobian_sha256") == jacobian_digest(PAPER_JACOBIAN)
-    names = NAMED if paper else {}  # Robot 1 and 2 are orders of Eq. (6) only
+    names = named_designs(params)  # Robot 1 and 2 are orders of Eq. (6) only
     cert = store_certificate(every, meta)
     print(front(designs, names, cert))
     if args.csv:
