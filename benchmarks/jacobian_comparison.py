@@ -191,6 +191,7 @@ def full_comparison(a: str, b: str, names: tuple[str, str], plot: Path | None = 
         print(
             f"{name}'s recommended arm: {done_n[i]['order']} ({how}); in the pool "
             + ("certified" if not rivals else f"{len(rivals)} rivals ({split})")
+            + (f": {', '.join(sorted(rivals))}" if 0 < len(rivals) <= 5 else "")
         )
     (da, va, sa), (db, vb, sb) = (best[n] for n in names)
     head_a, head_b = (f"{n} {d['order']}" for n, d in zip(names, (da, db), strict=True))
