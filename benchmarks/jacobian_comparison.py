@@ -24,10 +24,10 @@ same schedule, finished or not):
 
 * the front of the designs measured in full in both stores together, and how
   many of its designs come from each Jacobian;
-* the **pooled certificate** (:func:`ftrobot.sweep.certificate.certify` with
-  ``space = 2 n!``): the designs proven on the true front of both Jacobians'
-  orders together, every design of either store a possible rival, and the
-  recommended arm of the pool (:func:`ftrobot.sweep.pareto.front_picks`);
+* the **pooled certificate** (:func:`ftrobot.sweep.pool.pool_rankings`,
+  which certifies with ``space = 2 n!``): the designs proven on the true front
+  of both Jacobians' orders together, every design of either store a possible
+  rival, and the recommended arm of the pool;
 * each store's own recommended arm, and the two side by side: each objective
   with its standard error and the difference ``B - A`` with its standard
   error and z (the two designs' samples are independent).
@@ -43,16 +43,16 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.stats import mannwhitneyu
 
-from ftrobot.sweep.certificate import Certificate, certify, store_certificate
-from ftrobot.sweep.pareto import front_picks, pareto_front
-from ftrobot.sweep.report import stderr_of
+from ftrobot.plots.pareto import plot_pooled_pareto
+from ftrobot.sweep.certificate import store_certificate
+from ftrobot.sweep.pareto import pareto_front
+from ftrobot.sweep.pool import COMPARABLE, Ranking, arms_side_by_side, pool_lines, pool_rankings
 from ftrobot.sweep.screen import (
     Objectives,
     dominance_counts,
@@ -63,9 +63,9 @@ from ftrobot.sweep.screen import (
 from ftrobot.sweep.store import SweepStore
 
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
-#: Parameters that must agree for the two screens to be comparable.
-SAME = ("samples", "screen_samples", "restarts", "failure_angles", "reach_samples",
-        "self_motion", "failure_method", "k_min")  # fmt: skip
+#: Parameters that must agree for the two screens to be comparable (the pool's, less the
+#: refining schedule and the error, which a screen comparison does not use).
+SAME = tuple(k for k in COMPARABLE if k not in ("refine_samples", "alpha"))
 
 
 def load(path: str) -> tuple[list[str], np.ndarray, dict[str, Any], Objectives]:
@@ -82,130 +82,33 @@ def load(path: str) -> tuple[list[str], np.ndarray, dict[str, Any], Objectives]:
     return [d["order"] for d in designs], pts, params, obj
 
 
-def _errors(design: dict[str, Any], ft: str) -> np.ndarray:
-    """Standard errors of the four objectives of a design with full measures (as the front
-    plot's: 0 for R_max, a search, not a sample)."""
-    return np.array([stderr_of(design, n) for n in ("r_max_m", "V_6d", ft, "least_retained_6d")])
-
-
-def plot_pooled(
-    values: np.ndarray,
-    mask: np.ndarray,
-    orders: list[str],
-    cert: Certificate,
-    names: tuple[str, str],
-    best: list[str],
-    labels: tuple[str, ...],
-    path: Path,
-) -> None:
-    """Six panels of the pooled front: each Jacobian's front designs in its colour, those
-    certified in the pool ringed in green, each store's recommended arm starred."""
-    from itertools import combinations
-
-    from ftrobot.plots.figure import pyplot, save
-
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.5))
-    of = np.array([o.split(":")[0] for o in orders])
-    proven = np.array([cert.certified(o) for o in orders], dtype=bool)
-    for ax, (i, j) in zip(axes.ravel(), combinations(range(4), 2), strict=True):
-        ax.scatter(values[:, i], values[:, j], s=6, color="0.8", label="measured designs")
-        for name, colour in zip(names, ("tab:blue", "tab:red"), strict=True):
-            on = mask & (of == name)
-            ax.plot(values[on, i], values[on, j], "o", ms=4, color=colour,
-                    label=f"{name}: on the pooled front")  # fmt: skip
-        ax.plot(values[proven, i], values[proven, j], "o", ms=9, mfc="none", mew=1.4,
-                color="tab:green", label="certified on the true front of both")  # fmt: skip
-        for order, colour in zip(best, ("tab:blue", "tab:red"), strict=True):
-            k = orders.index(order)
-            ax.plot(values[k, i], values[k, j], "*", ms=15, color=colour, mec="k", mew=0.6,
-                    label=f"{order.replace(':', ' ')} (its own recommended arm)")  # fmt: skip
-        ax.set_xlabel(labels[i])
-        ax.set_ylabel(labels[j])
-        ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7, loc="best")
-    fig.suptitle(
-        f"{names[0]} and {names[1]} pooled: {int(mask.sum())} of {len(orders)} designs with "
-        f"full measures on the front, {int((mask & proven).sum())} certified on the true front "
-        "of both"
-    )
-    fig.tight_layout()
-    print(f"wrote {save(fig, path)}")
-
-
 def full_comparison(a: str, b: str, names: tuple[str, str], plot: Path | None = None) -> None:
-    """Print the ``--full`` comparison of two ranking stores (see the module docstring)."""
-    rows: dict[str, list[dict[str, Any]]] = {}
-    params: dict[str, dict[str, Any]] = {}
-    own = {}
+    """Print the ``--full`` comparison of two ranking stores (see the module docstring): each
+    store's counts and own certificate, then the pool of :mod:`ftrobot.sweep.pool`, as
+    ``ftrobot sweep --report A --pool B --pareto`` prints it without the front table."""
+    rankings = []
     for name, path in zip(names, (a, b), strict=True):
         with SweepStore.read(path) as store:
-            designs, meta, params[name] = store.designs(), store.meta, store.params
-        objectives, done, values, mask = pareto_front(designs, path)
-        orders = [d["order"] for d in done]
+            designs, meta, params = store.designs(), store.meta, store.params
+        _, done, _, mask = pareto_front(designs, path)
         cert = store_certificate(designs, meta)
-        own[name] = (done, values, front_picks(values, mask, orders, cert), cert)
-        p = meta.get("params") or {}
-        state = screen_state(designs, float(p.get("alpha") or 0.05), len(designs[0]["dh"]),
-                             store_levels(p)).counts()  # fmt: skip
+        state = screen_state(designs, float(params.get("alpha") or 0.05), len(designs[0]["dh"]),
+                             store_levels(params)).counts()  # fmt: skip
         print(
             f"{name}: {len(done)} measured in full, {state['dropped']} dropped, "
             f"{state['pending']} pending; {int(mask.sum())} on its front, "
-            f"{sum(cert.certified(o) for o in orders)} certified on its own true front ({path})"
+            f"{sum(cert.certified(d['order']) for d in done)} certified on its own true front "
+            f"({path})"
         )
-        rows[name] = [{**d, "order": f"{name}:{d['order']}"} for d in designs]
-    pa, pb = (params[n] for n in names)
-    differ = [k for k in (*SAME, "refine_samples", "alpha") if pa.get(k) != pb.get(k)]
-    if differ:
-        raise SystemExit(f"the stores differ in {', '.join(differ)}: not comparable")
-    pooled = rows[names[0]] + rows[names[1]]
-    n_joints = len(pooled[0]["dh"])
-    cert = certify(
-        pooled, float(pa.get("alpha") or 0.05), n_joints, levels=store_levels(pa),
-        space=2 * math.factorial(n_joints),
-    )  # fmt: skip
-    objectives, done, values, mask = pareto_front(pooled)
-    orders = [d["order"] for d in done]
-    picks = front_picks(values, mask, orders, cert)
-    for name in names:
-        on = [o for o, m in zip(orders, mask, strict=True) if m and o.startswith(name + ":")]
-        proven = [o for o in on if cert.certified(o)]
-        print(
-            f"pooled front: {len(on)} designs of {name}, {len(proven)} certified on the "
-            f"true front of both ({', '.join(o.split(':')[1] for o in proven) or 'none'})"
-        )
-    print(f"pooled certificate: each bound at error {cert.error:.2e}, alpha {cert.alpha}")
-    print(
-        f"pooled recommended arm: {orders[picks.recommended]} "
-        f"({'best certified' if picks.best_certified is not None else 'maximin pick'}); "
-        f"maximin pick {orders[picks.maximin]}"
-    )
-    best = {}
-    for name in names:
-        done_n, values_n, picks_n, _ = own[name]
-        i = picks_n.recommended
-        best[name] = (done_n[i], values_n[i], _errors(done_n[i], objectives.ft))
-        how = "best certified" if picks_n.best_certified is not None else "maximin pick"
-        rivals = cert.rivals[f"{name}:{done_n[i]['order']}"]
-        split = ", ".join(f"{sum(r.startswith(n + ':') for r in rivals)} of {n}" for n in names)
-        print(
-            f"{name}'s recommended arm: {done_n[i]['order']} ({how}); in the pool "
-            + ("certified" if not rivals else f"{len(rivals)} rivals ({split})")
-            + (f": {', '.join(sorted(rivals))}" if 0 < len(rivals) <= 5 else "")
-        )
-    (da, va, sa), (db, vb, sb) = (best[n] for n in names)
-    head_a, head_b = (f"{n} {d['order']}" for n, d in zip(names, (da, db), strict=True))
-    print(f"{'objective':28s} {head_a:>22s} {head_b:>22s} {'B - A':>16s} {'z':>7s}")
-    for i, label in enumerate(objectives.labels):
-        se = math.hypot(sa[i], sb[i])
-        z = f"{(vb[i] - va[i]) / se:+7.1f}" if se > 0 else f"{'exact':>7s}"  # R_max: no noise
-        print(
-            f"{label:28s} {va[i]:13.3f} ± {sa[i]:5.2f} {vb[i]:13.3f} ± {sb[i]:5.2f} "
-            f"{vb[i] - va[i]:+9.3f} ± {se:4.2f} {z}"
-        )
+        rankings.append(Ranking(name, designs, params))
+    pool = pool_rankings(rankings)
+    print(f"pooled certificate: each bound at error {pool.certificate.error:.2e}, "
+          f"alpha {pool.certificate.alpha}")  # fmt: skip
+    labels = Objectives.of(pool.designs).labels
+    for line in [*pool_lines(pool), *arms_side_by_side(pool, labels)]:
+        print(line)
     if plot:
-        pooled_best = [f"{n}:{d['order']}" for n, d in zip(names, (da, db), strict=True)]
-        plot_pooled(values, mask, orders, cert, names, pooled_best, objectives.labels, plot)
+        print(f"wrote {plot_pooled_pareto(pool, plot, labels)}")
 
 
 def main() -> None:

@@ -21,6 +21,8 @@ MAX_TOP = 100_000
 
 #: Files ``--plot DIR`` receives.
 PLOTS = ("sweep_rmax.png", "sweep_pareto.png")
+#: The figure ``--report A --pool B --pareto --plot DIR`` writes.
+POOLED_PLOT = "sweep_pooled_pareto.png"
 
 #: Screen defaults (used only with --screen-samples).
 DEFAULT_SCREEN_ANGLES = 2
@@ -176,6 +178,15 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--report", default=None, metavar="STORE", help="summarize an existing store")
     p.add_argument(
+        "--pool",
+        action="append",
+        default=None,
+        metavar="STORE",
+        help="with --report STORE --pareto: pool the ranking of another Jacobian at the same "
+        "options (repeatable) and print the front and certificate of all their orders together, "
+        "each order labelled by its store's file name (with --plot: draw the pooled front)",
+    )
+    p.add_argument(
         "--archive",
         default=None,
         metavar="DIR",
@@ -292,6 +303,8 @@ def run(args: argparse.Namespace) -> int:
     plots = {"--plot": (args.plot, PLOTS)}
     if args.archive is not None and args.report is None:
         raise InvalidOptionError("--archive DIR goes with --report STORE (the store to archive)")
+    if args.pool is not None:
+        return _pooled(args)
     if args.restore is not None:
         return _restore(args)
     if args.report is not None:
@@ -461,6 +474,60 @@ def _full_stage(
             on_round=on_round,
             loop_cache=loop_cache,
         )
+
+
+def _pooled(args: argparse.Namespace) -> int:
+    """``--report A --pool B --pareto``: the rankings of several Jacobians pooled."""
+    from pathlib import Path
+
+    from ftrobot.plots.pareto import plot_pooled_pareto
+    from ftrobot.sweep.pareto import front_table
+    from ftrobot.sweep.pool import Ranking, arms_side_by_side, pool_lines, pool_rankings
+    from ftrobot.sweep.report import named_designs
+    from ftrobot.sweep.screen import Objectives
+    from ftrobot.sweep.store import SweepStore
+
+    from .common import check_paths, store_files
+
+    if args.report is None or not args.pareto:
+        raise InvalidOptionError(
+            "--pool STORE pools Pareto fronts: give it with --report STORE --pareto"
+        )
+    given = [o for o in ("json", "csv", "archive") if getattr(args, o) is not None]
+    if given:
+        raise InvalidOptionError(
+            f"--pool prints and draws the pooled front; --{', --'.join(given)} export one "
+            "store: run them with --report STORE, without --pool"
+        )
+    paths = [args.report, *args.pool]
+    if len({Path(p).resolve() for p in paths}) < len(paths):
+        raise InvalidOptionError("--report and --pool name the same store twice: pool others")
+    inputs = {
+        f"{option} {path} {key.removeprefix('--store').strip()}".strip(): f
+        for option, path in (("--report", args.report), *(("--pool", p) for p in args.pool))
+        for key, f in store_files(path).items()
+    }
+    check_paths({}, inputs, folders={"--plot": (args.plot, (POOLED_PLOT,))})
+    rankings, named = [], {}
+    for path in paths:
+        with SweepStore.read(path) as store:
+            name = Path(path).stem
+            rankings.append(Ranking(name, store.designs(), store.params))
+            for order, tag in named_designs(store.params).items():
+                named[f"{name}:{order}"] = f"{name} {tag}"
+    pool = pool_rankings(rankings)
+    cert = pool.certificate
+    print(
+        f"{len(paths)} rankings pooled: {len(pool.designs)} designs of {cert.designs} orders, "
+        f"{len(pool.orders)} with full measures; each bound at error {cert.error:.3g}"
+    )
+    labels = Objectives.of(pool.designs).labels
+    for line in [*pool_lines(pool), "", *arms_side_by_side(pool, labels), ""]:
+        print(line)
+    print(front_table(pool.designs, "the pool", named, cert))
+    if args.plot:
+        print(f"wrote {plot_pooled_pareto(pool, Path(args.plot) / POOLED_PLOT, labels)}")
+    return 0
 
 
 def _outputs(args: argparse.Namespace, store: Any) -> None:

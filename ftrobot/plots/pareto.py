@@ -6,7 +6,8 @@ the fault-tolerant volume and the least retained fraction: every design in
 grey, the front designs in colour with one-standard-error bars, the
 recommended arm as a star, and Robot 1 and Robot 2 where the store has them;
 with a certificate (:mod:`ftrobot.sweep.certificate`), the front designs
-proven on the true front ringed in green.
+proven on the true front ringed in green. :func:`plot_pooled_pareto` draws
+the front of several Jacobians' rankings pooled (:mod:`ftrobot.sweep.pool`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from ftrobot.sweep.report import NAMED, stderr_of
 
 if TYPE_CHECKING:
     from ftrobot.sweep.certificate import Certificate
+    from ftrobot.sweep.pool import Pool
 
 
 def plot_pareto(
@@ -106,6 +108,47 @@ def plot_pareto(
         title
         or f"Pareto front: {front.size} of {len(done)} designs with full measures "
         f"(recommended {orders[best]}{cert}){note}"
+    )
+    fig.tight_layout()
+    return save(fig, path)
+
+
+def plot_pooled_pareto(pool: Pool, path: str | Path, labels: Sequence[str]) -> Path:
+    """Six panels of a pooled front (:func:`ftrobot.sweep.pool.pool_rankings`): each
+    ranking's front designs in its colour, those certified in the pool ringed in green, each
+    ranking's own recommended arm starred in its colour.
+
+    Args:
+        pool: The pooled rankings.
+        path: Output image (``.png``, ``.pdf``, ``.svg``).
+        labels: The four objectives' axis labels (``Objectives.labels``).
+    """
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.5))
+    values, mask, orders = pool.values, pool.mask, pool.orders
+    of = np.array([o.split(":", 1)[0] for o in orders])
+    proven = np.array([pool.certificate.certified(o) for o in orders], dtype=bool)
+    colours = ("tab:blue", "tab:red", "tab:purple", "tab:brown", "tab:olive", "tab:cyan")
+    for ax, (i, j) in zip(axes.ravel(), combinations(range(4), 2), strict=True):
+        ax.scatter(values[:, i], values[:, j], s=6, color="0.8", label="measured designs")
+        for k, name in enumerate(pool.names):
+            on = mask & (of == name)
+            ax.plot(values[on, i], values[on, j], "o", ms=4, color=colours[k % len(colours)],
+                    label=f"{name}: on the pooled front")  # fmt: skip
+        ax.plot(values[proven, i], values[proven, j], "o", ms=9, mfc="none", mew=1.4,
+                color="tab:green", label="certified on the true front of the pool")  # fmt: skip
+        for k, name in enumerate(pool.names):
+            b, colour = pool.index(pool.own[name]), colours[k % len(colours)]
+            ax.plot(values[b, i], values[b, j], "*", ms=15, color=colour, mec="k", mew=0.6,
+                    label=f"{pool.own[name]} (its own recommended arm)")  # fmt: skip
+        ax.set_xlabel(labels[i])
+        ax.set_ylabel(labels[j])
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="best")
+    fig.suptitle(
+        f"{' and '.join(pool.names)} pooled: {int(mask.sum())} of {len(orders)} designs with "
+        f"full measures on the front, {int((mask & proven).sum())} certified on the true front "
+        "of the pool"
     )
     fig.tight_layout()
     return save(fig, path)

@@ -182,13 +182,14 @@ def front_table(
     else:
         base = "V_FT(" + objectives.ft[len("V_FT_best(") :]
         note = f" ({objectives.ft}, the best K on each pose's self-motion loop, in place of {base})"
+    front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
+    w = max([8, *(len(orders[i]) for i in front)])  # labelled orders of a pool are longer
     lines = [
         f"Pareto front of {len(done)} designs with full measures: {int(mask.sum())} designs" + note,
-        f"{'order':>8} {'R_max [m]':>9} {'V_6d [%]':>14} {objectives.ft + ' [%]':>20} "
+        f"{'order':>{w}} {'R_max [m]':>9} {'V_6d [%]':>14} {objectives.ft + ' [%]':>20} "
         f"{'least retained 6-D [%]':>24}  "
         + (f"{'worst lock':<18}  rivals" if certificate is not None else "worst lock"),
     ]
-    front = sorted(np.flatnonzero(mask), key=lambda i: (-values[i, 0], orders[i]))
     if certificate is not None:
         lines.insert(1, certificate_line(certificate, [orders[i] for i in front]))
     for i in front:
@@ -209,7 +210,7 @@ def front_table(
             if i == proven:
                 tags.append("best certified")
         lines.append(
-            f"{orders[i]:>8} {values[i, 0]:>9.3f} "
+            f"{orders[i]:>{w}} {values[i, 0]:>9.3f} "
             f"{values[i, 1]:>7.2f} ± {m['V_6d']['percent_stderr']:<4.2f} "
             f"{values[i, 2]:>13.2f} ± {m[objectives.ft]['percent_stderr']:<4.2f} "
             f"{values[i, 3]:>17.2f} ± {100 * (least['stderr'] or 0.0):<4.2f}  "
