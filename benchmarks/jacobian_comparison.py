@@ -50,7 +50,6 @@ import numpy as np
 from scipy.stats import mannwhitneyu
 
 from ftrobot.plots.pareto import plot_pooled_pareto
-from ftrobot.sweep.certificate import store_certificate
 from ftrobot.sweep.pareto import pareto_front
 from ftrobot.sweep.pool import COMPARABLE, Ranking, arms_side_by_side, pool_lines, pool_rankings
 from ftrobot.sweep.screen import (
@@ -89,26 +88,25 @@ def full_comparison(a: str, b: str, names: tuple[str, str], plot: Path | None = 
     rankings = []
     for name, path in zip(names, (a, b), strict=True):
         with SweepStore.read(path) as store:
-            designs, meta, params = store.designs(), store.meta, store.params
-        _, done, _, mask = pareto_front(designs, path)
-        cert = store_certificate(designs, meta)
-        state = screen_state(designs, float(params.get("alpha") or 0.05), len(designs[0]["dh"]),
-                             store_levels(params)).counts()  # fmt: skip
+            rankings.append(Ranking(name, store.designs(), store.params))
+    pool = pool_rankings(rankings)
+    for r, path in zip(rankings, (a, b), strict=True):
+        _, done, _, mask = pareto_front(r.designs, path)
+        cert = pool.own_certificates[r.name]
+        state = screen_state(r.designs, float(r.params.get("alpha") or 0.05),
+                             len(r.designs[0]["dh"]), store_levels(r.params)).counts()  # fmt: skip
         print(
-            f"{name}: {len(done)} measured in full, {state['dropped']} dropped, "
+            f"{r.name}: {len(done)} measured in full, {state['dropped']} dropped, "
             f"{state['pending']} pending; {int(mask.sum())} on its front, "
             f"{sum(cert.certified(d['order']) for d in done)} certified on its own true front "
             f"({path})"
         )
-        rankings.append(Ranking(name, designs, params))
-    pool = pool_rankings(rankings)
     print(f"pooled certificate: each bound at error {pool.certificate.error:.2e}, "
           f"alpha {pool.certificate.alpha}")  # fmt: skip
-    labels = Objectives.of(pool.designs).labels
-    for line in [*pool_lines(pool), *arms_side_by_side(pool, labels)]:
+    for line in [*pool_lines(pool), *arms_side_by_side(pool)]:
         print(line)
     if plot:
-        print(f"wrote {plot_pooled_pareto(pool, plot, labels)}")
+        print(f"wrote {plot_pooled_pareto(pool, plot)}")
 
 
 def main() -> None:

@@ -484,7 +484,6 @@ def _pooled(args: argparse.Namespace) -> int:
     from ftrobot.sweep.pareto import front_table
     from ftrobot.sweep.pool import Ranking, arms_side_by_side, pool_lines, pool_rankings
     from ftrobot.sweep.report import named_designs
-    from ftrobot.sweep.screen import Objectives
     from ftrobot.sweep.store import SweepStore
 
     from .common import check_paths, store_files
@@ -521,12 +520,11 @@ def _pooled(args: argparse.Namespace) -> int:
         f"{len(paths)} rankings pooled: {len(pool.designs)} designs of {cert.designs} orders, "
         f"{len(pool.orders)} with full measures; each bound at error {cert.error:.3g}"
     )
-    labels = Objectives.of(pool.designs).labels
-    for line in [*pool_lines(pool), "", *arms_side_by_side(pool, labels), ""]:
+    for line in [*pool_lines(pool), "", *arms_side_by_side(pool), ""]:
         print(line)
     print(front_table(pool.designs, "the pool", named, cert))
     if args.plot:
-        print(f"wrote {plot_pooled_pareto(pool, Path(args.plot) / POOLED_PLOT, labels)}")
+        print(f"wrote {plot_pooled_pareto(pool, Path(args.plot) / POOLED_PLOT)}")
     return 0
 
 

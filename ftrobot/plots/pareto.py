@@ -113,7 +113,7 @@ def plot_pareto(
     return save(fig, path)
 
 
-def plot_pooled_pareto(pool: Pool, path: str | Path, labels: Sequence[str]) -> Path:
+def plot_pooled_pareto(pool: Pool, path: str | Path) -> Path:
     """Six panels of a pooled front (:func:`ftrobot.sweep.pool.pool_rankings`): each
     ranking's front designs in its colour, those certified in the pool ringed in green, each
     ranking's own recommended arm starred in its colour.
@@ -121,11 +121,10 @@ def plot_pooled_pareto(pool: Pool, path: str | Path, labels: Sequence[str]) -> P
     Args:
         pool: The pooled rankings.
         path: Output image (``.png``, ``.pdf``, ``.svg``).
-        labels: The four objectives' axis labels (``Objectives.labels``).
     """
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(12.0, 7.5))
-    values, mask, orders = pool.values, pool.mask, pool.orders
+    values, mask, orders, labels = pool.values, pool.mask, pool.orders, pool.objectives.labels
     of = np.array([o.split(":", 1)[0] for o in orders])
     proven = np.array([pool.certificate.certified(o) for o in orders], dtype=bool)
     colours = ("tab:blue", "tab:red", "tab:purple", "tab:brown", "tab:olive", "tab:cyan")

@@ -63,21 +63,25 @@ class Pool:
         names: The stores' labels, in the order given.
         designs: Every design of every store, ``order`` relabelled ``NAME:ORDER``.
         certificate: The pooled certificate over ``len(names) * n!`` designs.
+        objectives: The front objectives (their labels name the table rows and plot axes).
         values: The objectives of the pooled designs with full measures.
         mask: Which of them are on the pooled front (of the estimates).
         orders: Their labelled orders.
         picks: The pool's recommended arm, maximin pick and best certified design.
         own: Each store's own recommended arm (labelled), by its own certificate.
+        own_certificates: Each store's own certificate (its orders unlabelled).
     """
 
     names: tuple[str, ...]
     designs: list[dict[str, Any]]
     certificate: Certificate
+    objectives: Objectives
     values: np.ndarray
     mask: np.ndarray
     orders: list[str]
     picks: Picks
     own: dict[str, str]
+    own_certificates: dict[str, Certificate]
 
     def index(self, order: str) -> int:
         """Index of a labelled order among the designs with full measures."""
@@ -141,17 +145,20 @@ def pool_rankings(rankings: Sequence[Ranking]) -> Pool:
         designs, 0.05 if alpha is None else float(alpha), n_joints, levels=store_levels(params),
         space=len(rankings) * math.factorial(n_joints),
     )  # fmt: skip
-    own = {}
+    own, own_certificates = {}, {}
     for r in rankings:
         _, done, values, mask = pareto_front(r.designs, r.name)  # none in full: StoreError
         orders = [str(d["order"]) for d in done]
-        cert = store_certificate(r.designs, {"params": r.params})
+        cert = own_certificates[r.name] = store_certificate(r.designs, {"params": r.params})
         own[r.name] = f"{r.name}:{orders[front_picks(values, mask, orders, cert).recommended]}"
-    _, done, values, mask = pareto_front(designs, "the pool")
+    objectives, done, values, mask = pareto_front(designs, "the pool")
     orders = [str(d["order"]) for d in done]
     picks = front_picks(values, mask, orders, certificate)
     names = tuple(r.name for r in rankings)
-    return Pool(names, designs, certificate, values, mask, orders, picks, own)
+    return Pool(
+        names, designs, certificate, objectives, values, mask, orders, picks, own,
+        own_certificates,
+    )  # fmt: skip
 
 
 def pool_lines(pool: Pool) -> list[str]:
@@ -192,20 +199,16 @@ def pool_lines(pool: Pool) -> list[str]:
     return lines
 
 
-def arms_side_by_side(pool: Pool, labels: Sequence[str]) -> list[str]:
+def arms_side_by_side(pool: Pool) -> list[str]:
     """The rankings' own recommended arms side by side, objective by objective, each with
     its standard error; for two rankings also the difference (second minus first), its
     standard error and z (the two designs' samples are independent; R_max is a search, not
     a sample: its difference is exact).
-
-    Args:
-        pool: The pooled rankings.
-        labels: The four objectives' labels (``Objectives.labels``).
     """
     from ftrobot.sweep.report import stderr_of
 
     done = {str(d["order"]): d for d in pool.designs}
-    ft = Objectives.of(pool.designs).ft
+    ft, labels = pool.objectives.ft, pool.objectives.labels
     arms = [pool.own[n] for n in pool.names]
     rows = [pool.values[pool.index(o)] for o in arms]
     errors = [

@@ -82,13 +82,13 @@ def test_pool_is_the_front_of_both_stores(stores: tuple[Path, Path]) -> None:
     assert cert.error == pytest.approx(certificate_error(0.05, 2 * 5040, 1))
     # each store's own recommended arm is the one `sweep --report --pareto` marks
     for r in _rankings(*stores):
-        own = recommended_order(
-            r.designs, certificate=store_certificate(r.designs, {"params": r.params})
-        )
-        assert pool.own[r.name] == f"{r.name}:{own}"
+        cert = store_certificate(r.designs, {"params": r.params})
+        assert pool.own_certificates[r.name] == cert
+        assert pool.own[r.name] == f"{r.name}:{recommended_order(r.designs, certificate=cert)}"
     # the side-by-side table: each arm's numbers, and the difference with its error
     ft = Objectives.of(pool.designs).ft
-    lines = arms_side_by_side(pool, Objectives.of(pool.designs).labels)
+    assert pool.objectives.ft == ft
+    lines = arms_side_by_side(pool)
     a, b = (next(d for d in pool.designs if d["order"] == pool.own[n]) for n in pool.names)
     va, vb = value_of(a, "V_6d"), value_of(b, "V_6d")
     sa = a["measures"]["V_6d"]["percent_stderr"]
