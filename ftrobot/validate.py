@@ -262,8 +262,10 @@ def k_ceiling(column_norms: ArrayLike, m: int) -> float:
     n = len(c)
     if not 1 <= m < n or not np.all(np.isfinite(c)) or np.any(c < 0):
         raise _fail("column_norms", c.tolist(), f"must be n > m = {m} finite bounds >= 0")
-    squares = c * c
-    return float(np.sqrt(max(float(np.sum(squares) - np.max(squares)), 0.0) / m))
+    # The sum of the other squares, not the sum of all less the largest: a large column
+    # beside small ones would cancel, and the bound could come out below K.
+    rest = np.delete(c * c, int(np.argmax(c)))
+    return float(np.sqrt(float(np.sum(rest)) / m))
 
 
 def rotation_k_ceiling(n: int) -> float:

@@ -10,7 +10,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from ftrobot import validate as v
@@ -135,6 +135,9 @@ def test_k_threshold_range() -> None:
     seed=st.integers(0, 2**32 - 1),
     scale=st.floats(1e-3, 1e3),
 )
+# A column 14,000 times shorter than the other: the sum of all squares less the largest
+# cancelled, and the ceiling came out 5.6e-9 (relative) below K.
+@example(m=1, extra=1, seed=117, scale=1.0)
 def test_k_ceiling_bounds_k_of_any_jacobian(m: int, extra: int, seed: int, scale: float) -> None:
     rng = np.random.default_rng(seed)
     jac = scale * rng.normal(size=(m, m + extra)) * rng.uniform(0, 2, size=m + extra)
