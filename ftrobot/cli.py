@@ -20,9 +20,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from ftrobot.exceptions import FtrobotError
 
@@ -47,7 +48,20 @@ class UsageError(Exception):
     """Raised by the parser instead of printing usage and exiting."""
 
 
+#: A value that starts with ``-`` but is a number or a comma-separated list of
+#: numbers (``-1.2``, ``-1.2,0.3,-4e-1``): argparse's own pattern takes one
+#: number only, so ``--q -1.2,0.3`` was read as an unknown option.
+NEGATIVE_VALUE = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(\s*,\s*-?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)*$"
+)
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        # No ftrobot option looks like a number, so such values are values.
+        self._negative_number_matcher = NEGATIVE_VALUE
+
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 

@@ -372,6 +372,64 @@ def csv_list(
     return out
 
 
+#: Largest joint angle a command takes [rad] (``--q``, ``--design-q``, URDF limits): 1000 turns.
+MAX_ANGLE = 2000 * math.pi
+
+
+def number_list(
+    text: object,
+    name: str,
+    *,
+    count: int | None = None,
+    minimum: float | None = None,
+    maximum: float | None = None,
+    what: str = "number",
+) -> list[float]:
+    """A comma-separated list of finite numbers (``-1.2, 0, 3e-1``), none of them empty.
+
+    Negative numbers may follow the option after a space (``--q -1.2,0.3``):
+    the CLI's parser reads such a list as a value, not as an option.
+
+    Args:
+        text: The list as typed.
+        name: The option's name.
+        count: How many numbers there must be (``None``: any number, at least one).
+        minimum: Least allowed value.
+        maximum: Largest allowed value.
+        what: What one number is, for the message (``"joint angle [rad]"``).
+
+    Raises:
+        OptionValueError: Empty, an empty item (``1,,2``), an item that is not a
+            finite number in range, or not ``count`` items.
+    """
+
+    def item(part: str) -> float:
+        return finite_float(part, name, minimum=minimum, maximum=maximum)
+
+    values = csv_list(text, name, item, what=what)
+    if count is not None and len(values) != count:
+        raise _fail(name, text, f"must be {count} comma-separated {what}s; got {len(values)}")
+    return values
+
+
+def joint_list(text: object, name: str, n: int) -> tuple[int, ...]:
+    """A comma-separated list of distinct joint numbers in ``1..n`` (``1,4,7``).
+
+    Raises:
+        OptionValueError: Empty, an empty item, not whole numbers in ``1..n``,
+            or a joint listed twice.
+    """
+
+    def item(part: str) -> int:
+        return joint(part, n, name)
+
+    joints = tuple(csv_list(text, name, item, what="joint number"))
+    twice = sorted({j for j in joints if joints.count(j) > 1})
+    if twice:
+        raise _fail(name, text, f"lists joint {twice[0]} twice; give each joint once")
+    return joints
+
+
 def input_file(path: object, name: str, kind: str = "file") -> Path:
     """An existing regular file to read (a directory or device is refused).
 
@@ -522,6 +580,7 @@ def identifier_arg(*, max_length: int = 64) -> Callable[[str], str]:
 
 
 __all__ = [
+    "MAX_ANGLE",
     "MAX_CHUNK",
     "MAX_K_THRESHOLD",
     "MAX_LENGTH",
@@ -545,11 +604,13 @@ __all__ = [
     "integer",
     "integer_arg",
     "joint",
+    "joint_list",
     "k_ceiling",
     "k_threshold",
     "k_threshold_arg",
     "length",
     "length_list_arg",
+    "number_list",
     "port",
     "port_arg",
     "rotation_k_ceiling",

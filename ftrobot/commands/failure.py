@@ -6,6 +6,7 @@ import argparse
 import math
 from typing import Any
 
+from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
 from .common import add_options, positive_int
@@ -97,25 +98,12 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
     """``--joints 1,4,7`` -> ``(1, 4, 7)``; ``None`` stays ``None`` (every joint).
 
     Raises:
-        InvalidOptionError: Not integers, empty, repeated or out of ``1..n``.
+        OptionValueError: Empty, an empty item (``1,,2``), not whole numbers
+            in ``1..n``, or a joint listed twice.
     """
     if text is None:
         return None
-    parts = [t.strip() for t in text.split(",") if t.strip()]
-    if not parts:
-        raise InvalidOptionError(f"--joints needs joint numbers 1..{n}, comma separated")
-    try:
-        joints = tuple(int(t) for t in parts)
-    except ValueError as e:
-        raise InvalidOptionError(
-            f"--joints takes joint numbers 1..{n}, comma separated; got {text!r}"
-        ) from e
-    bad = [j for j in joints if not 1 <= j <= n]
-    if bad:
-        raise InvalidOptionError(f"joint {bad[0]} out of range: the arm has joints 1..{n}")
-    if len(set(joints)) != len(joints):
-        raise InvalidOptionError(f"--joints lists a joint twice: {text!r}")
-    return joints
+    return validate.joint_list(text, "--joints", n)
 
 
 #: The file in a ``ftrobot failure`` store that says which ``--method`` made it.

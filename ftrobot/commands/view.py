@@ -8,13 +8,10 @@ import sys
 import time
 from typing import Any
 
-from ftrobot.exceptions import InvalidOptionError
-from ftrobot.validate import finite_float, integer_arg, port_arg
+from ftrobot.exceptions import InvalidOptionError, OptionValueError
+from ftrobot.validate import MAX_ANGLE, integer_arg, number_list, port_arg
 
 from .common import add_options
-
-#: Largest joint angle ``--q`` takes [rad]: a thousand turns (revolute joints wrap or clamp).
-MAX_ANGLE = 2000 * 3.141592653589793
 
 
 def add_parser(sub: Any) -> None:
@@ -84,24 +81,23 @@ def add_parser(sub: Any) -> None:
 def parse_q(text: str, n: int, name: str) -> list[float] | None:
     """``--q``: ``None`` for ``design``, else ``n`` comma-separated angles [rad].
 
+    Negative angles may follow ``--q`` after a space (``--q -1.2,0.3,...``).
+
     Raises:
-        InvalidOptionError: Not numbers, or not ``n`` of them.
+        OptionValueError: Not ``design`` nor ``n`` finite angles within
+            ±:data:`~ftrobot.validate.MAX_ANGLE`, or an empty item (``1,,2``).
     """
     if text.strip().lower() == "design":
         return None
-    parts = [p for p in text.replace(" ", "").split(",") if p]
     try:
-        values = [finite_float(p, "--q", minimum=-MAX_ANGLE, maximum=MAX_ANGLE) for p in parts]
-    except InvalidOptionError as e:
-        raise InvalidOptionError(
-            f"--q must be 'design' or {n} comma-separated angles in radians, each finite "
-            f"and within ±{MAX_ANGLE:g}; got {text!r}"
-        ) from e
-    if len(values) != n:
-        raise InvalidOptionError(
-            f"--q needs {n} joint angles for {name} (comma separated, radians); got {len(values)}"
+        return number_list(
+            text, "--q", count=n, minimum=-MAX_ANGLE, maximum=MAX_ANGLE, what="joint angle"
         )
-    return values
+    except OptionValueError as e:
+        detail = e.requirement.removeprefix("must be ")
+        raise OptionValueError(
+            "--q", text, f"must be 'design' or the {n} joint angles of {name} [rad] ({detail})"
+        ) from e
 
 
 def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, Any]:

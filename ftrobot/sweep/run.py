@@ -296,7 +296,13 @@ def parse_orders(spec: str, n: int) -> list[tuple[int, ...]]:
         if not items:
             raise FileFormatError(f"orders file {path} lists no orders (one per line)")
     elif n <= 9 and all(c.isdigit() or c in ", " for c in spec) and spec.strip():
-        items = [(f"order {i + 1}", t.strip()) for i, t in enumerate(spec.split(",")) if t.strip()]
+        parts = [t.strip() for t in spec.split(",")]
+        if not all(parts):
+            raise FileFormatError(
+                f"--orders {spec!r} has an empty item; give orders separated by single commas, "
+                f"like {format_order(range(n, 0, -1))},{format_order(range(1, n + 1))}"
+            )
+        items = [(f"order {i + 1}", t) for i, t in enumerate(parts)]
     else:
         raise FileFormatError(
             f"--orders {spec!r} is neither 'all', an existing file, nor orders like "

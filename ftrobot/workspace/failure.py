@@ -149,6 +149,26 @@ def _same_angle(a: float, b: float, wraps: bool) -> bool:
     return d <= 1e-9
 
 
+def _check_distinct(angles: tuple[float, ...], wraps: bool, joint: int) -> None:
+    """Refuse two lock angles that are one lock (within 1e-9 rad, or a turn apart).
+
+    Such angles would be measured twice, and their store folders
+    (:func:`lock_folder`, nine decimals) could be one folder.
+
+    Raises:
+        InvalidOptionError: Two angles are the same lock of ``joint``.
+    """
+    for i, a in enumerate(angles):
+        for b in angles[:i]:
+            if _same_angle(a, b, wraps) or f"{a:+.9f}" == f"{b:+.9f}":
+                near = abs(a - b) <= 1e-9 or f"{a:+.9f}" == f"{b:+.9f}"
+                turn = "" if near else " (a full-turn joint: angles a turn apart are one lock)"
+                raise InvalidOptionError(
+                    f"lock angles {math.degrees(b):.10g} and {math.degrees(a):.10g} deg are the "
+                    f"same lock of joint {joint}{turn}; give each --angle once"
+                )
+
+
 @dataclass(frozen=True)
 class FailureOptions:
     """What ``ftrobot failure`` locks and measures.
@@ -201,6 +221,7 @@ class FailureOptions:
                 flags = [k == design for k in range(len(angles))]
             else:
                 angles = tuple(float(a) for a in self.angles)
+                _check_distinct(angles, bool(arm.wraps[j - 1]), j)
                 d = float(arm.design_q[j - 1])
                 flags = [_same_angle(a, d, bool(arm.wraps[j - 1])) for a in angles]
             for angle, is_design in zip(angles, flags, strict=True):

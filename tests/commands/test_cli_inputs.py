@@ -186,8 +186,14 @@ def test_k_min_above_what_the_arm_can_reach(
         (["view", "robot1", "--workspace", "blob.json", "--no-serve"], "not a JSON text file"),
         (["view", "robot1", "--workspace", "fifo", "--no-serve"], "--workspace is not a regular"),
         (["view", "robot1", "--workspace", "adir", "--no-serve"], "--workspace is a directory"),
-        (["view", "robot1", "--q", "1e308,0,0,0,0,0,0", "--no-serve"], "each finite and within"),
-        (["view", "robot1", "--q", "nan,0,0,0,0,0,0", "--no-serve"], "comma-separated angles"),
+        (["view", "robot1", "--q", "1e308,0,0,0,0,0,0", "--no-serve"], "finite number in -6283"),
+        (["view", "robot1", "--q", "nan,0,0,0,0,0,0", "--no-serve"], "joint angles of robot1"),
+        (["view", "robot1", "--q", "0,0,,0,0,0,0,0", "--no-serve"], "none of them empty"),
+        (["failure", "robot1", "--joints", "1,,2"], "none of them empty"),
+        (["failure", "robot1", "--joints", "1,2,1"], "lists joint 1 twice"),
+        (["failure", "robot1", "--angle", "10", "--angle", "10.0000000001"], "same lock"),
+        (["failure", "robot1", "--angle", "10", "--angle", "370"], "a turn apart"),
+        (["sweep", "--orders", "1234567,,7654321"], "none of them empty"),
     ],
 )
 def test_bad_input_files_are_one_line(
