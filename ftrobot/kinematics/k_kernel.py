@@ -1,11 +1,66 @@
 """Compiled K (Eq. (3)) of a Jacobian and the watch of K along an IK path.
 
 K is the least, over the failed joint ``f``, of ``^f sigma_m``, the smallest
-singular value of the Jacobian without column ``f``. With
-``^f J ^f J^T = J J^T - j_f j_f^T`` it takes one symmetric eigen-decomposition
-of ``J J^T`` (:func:`_sym_eig`) and one rank-one secular equation per failed
-joint (:func:`_lowest_after_rank_one`) instead of n singular value
-decompositions.
+singular value of the Jacobian without column ``f``. :func:`k_measure` finds
+all n of them from one orthogonal reduction of ``J`` and n scalar equations,
+without the eigenvalues of ``J J^T``, whose rounding (``eps sigma_1^2``)
+becomes an error of ``eps sigma_1^2 / K`` in a small K:
+
+1. Householder LQ, ``J = [L 0] Q^T`` (:func:`_lq`). Column ``f`` of ``Q^T``
+   is ``q_f`` (m entries, ``j_f = L q_f``) over a part in the null space of
+   ``J`` whose squared norm ``zeta_f^2`` (``= 1 - |q_f|^2``) is summed from
+   its entries, not subtracted (:func:`_joint_coordinates`).
+2. By the matrix determinant lemma ``mu`` is an eigenvalue of
+   ``^fJ ^fJ^T = J J^T - j_f j_f^T`` below those of ``J J^T`` exactly when
+   ``1 = j_f^T (J J^T - mu I)^{-1} j_f = |q_f|^2 + mu S_f(mu)``, that is
+
+   .. math::
+
+       \\zeta_f^2 = \\mu\\, S_f(\\mu), \\qquad
+       S_f(\\mu) = q_f^T (L^T L - \\mu I)^{-1} q_f ,
+
+   so ``^f sigma_m^2`` is its root in ``[max(0, w_0 - |j_f|^2), w_0]``
+   (``w_0 = sigma_m(J)^2``; ``w_0`` itself when there is none), a balance of
+   positive terms instead of the cancelling ``1 - psi(mu)``.
+3. ``L^T L`` is reduced to a tridiagonal ``T = H^T L^T L H`` (Householder,
+   :func:`_tridiagonalize`) and the same reflectors give ``c_f = H^T q_f``:
+   ``S_f(mu) = c_f^T (T - mu I)^{-1} c_f`` and ``S_f' = |y|^2`` from one
+   tridiagonal solve ``(T - mu I) y = c_f``.
+4. ``w_0`` and ``w_{m-1} = sigma_1(J)^2``: Laguerre's method on
+   ``det(T - x I)`` from below and from above the spectrum
+   (:func:`_extreme_eigenvalues`).
+5. Each root (:func:`_post_failure_minima`): ``S_f`` is modelled by
+   ``p + q / (w_0 - mu)``, matched to ``S_f`` and ``S_f'`` at the current
+   ``mu`` (Bunch, Nielsen and Sorensen), and ``zeta_f^2 = mu (p + q / (w_0 -
+   mu))`` is solved exactly (a quadratic). ``S_f`` minus the model is concave
+   on ``[mu, w_0)`` with a double zero at ``mu`` (the weights of ``S_f`` are
+   positive), so the model lies above ``S_f``, each step ends at or below the
+   root, and the iterates rise monotonically, quadratically at the end. The n
+   joints iterate side by side, so their solves overlap.
+
+Accuracy. The LQ is backward stable: ``L``, ``q_f`` and ``zeta_f`` are exact
+for some ``J + E``, ``|E| <= c eps sigma_1``, which moves ``^f sigma_m`` by at
+most ``|E|`` (Weyl). ``L^T L`` and ``T`` carry an absolute error
+``F ~ c eps sigma_1^2``; it moves ``S_f(mu)`` by ``|F| S_f'(mu)`` and the root
+by ``|F| min(1, mu / (w_0 - mu))``, and the rounding of ``zeta_f^2 - mu S_f``
+is relative to ``zeta_f^2``. Hence, with ``kappa = sigma_1 / sigma_m`` of the
+whole ``J``,
+
+.. math::
+
+    |\\Delta\\, {}^f\\sigma_m| \\le C\\, \\varepsilon\\, \\bigl(\\sigma_1 +
+    \\min(\\kappa^2\\, {}^f\\sigma_m,\\ \\sigma_1^2 / {}^f\\sigma_m)\\bigr),
+
+the SVD's own ``eps sigma_1`` where ``J`` stays well conditioned and one
+``^f J`` is nearly singular (a column nearly dependent on others: the usual
+small K), and never worse than the ``eps sigma_1^2 / ^f sigma_m`` of the
+eigenvalues of ``J J^T``. No method does better than ``eps sigma_1``
+absolute (numpy's SVD neither), so K agrees with the SVD to ``1e-12``
+relative exactly when ``K`` exceeds about ``1e-3 sigma_1``.
+``tests/kinematics/test_k_kernel.py`` checks the bound with ``C = 64`` against
+numpy's SVD of every ``^f J`` (random, near-singular with K ~ 1e-6 and 1e-10,
+tied, rank-deficient Jacobians) and against the replaced eigen-decomposition
+of ``J J^T``; ``benchmarks/bench_k.py`` times both.
 
 For a square post-failure Jacobian (``m = n - 1`` task rows) the signs of the
 ``n`` determinants ``det(^f J)`` flip exactly where some ``^f sigma_m`` passes
@@ -15,9 +70,8 @@ Where only ``K > c`` matters, :func:`k_above` decides it from one Cholesky
 factorisation of ``J J^T - c^2 I`` and n triangular solves, and
 :func:`rank_above` certifies that ``J`` is far from losing rank without its
 eigenvalues (the self-motion tracer's threshold mode).
-``tests/kinematics/test_k_kernel.py`` checks K against numpy's SVD of every
-``^f J``, :func:`k_above` against that K and the signs against
-``numpy.linalg.det``.
+``tests/kinematics/test_k_kernel.py`` also checks :func:`k_above` against the
+SVD's K and the signs against ``numpy.linalg.det``.
 """
 
 from __future__ import annotations
@@ -42,11 +96,21 @@ class KBuffers(NamedTuple):
     """Scratch arrays of one K evaluation (see :func:`new_k_buffers`).
 
     Attributes:
-        a: 6 x 6, ``J J^T`` (overwritten by the eigen-solver).
-        w: 6 eigenvalues of ``J J^T``, ascending.
-        u: 6 x 6 eigenvectors (columns).
-        bt: 6, a Jacobian column in the eigenvector basis.
+        a: 6 x 6, ``L^T L`` reduced to the tridiagonal ``T`` (its diagonal and
+            subdiagonal are read); the Cholesky factor of :func:`k_above`.
+        w: 6, ``w[0]`` the least and ``w[m - 1]`` the largest eigenvalue of
+            ``J J^T`` after :func:`k_measure` (the others are not computed: NaN).
+        u: 6 x 6, the lower triangular ``L`` of ``J = [L 0] Q^T``.
+        bt: 6, the LQ reflectors' scalars; :func:`k_above`'s triangular solve.
         sig: n, ``^f sigma_m`` per failed joint ``f`` (0-based) after :func:`k_measure`.
+        v: 6 x n, the task rows of ``J``, then the LQ reflectors (row ``i`` from column ``i``).
+        qt: n x n, ``Q^T``: column ``f`` holds joint ``f``'s coordinates ``q_f``
+            (rows ``0 .. m-1``, then ``H^T q_f``) and its null-space part (rows ``m ..``).
+        z2: n, ``zeta_f^2``, the squared norm of the null-space part of column ``f``.
+        y: 6 x n, the solves ``(T - mu_f I)^{-1} H^T q_f``, one column per joint.
+        dinv: 6 x n, the inverse pivots of ``T - mu_f I``, one column per joint.
+        sec: 6 x n, the secular iteration per joint: ``mu``, ``S``, ``S'``, the
+            least pivot, the result, done.
     """
 
     a: np.ndarray
@@ -54,6 +118,12 @@ class KBuffers(NamedTuple):
     u: np.ndarray
     bt: np.ndarray
     sig: np.ndarray
+    v: np.ndarray
+    qt: np.ndarray
+    z2: np.ndarray
+    y: np.ndarray
+    dinv: np.ndarray
+    sec: np.ndarray
 
 
 class TrackBuffers(NamedTuple):
@@ -74,10 +144,33 @@ class TrackBuffers(NamedTuple):
     k0: np.ndarray
 
 
+#: Machine epsilon of float64.
+EPS = 2.220446049250313e-16
+#: Iteration caps (never reached in the tests: Laguerre converges cubically, the
+#: secular iteration quadratically).
+_LAGUERRE_ITERATIONS = 60
+_SECULAR_ITERATIONS = 60
+#: A secular step below this fraction of the root is the last one: the error
+#: after it is about ``C step^2`` with ``C`` below 0.1 here (quadratic convergence).
+_QUADRATIC_STOP = 1e-8
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def new_k_buffers(n):
     """Allocate :class:`KBuffers` for an n-joint arm."""
-    return KBuffers(np.empty((6, 6)), np.empty(6), np.empty((6, 6)), np.empty(6), np.empty(n))
+    return KBuffers(
+        np.empty((6, 6)),
+        np.empty(6),
+        np.empty((6, 6)),
+        np.empty(6),
+        np.empty(n),
+        np.empty((6, n)),
+        np.empty((n, n)),
+        np.empty(n),
+        np.empty((6, n)),
+        np.empty((6, n)),
+        np.empty((6, n)),
+    )
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -92,108 +185,355 @@ def new_track_buffers(n):
     )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _sym_eig(a, w, u):
-    """Cyclic Jacobi: eigenvalues ``w`` (ascending) and eigenvectors ``u`` (columns) of ``a``.
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _lq(jac, row0, m, n, kb):
+    """Householder LQ of the ``task`` rows (m <= n): ``J P_0 ... P_{m-1} = [L 0]``.
 
-    ``a`` is overwritten. Small (m <= 6) symmetric matrices only.
+    ``P_i = I - beta_i u_i u_i^T`` acts on columns ``i ..``; ``u_i`` is kept in
+    ``kb.v[i, i:]``, ``beta_i`` in ``kb.bt[i]`` and ``L`` in ``kb.u``.
     """
-    m = a.shape[0]
+    v, beta, low, t = kb.v, kb.bt, kb.u, kb.w
     for i in range(m):
-        for j in range(m):
-            u[i, j] = 1.0 if i == j else 0.0
-    scale = 0.0
+        for k in range(n):
+            v[i, k] = jac[row0 + i, k]
     for i in range(m):
-        for j in range(m):
-            scale += a[i, j] * a[i, j]
-    for _sweep in range(30):
-        rotated = False
-        for p in range(m - 1):
-            for r in range(p + 1, m):
-                apr = a[p, r]
-                if abs(apr) <= 1e-15 * math.sqrt(scale):
-                    continue
-                rotated = True
-                theta = (a[r, r] - a[p, p]) / (2.0 * apr)
-                t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(m):
-                    akp, akr = a[k, p], a[k, r]
-                    a[k, p] = c * akp - s * akr
-                    a[k, r] = s * akp + c * akr
-                for k in range(m):
-                    apk, ark = a[p, k], a[r, k]
-                    a[p, k] = c * apk - s * ark
-                    a[r, k] = s * apk + c * ark
-                for k in range(m):
-                    ukp, ukr = u[k, p], u[k, r]
-                    u[k, p] = c * ukp - s * ukr
-                    u[k, r] = s * ukp + c * ukr
-        if not rotated:
-            break
-    for i in range(m):
-        w[i] = a[i, i]
-    # sort ascending (insertion sort, swapping eigenvector columns)
-    for i in range(1, m):
-        j = i
-        while j > 0 and w[j - 1] > w[j]:
-            w[j - 1], w[j] = w[j], w[j - 1]
-            for k in range(m):
-                u[k, j - 1], u[k, j] = u[k, j], u[k, j - 1]
-            j -= 1
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _lowest_after_rank_one(w, bt, bnorm2):
-    """Least eigenvalue of ``diag(w) - bt bt^T`` (``w`` ascending): the secular equation.
-
-    The root ``mu < w[0]`` of ``1 = psi(mu) = sum_k bt_k^2 / (w_k - mu)`` is found
-    with the rational model ``psi ~ p + q / (w[0] - mu)`` matched to ``psi`` and
-    ``psi'`` at the current point (Bunch, Nielsen and Sorensen), which converges
-    monotonically from the left; bisection on ``[w[0] - |b|^2, w[0]]`` guards it.
-    """
-    m = w.shape[0]
-    lam1 = w[0]
-    lo = lam1 - bnorm2
-    hi = lam1
-    if bnorm2 <= 0.0:
-        return lam1
-    tol = 1e-15 * (abs(lam1) + bnorm2)
-    mu = lo
-    for _it in range(100):
-        psi = 0.0
-        dpsi = 0.0
-        for k in range(m):
-            d = w[k] - mu
-            if d <= 0.0:
-                psi = np.inf
-                break
-            t = bt[k] * bt[k] / d
-            psi += t
-            dpsi += t / d
-        f = 1.0 - psi
-        if f == 0.0:
-            return mu
-        if f > 0.0:
-            lo = mu
+        s = 0.0
+        for k in range(i, n):
+            s += v[i, k] * v[i, k]
+        nrm = math.sqrt(s)
+        x0 = v[i, i]
+        if nrm == 0.0:
+            beta[i] = 0.0
+            low[i, i] = 0.0
         else:
-            hi = mu
-        if hi - lo <= tol:
+            alpha = -math.copysign(nrm, x0)
+            b = 1.0 / (nrm * (nrm + abs(x0)))
+            beta[i] = b
+            v[i, i] = x0 - alpha
+            low[i, i] = alpha
+            for r in range(i + 1, m):
+                t[r] = 0.0
+            for k in range(i, n):
+                uk = v[i, k]
+                for r in range(i + 1, m):
+                    t[r] += v[r, k] * uk
+            for r in range(i + 1, m):
+                t[r] *= b
+            for k in range(i, n):
+                uk = v[i, k]
+                for r in range(i + 1, m):
+                    v[r, k] -= t[r] * uk
+        for r in range(i + 1, m):
+            low[r, i] = v[r, i]
+            low[i, r] = 0.0
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _joint_coordinates(m, n, kb):
+    """``kb.qt = Q^T`` from the LQ reflectors and ``kb.z2[f] = |Q^T e_f|^2`` below row m.
+
+    ``j_f = L q_f`` with ``q_f = qt[:m, f]``; the rows ``m ..`` of ``Q^T`` span
+    the null space of ``J``, and ``zeta_f^2 = |qt[m:, f]|^2 = 1 - |q_f|^2``
+    without the cancellation of the difference.
+    """
+    v, beta, qt, z2 = kb.v, kb.bt, kb.qt, kb.z2
+    t = kb.sec[0]
+    for k in range(n):
+        for f in range(n):
+            qt[k, f] = 1.0 if k == f else 0.0
+    for i in range(m):
+        b = beta[i]
+        if b == 0.0:
+            continue
+        for f in range(n):
+            t[f] = 0.0
+        for k in range(i, n):
+            vk = v[i, k]
+            for f in range(n):
+                t[f] += qt[k, f] * vk
+        for f in range(n):
+            t[f] *= b
+        for k in range(i, n):
+            vk = v[i, k]
+            for f in range(n):
+                qt[k, f] -= t[f] * vk
+    for f in range(n):
+        z2[f] = 0.0
+    for k in range(m, n):
+        for f in range(n):
+            z2[f] += qt[k, f] * qt[k, f]
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _gram_of_l(m, kb):
+    """``kb.a = L^T L`` (``L`` in ``kb.u``, lower triangular): the eigenvalues of ``J J^T``."""
+    low, a = kb.u, kb.a
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(j, m):
+                s += low[k, i] * low[k, j]
+            a[i, j] = s
+            a[j, i] = s
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _gram_of_rows(jac, row0, m, n, kb):
+    """``kb.a = J J^T`` of the ``task`` rows."""
+    a = kb.a
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(n):
+                s += jac[row0 + i, k] * jac[row0 + j, k]
+            a[i, j] = s
+            a[j, i] = s
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _tridiagonalize(m, n, kb, coordinates):
+    """``kb.a := H^T a H``, tridiagonal (Householder); ``q_f := H^T q_f`` if ``coordinates``.
+
+    The tridiagonal is read from ``a``'s diagonal and subdiagonal; ``q_f`` are
+    the first m rows of ``kb.qt``.
+    """
+    a, qt, hv = kb.a, kb.qt, kb.bt
+    t = kb.sec[0]
+    for k in range(m - 2):
+        s = 0.0
+        for i in range(k + 1, m):
+            s += a[i, k] * a[i, k]
+        nrm = math.sqrt(s)
+        if nrm == 0.0:
+            continue
+        x0 = a[k + 1, k]
+        alpha = -math.copysign(nrm, x0)
+        b = 1.0 / (nrm * (nrm + abs(x0)))
+        hv[k + 1] = x0 - alpha
+        for i in range(k + 2, m):
+            hv[i] = a[i, k]
+        # p = b A22 u into a[k+1:, k]; w = p - (b u.p / 2) u; A22 -= u w^T + w u^T
+        kk = 0.0
+        for i in range(k + 1, m):
+            s = 0.0
+            for j in range(k + 1, m):
+                s += a[i, j] * hv[j]
+            s *= b
+            a[i, k] = s
+            kk += s * hv[i]
+        kk *= 0.5 * b
+        for i in range(k + 1, m):
+            a[i, k] -= kk * hv[i]
+        for i in range(k + 1, m):
+            for j in range(k + 1, i + 1):
+                s = a[i, j] - hv[i] * a[j, k] - a[i, k] * hv[j]
+                a[i, j] = s
+                a[j, i] = s
+        a[k + 1, k] = alpha
+        a[k, k + 1] = alpha
+        for i in range(k + 2, m):
+            a[i, k] = 0.0
+            a[k, i] = 0.0
+        if not coordinates:
+            continue
+        for f in range(n):
+            t[f] = 0.0
+        for i in range(k + 1, m):
+            hi = hv[i]
+            for f in range(n):
+                t[f] += hi * qt[i, f]
+        for f in range(n):
+            t[f] *= b
+        for i in range(k + 1, m):
+            hi = hv[i]
+            for f in range(n):
+                qt[i, f] -= t[f] * hi
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _laguerre_step(m, x, p, dp, ddp):
+    """Laguerre's step towards the eigenvalue of ``T`` next to ``x`` (``p = det(T - x I)``)."""
+    g = dp / p
+    h = g * g - ddp / p
+    r = (m - 1) * (m * h - g * g)
+    sq = math.sqrt(r) if r > 0.0 else 0.0
+    den = g - sq if g < 0.0 else g + sq
+    return m / den
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _extreme_eigenvalues(m, kb):
+    """The least and the largest eigenvalue of the tridiagonal ``T``: ``kb.w[0]``, ``kb.w[m-1]``.
+
+    Laguerre's method on ``det(T - x I)`` (its value and two derivatives by the
+    three-term recurrence) from below the spectrum and from above it (Gershgorin):
+    on a polynomial with real roots it converges monotonically to the nearest
+    root, cubically for a simple one.
+    """
+    a, w = kb.a, kb.w
+    tr = 0.0
+    top = 0.0
+    for i in range(m):
+        tr += a[i, i]
+        r = a[i, i]
+        if i > 0:
+            r += abs(a[i, i - 1])
+        if i < m - 1:
+            r += abs(a[i + 1, i])
+        top = max(top, r)
+    xl = -4.0 * m * EPS * tr
+    xh = top
+    floor = EPS * EPS * tr
+    lo_done = not tr > 0.0
+    hi_done = lo_done
+    if lo_done:
+        xl = 0.0
+        xh = 0.0
+    for _it in range(_LAGUERRE_ITERATIONS):
+        if lo_done and hi_done:
             break
-        nxt = np.nan
-        if np.isfinite(psi):
-            d1 = lam1 - mu
-            q = dpsi * d1 * d1
-            p = psi - dpsi * d1
-            if p < 1.0:
-                nxt = lam1 - q / (1.0 - p)
-        if not (lo < nxt < hi):
-            nxt = 0.5 * (lo + hi)
-        if abs(nxt - mu) <= tol:
-            return nxt
-        mu = nxt
-    return 0.5 * (lo + hi)
+        pl0, pl1, dl0, dl1, el0, el1 = 1.0, a[0, 0] - xl, 0.0, -1.0, 0.0, 0.0
+        ph0, ph1, dh0, dh1, eh0, eh1 = 1.0, a[0, 0] - xh, 0.0, -1.0, 0.0, 0.0
+        for k in range(1, m):
+            b2 = a[k, k - 1] * a[k, k - 1]
+            gl = a[k, k] - xl
+            gh = a[k, k] - xh
+            pl0, pl1 = pl1, gl * pl1 - b2 * pl0
+            dl0, dl1 = dl1, gl * dl1 - pl0 - b2 * dl0
+            el0, el1 = el1, gl * el1 - 2.0 * dl0 - b2 * el0
+            ph0, ph1 = ph1, gh * ph1 - b2 * ph0
+            dh0, dh1 = dh1, gh * dh1 - ph0 - b2 * dh0
+            eh0, eh1 = eh1, gh * eh1 - 2.0 * dh0 - b2 * eh0
+        if not lo_done:
+            step = _laguerre_step(m, xl, pl1, dl1, el1) if pl1 != 0.0 else 0.0
+            if step < 0.0:
+                xl -= step
+            # a rise below rounding, or none (past the root by rounding): converged
+            lo_done = not -step > 2.0 * EPS * abs(xl) + floor
+        if not hi_done:
+            step = _laguerre_step(m, xh, ph1, dh1, eh1) if ph1 != 0.0 else 0.0
+            if step > 0.0:
+                xh -= step
+            hi_done = not step > 2.0 * EPS * abs(xh) + floor
+    for i in range(m):
+        w[i] = np.nan
+    w[0] = xl
+    w[m - 1] = xh
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _post_failure_minima(jac, row0, m, n, kb):
+    """``kb.sig[f] = ^f sigma_m`` for every joint: the secular equations, all joints at once.
+
+    For each ``f`` the root ``mu`` in ``[max(0, w_0 - |j_f|^2), w_0]`` of
+    ``zeta_f^2 = mu S_f(mu)``, ``S_f(mu) = c_f^T (T - mu I)^{-1} c_f``, by the
+    rational step of Bunch, Nielsen and Sorensen (pole at ``w_0``), which rises
+    monotonically to the root. The joints are iterated side by side (the inner
+    loops run over ``f``) so that their tridiagonal solves overlap.
+    """
+    a, qt, z2, y, dinv, sig = kb.a, kb.qt, kb.z2, kb.y, kb.dinv, kb.sig
+    mu, s, ds, piv, res, done = kb.sec[0], kb.sec[1], kb.sec[2], kb.sec[3], kb.sec[4], kb.sec[5]
+    w0 = kb.w[0]
+    left = n
+    for f in range(n):
+        b2 = 0.0
+        for i in range(m):
+            b2 += jac[row0 + i, f] * jac[row0 + i, f]
+        mu[f] = max(0.0, w0 - b2)
+        done[f] = 0.0
+        if not (z2[f] > 0.0 and w0 > 0.0):
+            res[f] = 0.0
+            done[f] = 1.0
+            left -= 1
+    for _it in range(_SECULAR_ITERATIONS):
+        if left == 0:
+            break
+        # LDL^T of T - mu I and the solve (T - mu I) y = c, for every joint
+        a00 = a[0, 0]
+        for f in range(n):
+            d = a00 - mu[f]
+            piv[f] = d
+            dinv[0, f] = 1.0 / d
+            y[0, f] = qt[0, f]
+        for i in range(1, m):
+            b = a[i, i - 1]
+            aii = a[i, i]
+            for f in range(n):
+                lb = b * dinv[i - 1, f]
+                d = aii - mu[f] - lb * b
+                piv[f] = min(piv[f], d)
+                dinv[i, f] = 1.0 / d
+                y[i, f] = qt[i, f] - lb * y[i - 1, f]
+        for f in range(n):
+            y[m - 1, f] *= dinv[m - 1, f]
+        for i in range(m - 2, -1, -1):
+            b = a[i + 1, i]
+            for f in range(n):
+                y[i, f] = y[i, f] * dinv[i, f] - b * dinv[i, f] * y[i + 1, f]
+        for f in range(n):
+            s[f] = 0.0
+            ds[f] = 0.0
+        for i in range(m):
+            for f in range(n):
+                s[f] += qt[i, f] * y[i, f]
+                ds[f] += y[i, f] * y[i, f]
+        for f in range(n):
+            if done[f] != 0.0:
+                continue
+            x = mu[f]
+            if not piv[f] > 0.0:
+                # T - mu I not positive definite: mu reached w_0 within rounding
+                res[f] = x
+                done[f] = 1.0
+                left -= 1
+                continue
+            zf = z2[f]
+            phi = zf - x * s[f]
+            # S ~ p + q / (w_0 - mu) from S and S' at x; z2 / mu = p + q / (w_0 - mu)
+            d0 = w0 - x
+            q = ds[f] * d0 * d0
+            p = s[f] - ds[f] * d0
+            bq = p * w0 + q + zf
+            disc = bq * bq - 4.0 * p * zf * w0
+            nxt = 2.0 * zf * w0 / (bq + math.sqrt(disc if disc > 0.0 else 0.0))
+            if phi <= 8.0 * EPS * zf or not nxt < w0 or nxt - x <= _QUADRATIC_STOP * nxt:
+                # converged: within rounding, or a step so small that the next
+                # (quadratically convergent) one would be below rounding
+                res[f] = min(nxt, w0) if nxt > x else x
+                done[f] = 1.0
+                left -= 1
+            else:
+                mu[f] = nxt
+    for f in range(n):
+        r = res[f] if done[f] != 0.0 else mu[f]
+        sig[f] = math.sqrt(r) if r > 0.0 else 0.0
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _k_of_rows(jac, row0, m, n, kb):
+    """:func:`k_measure` on rows ``row0 .. row0 + m - 1`` of ``jac`` (``n`` columns)."""
+    sig = kb.sig
+    if n <= m:
+        # ^f J has fewer columns than rows: its m-th singular value is 0
+        _gram_of_rows(jac, row0, m, n, kb)
+        _tridiagonalize(m, n, kb, False)
+        _extreme_eigenvalues(m, kb)
+        for f in range(n):
+            sig[f] = 0.0
+        return 0.0, 0
+    _lq(jac, row0, m, n, kb)
+    _joint_coordinates(m, n, kb)
+    _gram_of_l(m, kb)
+    _tridiagonalize(m, n, kb, True)
+    _extreme_eigenvalues(m, kb)
+    _post_failure_minima(jac, row0, m, n, kb)
+    best = np.inf
+    worst = 0
+    for f in range(n):
+        if sig[f] < best:
+            best = sig[f]
+            worst = f
+    return best, worst
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -203,39 +543,21 @@ def k_measure(jac, task, kb):
     .. math::
 
         \\mathcal{K} = \\min_f {}^f\\sigma_m, \\qquad
-        {}^fJ\\,{}^fJ^T = J J^T - j_f j_f^T
+        {}^f\\sigma_m^2 = \\lambda_{\\min}(J J^T - j_f j_f^T)
 
-    ``kb`` is a :class:`KBuffers`; ``kb.sig[f]`` gets ``^f sigma_m``.
-    Returns ``(K, worst joint (0-based))``.
+    ``kb`` is a :class:`KBuffers`; ``kb.sig[f]`` gets ``^f sigma_m`` and
+    ``kb.w[0]``, ``kb.w[m - 1]`` the least and largest eigenvalue of ``J J^T``.
+    Returns ``(K, worst joint (0-based))``; the first of tied joints.
     """
     row0, m = task.first, task.m
     n = jac.shape[1]
-    a, w, u, bt, sig = kb
-    for i in range(m):
-        for j in range(i, m):
-            s = 0.0
-            for k in range(n):
-                s += jac[row0 + i, k] * jac[row0 + j, k]
-            a[i, j] = s
-            a[j, i] = s
-    _sym_eig(a[:m, :m], w[:m], u[:m, :m])
-    best = np.inf
-    worst = 0
-    for f in range(n):
-        b2 = 0.0
-        for i in range(m):
-            s = 0.0
-            for k in range(m):
-                s += u[k, i] * jac[row0 + k, f]
-            bt[i] = s
-            b2 += jac[row0 + i, f] * jac[row0 + i, f]
-        lam = _lowest_after_rank_one(w[:m], bt[:m], b2)
-        val = math.sqrt(lam) if lam > 0.0 else 0.0
-        sig[f] = val
-        if val < best:
-            best = val
-            worst = f
-    return best, worst
+    # the same code with the sizes of the pose and the position task of a
+    # 7-joint arm as constants, so that the compiler unrolls its loops
+    if n == 7 and m == 6:
+        return _k_of_rows(jac, row0, 6, 7, kb)
+    if n == 7 and m == 3:
+        return _k_of_rows(jac, row0, 3, 7, kb)
+    return _k_of_rows(jac, row0, m, n, kb)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

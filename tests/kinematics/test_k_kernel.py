@@ -1,17 +1,26 @@
-"""The compiled K, eigen-solver and post-failure determinant signs against numpy."""
+"""The compiled K and post-failure determinant signs against numpy, and K against the old kernel.
+
+K is checked against numpy's SVD of every ``^f J`` to the bound the kernel's
+docstring proves, ``|error| <= C eps (sigma_1 + kappa^2 K)``, on random,
+near-singular, tied and rank-deficient Jacobians, and against the kernel it
+replaced (one eigen-decomposition of ``J J^T``, kept here as a reference),
+whose error grows like ``eps sigma_1^2 / K``.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numba as nb
 import numpy as np
 import pytest
 
 from ftrobot import load_robot
+from ftrobot.jacobian.matrix import canonical_jacobian
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.k_kernel import (
     RANK_CERTIFY_MIN,
     TaskRows,
-    _sym_eig,
     det_signs,
     k_above,
     k_measure,
@@ -25,6 +34,7 @@ from ftrobot.kinematics.k_kernel import (
 from conftest import random_realizable_jacobian
 
 ROWS = {"pose": TaskRows(0, 6), "position": TaskRows(0, 3), "orientation": TaskRows(3, 3)}
+POSE = ROWS["pose"]
 
 
 def post_failure_sigmas(jac: np.ndarray) -> np.ndarray:
@@ -124,24 +134,6 @@ def test_k_of_a_singular_post_failure_jacobian_is_zero() -> None:
     assert kb.sig[2] > 1e-3 and kb.sig[4] > 1e-3
 
 
-@pytest.mark.parametrize("m", [3, 6])
-def test_sym_eig_matches_eigh(m: int) -> None:
-    @nb.njit(cache=False)
-    def eig(a, w, u):  # type: ignore[no-untyped-def]
-        _sym_eig(a, w, u)
-
-    rng = np.random.default_rng(4)
-    for rank in range(1, m + 1):
-        b = rng.normal(size=(m, rank))
-        a = b @ b.T
-        w, u = np.empty(m), np.empty((m, m))
-        eig(a.copy(), w, u)
-        ref = np.linalg.eigvalsh(a)
-        np.testing.assert_allclose(w, ref, atol=1e-12 * ref.max())
-        np.testing.assert_allclose(u.T @ u, np.eye(m), atol=1e-12)
-        np.testing.assert_allclose(u @ np.diag(w) @ u.T, a, atol=1e-12 * ref.max())
-
-
 def test_det_signs_match_numpy() -> None:
     rng = np.random.default_rng(5)
     work, signs = np.empty((6, 6)), np.empty(7, np.int64)
@@ -213,3 +205,307 @@ def test_track_step_without_signs_keeps_the_running_minimum() -> None:
         ks.append(post_failure_sigmas(jac[:3]).min())
         assert crossed == -1
         assert kmin == pytest.approx(min(ks), abs=1e-10)
+
+
+# --- accuracy of K: the bound, near-singular, tied and rank-deficient Jacobians ---
+
+EPS = np.finfo(float).eps
+#: The constant of the tested bound |sigma - svd| <= C eps (sigma_1 + kappa^2 sigma).
+BOUND_C = 64.0
+
+
+def error_bound(jac: np.ndarray, sig: np.ndarray) -> np.ndarray:
+    """``C eps (sigma_1 + kappa^2 ^f sigma_m)`` per joint, the bound of ``k_kernel``'s docstring."""
+    sv = np.linalg.svd(jac, compute_uv=False)
+    kappa2 = (sv[0] / sv[-1]) ** 2 if sv[-1] > 0 else np.inf
+    return (
+        BOUND_C * EPS * (sv[0] + np.minimum(kappa2 * sig, sv[0] * sv[0] / np.maximum(sig, 1e-300)))
+    )
+
+
+def near_dependent(rng: np.random.Generator, delta: float) -> np.ndarray:
+    """Column 5 = column 1 plus ``delta`` times a random unit vector: K of order ``delta``."""
+    jac = random_realizable_jacobian(rng)
+    d = rng.normal(size=6)
+    jac[:, 5] = jac[:, 1] + delta * d / np.linalg.norm(d)
+    return jac
+
+
+@nb.njit(cache=False)
+def _old_sym_eig(a, w, u):  # type: ignore[no-untyped-def]
+    """The replaced kernel's cyclic Jacobi on J J^T (reference only)."""
+    m = a.shape[0]
+    for i in range(m):
+        for j in range(m):
+            u[i, j] = 1.0 if i == j else 0.0
+    scale = 0.0
+    for i in range(m):
+        for j in range(m):
+            scale += a[i, j] * a[i, j]
+    for _sweep in range(30):
+        rotated = False
+        for p in range(m - 1):
+            for r in range(p + 1, m):
+                apr = a[p, r]
+                if abs(apr) <= 1e-15 * math.sqrt(scale):
+                    continue
+                rotated = True
+                theta = (a[r, r] - a[p, p]) / (2.0 * apr)
+                t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(m):
+                    akp, akr = a[k, p], a[k, r]
+                    a[k, p] = c * akp - s * akr
+                    a[k, r] = s * akp + c * akr
+                for k in range(m):
+                    apk, ark = a[p, k], a[r, k]
+                    a[p, k] = c * apk - s * ark
+                    a[r, k] = s * apk + c * ark
+                for k in range(m):
+                    ukp, ukr = u[k, p], u[k, r]
+                    u[k, p] = c * ukp - s * ukr
+                    u[k, r] = s * ukp + c * ukr
+        if not rotated:
+            break
+    for i in range(m):
+        w[i] = a[i, i]
+    for i in range(1, m):
+        j = i
+        while j > 0 and w[j - 1] > w[j]:
+            w[j - 1], w[j] = w[j], w[j - 1]
+            for k in range(m):
+                u[k, j - 1], u[k, j] = u[k, j], u[k, j - 1]
+            j -= 1
+
+
+@nb.njit(cache=False)
+def _old_lowest_after_rank_one(w, bt, bnorm2):  # type: ignore[no-untyped-def]
+    """The replaced kernel's secular equation ``1 = sum bt_k^2 / (w_k - mu)`` (reference only)."""
+    m = w.shape[0]
+    lam1 = w[0]
+    lo = lam1 - bnorm2
+    hi = lam1
+    if bnorm2 <= 0.0:
+        return lam1
+    tol = 1e-15 * (abs(lam1) + bnorm2)
+    mu = lo
+    for _it in range(100):
+        psi = 0.0
+        dpsi = 0.0
+        for k in range(m):
+            d = w[k] - mu
+            if d <= 0.0:
+                psi = np.inf
+                break
+            t = bt[k] * bt[k] / d
+            psi += t
+            dpsi += t / d
+        f = 1.0 - psi
+        if f == 0.0:
+            return mu
+        if f > 0.0:
+            lo = mu
+        else:
+            hi = mu
+        if hi - lo <= tol:
+            break
+        nxt = np.nan
+        if np.isfinite(psi):
+            d1 = lam1 - mu
+            q = dpsi * d1 * d1
+            p = psi - dpsi * d1
+            if p < 1.0:
+                nxt = lam1 - q / (1.0 - p)
+        if not (lo < nxt < hi):
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - mu) <= tol:
+            return nxt
+        mu = nxt
+    return 0.5 * (lo + hi)
+
+
+@nb.njit(cache=False)
+def old_post_failure_sigmas(jac):  # type: ignore[no-untyped-def]
+    """``^f sigma_m`` by the replaced kernel: eigen-decomposition of J J^T, then downdates."""
+    m, n = jac.shape
+    a = np.ascontiguousarray(jac @ jac.T)
+    w, u, bt, sig = np.empty(m), np.empty((m, m)), np.empty(m), np.empty(n)
+    _old_sym_eig(a, w, u)
+    for f in range(n):
+        b2 = 0.0
+        for i in range(m):
+            bt[i] = 0.0
+            for k in range(m):
+                bt[i] += u[k, i] * jac[k, f]
+            b2 += jac[i, f] * jac[i, f]
+        lam = _old_lowest_after_rank_one(w, bt, b2)
+        sig[f] = math.sqrt(lam) if lam > 0.0 else 0.0
+    return sig
+
+
+def k_sigmas(jac: np.ndarray, rows: TaskRows = POSE) -> tuple[float, int, np.ndarray]:
+    """K, the worst joint and a copy of every ``^f sigma_m`` from the compiled kernel."""
+    kb = new_k_buffers(jac.shape[1])
+    k, worst = k_measure(jac, rows, kb)
+    return k, worst, kb.sig.copy()
+
+
+@pytest.mark.parametrize(("task", "seed"), [("pose", 21), ("position", 22), ("orientation", 23)])
+def test_k_within_the_proved_bound_of_svd(task: str, seed: int) -> None:
+    """Random Jacobians: every ^f sigma_m within the bound, and 1e-12 relative where that is
+    above the SVD's own rounding (K > 1e-3 sigma_1); the old kernel was not."""
+    rng = np.random.default_rng(seed)
+    rows = ROWS[task]
+    worst_rel, old_worse = 0.0, 0
+    for i in range(300):
+        jac = random_realizable_jacobian(rng, scale=0.3 + i / 100)
+        sub = jac[rows.first : rows.first + rows.m]
+        k, _worst, sig = k_sigmas(jac, rows)
+        ref = post_failure_sigmas(sub)
+        err = np.abs(sig - ref)
+        assert np.all(err <= error_bound(sub, ref)), (i, err, error_bound(sub, ref))
+        s1 = np.linalg.norm(sub, 2)
+        big = ref > 1e-3 * s1
+        worst_rel = max(worst_rel, float((err[big] / ref[big]).max(initial=0.0)))
+        assert k == sig.min() and abs(k - ref.min()) <= error_bound(sub, ref).max()
+        old_worse += int(
+            np.abs(old_post_failure_sigmas(np.ascontiguousarray(sub)) - ref).max() > err.max()
+        )
+    assert worst_rel <= 1e-12
+    if task == "pose":  # small K/sigma_1 is common in the pose task (K/sigma_1 ~ 1e-5)
+        assert old_worse > 150
+
+
+@pytest.mark.parametrize("delta", [1e-6, 1e-10])
+def test_k_of_near_singular_jacobians(delta: float) -> None:
+    """A column nearly dependent on another: K ~ delta, to ~eps sigma_1 (the old kernel: ~1e-8)."""
+    rng = np.random.default_rng(24)
+    old_errors = []
+    for _ in range(50):
+        jac = near_dependent(rng, delta)
+        k, worst, sig = k_sigmas(jac)
+        ref = post_failure_sigmas(jac)
+        s1 = np.linalg.norm(jac, 2)
+        assert ref.min() < 10 * delta  # the construction does make K small
+        np.testing.assert_array_less(np.abs(sig - ref), BOUND_C * EPS * s1)
+        assert abs(k - ref.min()) <= BOUND_C * EPS * s1
+        assert worst not in (1, 5)  # losing either copy leaves a regular ^fJ
+        old_errors.append(np.abs(old_post_failure_sigmas(jac) - ref).max() / (EPS * s1))
+    # through J J^T the error is ~ eps sigma_1^2 / K: far outside the bound for K ~ 1e-10
+    if delta == 1e-10:
+        assert np.median(old_errors) > 100 * BOUND_C
+
+
+@pytest.mark.parametrize(("m", "n"), [(6, 7), (3, 7), (6, 8), (3, 5)])
+def test_k_of_canonical_jacobians_ties_exactly(m: int, n: int) -> None:
+    """Eq. (5) and its tight frames: every ^f sigma_m is sqrt((n - m) / n), all tied."""
+    jac = canonical_jacobian(m, n)
+    expected = math.sqrt((n - m) / n)
+    rng = np.random.default_rng(25)
+    for rotated in (False, True):
+        if rotated:  # a rotated task frame and a scale: the ties stay ties
+            q, _r = np.linalg.qr(rng.normal(size=(m, m)))
+            jac = 2.5 * q @ jac
+            expected *= 2.5
+        k, worst, sig = k_sigmas(jac, TaskRows(0, m))
+        np.testing.assert_allclose(sig, expected, rtol=1e-14)
+        assert k == pytest.approx(expected, rel=1e-14)
+        assert sig.max() - sig.min() <= 16 * EPS * expected  # tied to rounding
+        assert worst == int(np.argmin(sig))
+
+
+def test_k_ties_of_two_equal_columns() -> None:
+    """Equal columns 2 and 4: ^2 sigma = ^4 sigma (the same matrix), every other one is 0."""
+    rng = np.random.default_rng(26)
+    for _ in range(50):
+        jac = random_realizable_jacobian(rng)
+        jac[:, 4] = jac[:, 2]
+        k, worst, sig = k_sigmas(jac)
+        s1 = np.linalg.norm(jac, 2)
+        assert sig[2] == pytest.approx(sig[4], rel=1e-13)
+        assert sig[2] == pytest.approx(post_failure_sigmas(jac)[2], rel=1e-12)
+        others = np.delete(sig, [2, 4])
+        assert np.all(others <= BOUND_C * EPS * s1)  # K = 0 up to the bound
+        assert k <= BOUND_C * EPS * s1 and worst not in (2, 4)
+
+
+def test_k_is_zero_for_a_rank_deficient_jacobian() -> None:
+    """J of rank 5 (6 x 7) or rank 2 (3 x 7): every ^fJ is rank-deficient, K = 0 to the bound."""
+    rng = np.random.default_rng(27)
+    for m in (6, 3):
+        for _ in range(20):
+            jac = random_realizable_jacobian(rng)[:m]
+            u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+            sv[-1] = 0.0
+            jac = (u * sv) @ vt
+            k, _worst, sig = k_sigmas(jac, TaskRows(0, m))
+            assert np.all(sig <= BOUND_C * EPS * sv[0]), sig
+            assert k <= BOUND_C * EPS * sv[0]
+
+
+def test_k_with_a_zero_column() -> None:
+    """A zero column: losing it leaves sigma_m(J); losing any other leaves rank 5, K = 0."""
+    jac = random_realizable_jacobian(np.random.default_rng(28))
+    jac[:, 3] = 0.0
+    k, worst, sig = k_sigmas(jac)
+    ref = post_failure_sigmas(jac)
+    assert sig[3] == pytest.approx(ref[3], rel=1e-13)
+    assert sig[3] == pytest.approx(np.linalg.svd(jac, compute_uv=False)[-1], rel=1e-13)
+    assert np.all(np.delete(sig, 3) <= BOUND_C * EPS * np.linalg.norm(jac, 2))
+    assert worst != 3 and k == np.delete(sig, 3).min()
+
+
+@pytest.mark.parametrize(("m", "n"), [(6, 6), (6, 4), (3, 3)])
+def test_k_without_redundancy_is_zero(m: int, n: int) -> None:
+    """n <= m: every ^fJ has fewer columns than rows, so its m-th singular value is 0."""
+    rng = np.random.default_rng(29)
+    jac = rng.normal(size=(m, n))
+    k, worst, sig = k_sigmas(jac, TaskRows(0, m))
+    assert k == 0.0 and worst == 0 and np.all(sig == 0.0)
+
+
+@pytest.mark.parametrize(("m", "n"), [(6, 8), (6, 10), (3, 4), (3, 9), (2, 5), (1, 3)])
+def test_k_of_other_sizes_matches_svd(m: int, n: int) -> None:
+    """The sizes the kernel does not specialise (any m <= 6 and n > m) against the SVD."""
+    rng = np.random.default_rng(30 + 10 * m + n)
+    kb = new_k_buffers(n)
+    for _ in range(100):
+        jac = rng.normal(size=(m, n)) * rng.uniform(0.1, 3.0, size=n)
+        k, _worst = k_measure(jac, TaskRows(0, m), kb)
+        ref = post_failure_sigmas(jac)
+        assert np.all(np.abs(kb.sig - ref) <= error_bound(jac, ref))
+        assert k == kb.sig.min()
+
+
+@pytest.mark.parametrize("task", sorted(ROWS))
+def test_extreme_eigenvalues_of_jjt(task: str) -> None:
+    """``kb.w[0]``, ``kb.w[m-1]``: the least and largest eigenvalue of J J^T (the tracer's rank)."""
+    rng = np.random.default_rng(31)
+    rows = ROWS[task]
+    kb = new_k_buffers(7)
+    for i in range(200):
+        jac = random_realizable_jacobian(rng, scale=0.3 + i / 100)
+        if i % 4 == 0:  # from regular to nearly singular
+            u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+            sv[-1] *= 10.0 ** -rng.uniform(0, 8)
+            jac = (u * sv) @ vt
+        sub = jac[rows.first : rows.first + rows.m]
+        k_measure(jac, rows, kb)
+        ev = np.linalg.eigvalsh(sub @ sub.T)
+        assert kb.w[0] == pytest.approx(ev[0], abs=16 * EPS * ev[-1])
+        assert kb.w[rows.m - 1] == pytest.approx(ev[-1], rel=16 * EPS)
+
+
+def test_k_scales_with_the_jacobian_and_ignores_column_order() -> None:
+    """K(s J) = s K(J) and a permutation of the columns permutes the ^f sigma_m."""
+    rng = np.random.default_rng(32)
+    for _ in range(50):
+        jac = random_realizable_jacobian(rng)
+        _k, _w, sig = k_sigmas(jac)
+        scale = 10.0 ** rng.uniform(-3, 3)
+        _k2, _w2, sig2 = k_sigmas(scale * jac)
+        np.testing.assert_allclose(sig2, scale * sig, rtol=1e-12, atol=BOUND_C * EPS * scale)
+        perm = rng.permutation(7)
+        _k3, _w3, sig3 = k_sigmas(jac[:, perm])
+        np.testing.assert_allclose(sig3, sig[perm], rtol=1e-12, atol=BOUND_C * EPS)
