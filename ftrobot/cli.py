@@ -8,6 +8,9 @@ operating system's refusals that no check can foresee (a disk that fills, a
 folder made read-only during the run) and running out of memory. Exit
 statuses:
 
+With an output at ``-`` (``--json -``, ``--csv -``, ...) that output is all
+that goes to standard output; the command's table and messages go to stderr.
+
 * 0: success;
 * 1: standard output was closed early (``ftrobot ... | head``); nothing is
   printed, as CPython's documentation recommends for ``SIGPIPE``;
@@ -115,10 +118,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     from threadpoolctl import threadpool_limits
 
+    from ftrobot.commands.common import data_to_stdout, stdout_outputs
+
     try:
         # Work is parallel over samples (numba threads, Dask workers); the small
         # matrices of each sample only lose time to a multi-threaded BLAS.
-        with threadpool_limits(limits=1, user_api="blas"):
+        # With an output at '-' only that output reaches stdout; tables go to stderr.
+        to_stdout = bool(stdout_outputs(args))
+        with threadpool_limits(limits=1, user_api="blas"), data_to_stdout(to_stdout):
             status = int(args.run(args) or 0)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
         return status

@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import shlex
 import stat
 import tempfile
 import threading
@@ -115,7 +117,7 @@ def check_output_file(path: PathLike, make_parents: bool = False) -> Path:
             raise OutputPathError(
                 path,
                 f"cannot write {text}: folder {parent} does not exist; "
-                f"create it first (mkdir -p {parent}) or choose another path",
+                f"create it first (mkdir -p {shlex.quote(str(parent))}) or choose another path",
             )
         try:
             parent.mkdir(parents=True, exist_ok=True)
@@ -187,7 +189,7 @@ def check_output_folder(path: PathLike) -> Path:
         raise OutputPathError(
             path,
             f"cannot make folder {text}: folder {parent} does not exist; "
-            f"create it first (mkdir -p {parent}) or choose another path",
+            f"create it first (mkdir -p {shlex.quote(str(parent))}) or choose another path",
         )
     _check_writable(path, text, parent)
     return p
@@ -273,10 +275,55 @@ def atomic_write_text(path: PathLike, text: str, *, make_parents: bool = False) 
     atomic_write_bytes(path, text.encode("utf-8"), make_parents=make_parents)
 
 
+def _non_finite(data: Any, where: str = "") -> str | None:
+    """The first place in ``data`` that holds a float that is not finite, or ``None``."""
+    if isinstance(data, float):
+        return None if math.isfinite(data) else (where or "the value")
+    if isinstance(data, Mapping):
+        for key, item in data.items():
+            found = _non_finite(item, f"{where}.{key}" if where else str(key))
+            if found is not None:
+                return found
+    elif isinstance(data, (list, tuple)):
+        for index, item in enumerate(data):
+            found = _non_finite(item, f"{where}[{index}]")
+            if found is not None:
+                return found
+    return None
+
+
+def json_text(data: Any, path: PathLike = "-") -> str:
+    """``data`` as indented JSON with a trailing newline; refuses what JSON cannot hold.
+
+    ``NaN`` and infinities are not JSON (Python writes them as ``NaN`` and
+    ``Infinity``, which other tools refuse): a result that holds one is an
+    error, named by its key, rather than a file no one can read. A value that
+    is missing on purpose is written as ``null`` by its ``to_json``.
+
+    Raises:
+        OutputPathError: ``data`` holds a non-finite number, or is not JSON-able.
+    """
+    try:
+        return json.dumps(data, indent=2, sort_keys=False, allow_nan=False) + "\n"
+    except ValueError:
+        where = _non_finite(data) or "a value"
+        raise OutputPathError(
+            path,
+            f"cannot write {os.fspath(path)}: {where} is not a finite number, which JSON cannot "
+            "hold; this is a defect of ftrobot or of the input (check the robot's numbers)",
+        ) from None
+    except TypeError as e:
+        raise OutputPathError(path, f"cannot write {os.fspath(path)} as JSON: {e}") from None
+
+
 def atomic_write_json(path: PathLike, data: Any, *, make_parents: bool = False) -> None:
-    """Atomic JSON write, indented, with a trailing newline; see :func:`atomic_write_bytes`."""
-    text = json.dumps(data, indent=2, sort_keys=False) + "\n"
-    atomic_write_text(path, text, make_parents=make_parents)
+    """Atomic JSON write, indented, with a trailing newline; see :func:`atomic_write_bytes`.
+
+    Raises:
+        OutputPathError: As :func:`atomic_write_bytes`, or ``data`` holds a
+            non-finite number (:func:`json_text`); nothing is written then.
+    """
+    atomic_write_text(path, json_text(data, path), make_parents=make_parents)
 
 
 def file_sha256(path: PathLike) -> str:

@@ -9,8 +9,13 @@ joint limits. It supplies FK as ``pin.SE3``, the 6 x n tool-point Jacobian
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -23,6 +28,7 @@ from ftrobot.design.urdf_export import read_design_q
 from ftrobot.exceptions import FrameNotFoundError, InvalidOptionError, URDFError
 from ftrobot.jacobian.fault_tolerance import FaultTolerance, fault_tolerance
 from ftrobot.jacobian.matrix import FloatArray
+from ftrobot.validate import MAX_ANGLE, identifier
 
 Task = Literal["pose", "position"]
 #: Every task, 6-D first: the full pose, then the 3-D positioning task (linear rows).
@@ -309,7 +315,149 @@ def _check_urdf_file(path: Path) -> str:
         raise URDFError(f"URDF {path} is not well-formed XML: {e}") from e
     if root.tag != "robot":
         raise URDFError(f"URDF {path} has root element <{root.tag}>, expected <robot>")
+    _check_urdf_numbers(root, path)
     return text
+
+
+#: Largest length a URDF origin may hold [m]: the largest arm ftrobot measures is far shorter.
+MAX_URDF_LENGTH = 1e4
+
+
+def _numbers(text: str | None, count: int, where: str, path: Path) -> list[float]:
+    """``count`` finite numbers from an attribute, or a :class:`URDFError` naming it."""
+    parts = (text or "").split()
+    try:
+        values = [float(t) for t in parts]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise URDFError(
+            f"URDF {path}: {where} is {text!r}, not {count} finite numbers; fix the file"
+        )
+    return values
+
+
+def _check_urdf_numbers(root: ET.Element, path: Path) -> None:
+    """Refuse the numbers a model cannot be built from, before Pinocchio reads the file.
+
+    Every ``origin`` (``xyz`` within :data:`MAX_URDF_LENGTH` metres, ``rpy``)
+    and ``axis`` (not zero) holds finite numbers; every ``limit`` of a joint
+    has finite ``lower <= upper`` (revolute joints within
+    :data:`~ftrobot.validate.MAX_ANGLE`). Pinocchio's parser would print its
+    own lines for some of these, skip the element and go on; NaN or inverted
+    limits would surface as a traceback or as NaN in the results.
+
+    Raises:
+        URDFError: The first such number, with the element it is in.
+    """
+    named: list[tuple[ET.Element, str]] = [(root, "")]
+    while named:
+        element, within = named.pop()
+        owner = element.get("name")
+        label = f"<{element.tag}{f' name={owner!r}' if owner else ''}>"
+        inside = f"{label} of {within}" if within and not owner else label
+        named.extend((child, inside) for child in element)
+        for child in element:
+            tag = child.tag
+            where = f"<{tag}> of {inside}"
+            if tag == "origin":
+                xyz = _numbers(child.get("xyz", "0 0 0"), 3, f"xyz of the {where}", path)
+                _numbers(child.get("rpy", "0 0 0"), 3, f"rpy of the {where}", path)
+                if max(abs(v) for v in xyz) > MAX_URDF_LENGTH:
+                    raise URDFError(
+                        f"URDF {path}: xyz of the {where} is {child.get('xyz')!r}, farther than "
+                        f"{MAX_URDF_LENGTH:g} m (lengths are in metres); fix the file"
+                    )
+            elif tag == "axis" and element.tag == "joint":
+                axis = _numbers(child.get("xyz", "1 0 0"), 3, f"xyz of the {where}", path)
+                if not any(axis):
+                    raise URDFError(f"URDF {path}: the {where} is the zero vector; fix the file")
+            elif tag == "limit" and element.tag == "joint":
+                for key in ("lower", "upper", "effort", "velocity"):
+                    if child.get(key) is not None:
+                        _numbers(child.get(key), 1, f"{key} of the {where}", path)
+                lower = float(child.get("lower", "0"))
+                upper = float(child.get("upper", "0"))
+                if lower > upper:
+                    raise URDFError(
+                        f"URDF {path}: the {where} has lower {lower:g} > upper {upper:g}; swap them"
+                    )
+                if element.get("type") == "revolute" and max(abs(lower), abs(upper)) > MAX_ANGLE:
+                    raise URDFError(
+                        f"URDF {path}: the {where} reaches {max(abs(lower), abs(upper)):g} rad, "
+                        f"more than {MAX_ANGLE:g} (a thousand turns); give limits in radians"
+                    )
+
+
+@contextlib.contextmanager
+def _parser_output() -> Iterator[list[str]]:
+    """Keep what the URDF parser prints (on file descriptor 2) off the terminal.
+
+    urdfdom prints its complaints itself (``Error: Unable to parse component
+    ...``) before Pinocchio raises or goes on; the lines are collected into
+    the list yielded, for the message of the error that follows.
+    """
+    lines: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # no file descriptor 2 (an embedded interpreter)
+        yield lines
+        return
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        try:
+            sys.stderr.flush()
+            os.dup2(sink.fileno(), 2)
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            lines.extend(line.strip() for line in text.splitlines() if line.strip())
+
+
+def file_stem_name(path: Path) -> str:
+    """A robot name from a URDF file's stem that is safe in file names.
+
+    Robot names become parts of file names (plots, default stores), so a stem
+    with other characters than letters, digits, ``_``, ``-`` and ``.``
+    (a newline, a slash, a space) has each replaced by ``_``, and one that
+    does not start with a letter or digit (``.hidden``) is prefixed with
+    ``robot_``; at most 64 characters are kept.
+    """
+    allowed = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+    name = "".join(c if c in allowed else "_" for c in path.stem)[:64]
+    if not name or not (name[0].isascii() and name[0].isalnum()):
+        name = ("robot_" + name)[:64]
+    return name
+
+
+def _check_chain(model: pin.Model, tip: str, path: Path) -> None:
+    """Refuse a chain that no workspace can be measured on.
+
+    Every joint needs a range (``lower < upper``), and the tip must move:
+    with every joint origin after the first and the tip on one point, the
+    tool point cannot translate (a chain of zero-length links), and each
+    volume would be a fraction of a sphere of radius 0.
+
+    Raises:
+        URDFError: A joint without a range, or a tip that cannot move.
+    """
+    for i in range(model.nq):
+        lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not lo < hi:
+            raise URDFError(
+                f"URDF {path}: joint {model.names[i + 1]!r} on the chain to {tip!r} has no range "
+                f"(lower {lo:g}, upper {hi:g}); give it limits with lower < upper"
+            )
+    joints = range(2, model.njoints)
+    lengths = [np.linalg.norm(model.jointPlacements[i].translation) for i in joints]
+    lengths.append(np.linalg.norm(model.frames[model.getFrameId(tip)].placement.translation))
+    if float(np.sum(lengths)) < 1e-9:
+        raise URDFError(
+            f"URDF {path}: every link from the first joint to {tip!r} has zero length, so the "
+            "tip cannot move and there is no workspace to measure; fix the joint origins"
+        )
 
 
 def _chain_joint_ids(model: pin.Model, frame_id: int) -> list[int]:
@@ -334,7 +482,8 @@ def load_arm(
     Args:
         urdf: Path to the URDF file.
         tip: Name of the tip (tool) frame.
-        name: Robot name (default: the file's stem).
+        name: Robot name, safe as a file stem (default: the file's stem,
+            made safe by :func:`file_stem_name`).
         design_q: Design-point configuration; default from the URDF's
             ``ftrobot:design_q`` comment, else the middle of the ranges.
         package_dirs: Folders for ``package://`` mesh paths.
@@ -346,10 +495,12 @@ def load_arm(
     """
     path = Path(urdf)
     text = _check_urdf_file(path)
-    try:
-        full = pin.buildModelFromUrdf(str(path))
-    except (ValueError, RuntimeError) as e:
-        raise URDFError(f"Pinocchio cannot load URDF {path}: {e}") from e
+    with _parser_output() as said:
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+        except (ValueError, RuntimeError) as e:
+            why = str(e).strip() or (said[0] if said else type(e).__name__)
+            raise URDFError(f"Pinocchio cannot load URDF {path}: {why}") from e
     if not full.existFrame(tip):
         frames = [f.name for f in full.frames if f.name != "universe"]
         raise FrameNotFoundError(tip, frames)
@@ -376,11 +527,12 @@ def load_arm(
     model = full
     if off_chain:
         model = pin.buildReducedModel(full, off_chain, pin.neutral(full))
+    _check_chain(model, tip, path)
     q0 = read_design_q(text) if design_q is None else np.asarray(design_q, dtype=float)
     arm = ArmModel(
         model=model,
         tip=tip,
-        name=name or path.stem,
+        name=identifier(name, "name") if name is not None else file_stem_name(path),
         urdf_path=path,
         design_q=q0 if q0 is not None else np.zeros(0),
         locked_joints=tuple(full.names[j] for j in off_chain),

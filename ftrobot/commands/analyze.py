@@ -106,7 +106,6 @@ def run(args: argparse.Namespace) -> int:
 
     from .common import (
         check_k_min,
-        check_not_in_folder,
         check_paths,
         compile_kernels,
         load_robots,
@@ -115,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         set_workers,
         with_k_min,
         write_json,
+        wrote,
     )
 
     urdf = robot_file(args.robot)
@@ -130,10 +130,8 @@ def run(args: argparse.Namespace) -> int:
     plots = [f"{arm.name}_convergence.png", f"{arm.name}_convergence.csv"]
     outputs = {"--json": args.json}
     inputs = {"ROBOT": urdf, "--store": args.store}
-    check_paths(outputs, inputs, folders={"--plot": (args.plot, plots)})
-    if args.store is not None:
-        plot_files = {f"--plot {n}": Path(args.plot) / n for n in plots} if args.plot else {}
-        check_not_in_folder({**outputs, **plot_files}, args.store, "--store")
+    folders = {"--plot": (args.plot, plots)}
+    check_paths(outputs, inputs, folders=folders, stores={"--store": args.store})
     set_workers(args.workers)
     base = VolumeOptions(
         samples=args.samples,
@@ -156,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
     # The store is checked before the kernels and the progress bar start.
     params = run_params(arm, options, ik, args.reach_samples)
     store = RunStore(args.store or default_store(arm, params), params)
+    if args.store is None:  # the default store: no output may be in it either
+        check_paths(outputs, inputs, folders=folders, stores={"--store": store.folder})
     store.check(args.resume, arm.tool_position)
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
         compile_kernels(lambda: warm_up(arm, options, ik))
@@ -177,8 +177,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"chunks saved in {result.store}")
     if args.json:
         write_json(args.json, result.to_json())
-        if args.json != "-":
-            print(f"wrote {args.json}")
+        wrote(args.json)
     if args.plot:
         from ftrobot.files import atomic_write_text
         from ftrobot.plots.convergence import plot_convergence

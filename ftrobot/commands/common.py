@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import json
 import os
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -57,6 +57,15 @@ SHARED_OPTIONS: dict[str, dict[str, Any]] = {
     "csv": {"default": None, "metavar": "OUT"},
     "no_progress": {"action": "store_true"},
 }
+
+#: Output options for which ``-`` means standard output (their ``args`` names).
+#: With one of them at ``-``, the command's data is all that goes to standard
+#: output: its table and messages go to stderr (:func:`data_to_stdout`), so
+#: that ``ftrobot ... --json - | jq`` reads JSON. Any other output refuses ``-``.
+STDOUT_OUTPUTS: tuple[str, ...] = ("json", "csv", "dh_csv", "out")
+
+#: The same as options: ``--json``, ``--csv``, ``--dh-csv``, ``--out``.
+STDOUT_OPTIONS: tuple[str, ...] = tuple("--" + name.replace("_", "-") for name in STDOUT_OUTPUTS)
 
 #: argparse type of ``--workers`` (threads or local worker processes).
 workers_arg = validate.count_arg(maximum=validate.MAX_WORKERS)
@@ -185,7 +194,8 @@ def check_paths(
     inputs: Mapping[str, PathLike | None] | None = None,
     *,
     folders: Mapping[str, tuple[PathLike | None, Sequence[str]]] | None = None,
-    stdout: Sequence[str] = ("--json",),
+    stdout: Sequence[str] = STDOUT_OPTIONS,
+    stores: Mapping[str, PathLike | None] | None = None,
 ) -> None:
     """Check every output of a command before it starts its work.
 
@@ -200,22 +210,39 @@ def check_paths(
             included; ``None``: not given).
         folders: Option -> ``(folder, names of the files written in it)``,
             such as ``{"--plot": (args.plot, ["sweep_rmax.png"])}``.
-        stdout: Options for which ``-`` means standard output.
+        stdout: Options for which ``-`` means standard output (default
+            :data:`STDOUT_OUTPUTS`); ``-`` for any other output is refused.
+        stores: Option -> a folder the command keeps its data in (a run
+            store, a loop cache; ``None``: not given): no output may lie in
+            it (:func:`check_not_in_folder`).
 
     Raises:
         OutputPathError: An output cannot or must not be written.
     """
-    from ftrobot.files import check_output_file, check_output_folder, check_outputs
+    from ftrobot.files import check_output_file, check_output_folder, check_outputs, same_file
 
     files: dict[str, PathLike | None] = {}
     for option, path in outputs.items():
-        if path is not None and os.fspath(path) == "-" and option in stdout:
-            continue
+        if path is not None and os.fspath(path) == "-":
+            if option in stdout:
+                continue
+            raise OutputPathError(
+                path,
+                f"{option} - : this output cannot go to standard output ('-' is standard "
+                f"output for {', '.join(stdout)} only); give a file name",
+            )
         files[option] = path
     made_later: set[str] = set()
     for option, (folder, names) in (folders or {}).items():
         if folder is None:
             continue
+        for other, path in files.items():
+            if path is not None and same_file(path, folder):
+                raise OutputPathError(
+                    path,
+                    f"{other} {os.fspath(path)} is also the {option} folder; "
+                    "give the file and the folder different paths",
+                )
         exists = os.path.isdir(check_output_folder(folder))
         for name in names:
             key = f"{option} ({name})"
@@ -223,6 +250,9 @@ def check_paths(
             if not exists:
                 made_later.add(key)
     check_outputs(files, inputs or {})
+    for store_option, store in (stores or {}).items():
+        folder_outputs = {o: f for o, (f, _) in (folders or {}).items()}
+        check_not_in_folder({**files, **folder_outputs}, store, store_option)
     for option, path in files.items():
         if path is not None and option not in made_later:
             check_output_file(path)
@@ -239,21 +269,38 @@ def store_files(store: PathLike | None) -> dict[str, Path | None]:
     return out
 
 
+def inside(path: PathLike, folder: PathLike) -> bool:
+    """Whether ``path`` is ``folder`` or lies anywhere below it (links resolved)."""
+    root = os.path.realpath(folder)
+    where = os.path.realpath(path)
+    try:
+        return os.path.commonpath([root, where]) == root
+    except ValueError:  # different drives
+        return False
+
+
 def check_not_in_folder(
-    outputs: Mapping[str, PathLike | None], folder: PathLike, option: str
+    outputs: Mapping[str, PathLike | None], folder: PathLike | None, option: str
 ) -> None:
-    """Refuse an output inside ``folder`` (a run store, whose files it would replace).
+    """Refuse an output in ``folder`` or below it (a store, whose files it could replace).
+
+    A run store, a failure store's ``pre/`` and lock folders, a sweep's loop
+    cache: a file written there could replace a manifest or a chunk, or be
+    removed with the cache.
 
     Raises:
-        OutputPathError: An output lies in ``folder``.
+        OutputPathError: An output lies in ``folder`` (or is ``folder``).
     """
-    root = os.path.realpath(folder)
+    if folder is None or not os.fspath(folder):
+        return
     for name, path in outputs.items():
         if path is None or os.fspath(path) in ("", "-"):
             continue
-        if os.path.dirname(os.path.realpath(path)) == root:
+        if inside(path, folder):
             raise OutputPathError(
-                path, f"{name} {os.fspath(path)} is inside the {option} folder; choose another file"
+                path,
+                f"{name} {os.fspath(path)} is inside the {option} folder {os.fspath(folder)}, "
+                "whose files it could replace; choose another path",
             )
 
 
@@ -267,15 +314,87 @@ def with_k_min(options: VolumeOptions, args: Any) -> VolumeOptions:
     return dataclasses.replace(options, k_min=tuple(args.k_min))
 
 
+#: Where :func:`write_json` and :func:`write_text` send ``-`` (set by :func:`data_to_stdout`).
+_DATA_STREAM: list[Any] = []
+
+
+def stdout_outputs(args: Any) -> list[str]:
+    """The options of ``args`` that are ``-`` (standard output), as ``--json``.
+
+    Raises:
+        OutputPathError: More than one output is ``-``: they would interleave.
+    """
+    given = [
+        option
+        for name, option in zip(STDOUT_OUTPUTS, STDOUT_OPTIONS, strict=True)
+        if getattr(args, name, None) == "-"
+    ]
+    if len(given) > 1:
+        raise OutputPathError(
+            "-",
+            f"{' and '.join(given)} are each '-' (standard output); send one there and give "
+            "the others file names",
+        )
+    return given
+
+
+@contextlib.contextmanager
+def data_to_stdout(active: bool) -> Iterator[None]:
+    """While ``active``: the data outputs ``-`` go to standard output, ``print`` to stderr.
+
+    Commands print their tables with ``print``; inside this block those lines
+    go to stderr and only what :func:`write_json` or :func:`write_text` writes
+    to ``-`` reaches standard output.
+    """
+    if not active:
+        yield
+        return
+    _DATA_STREAM.append(sys.stdout)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        _DATA_STREAM.pop()
+
+
+def _data_stream() -> Any:
+    return _DATA_STREAM[-1] if _DATA_STREAM else sys.stdout
+
+
 def write_json(path: str | Path, data: Any) -> None:
-    """Write JSON atomically, or to stdout when ``path`` is ``-``."""
-    from ftrobot.files import atomic_write_json
+    """Write JSON atomically, or to standard output when ``path`` is ``-``.
+
+    Raises:
+        OutputPathError: ``data`` holds a number that is not finite (``NaN``,
+            ``inf`` are not JSON; see :func:`ftrobot.files.json_text`).
+    """
+    from ftrobot.files import atomic_write_json, json_text
 
     if str(path) == "-":
-        json.dump(data, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        text = json_text(data, path)  # refused before anything is written
+        stream = _data_stream()
+        stream.write(text)
+        stream.flush()
     else:
         atomic_write_json(path, data)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write text (a CSV) atomically, or to standard output when ``path`` is ``-``."""
+    from ftrobot.files import atomic_write_text
+
+    if str(path) == "-":
+        stream = _data_stream()
+        stream.write(text)
+        stream.flush()
+    else:
+        atomic_write_text(path, text)
+
+
+def wrote(path: str | Path) -> None:
+    """Say ``wrote PATH`` (nothing for ``-``: the data itself is on standard output)."""
+    if str(path) != "-":
+        print(f"wrote {path}")
 
 
 def set_workers(workers: int | None) -> None:

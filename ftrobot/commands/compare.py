@@ -91,7 +91,6 @@ PLOTS = (
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
 
     from ftrobot.plots.compare import plot_comparison
     from ftrobot.studies.compare import compare
@@ -106,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         robot_file,
         with_k_min,
         write_json,
+        wrote,
     )
 
     offsets = tuple(args.tool_offsets)
@@ -148,8 +148,7 @@ def run(args: argparse.Namespace) -> int:
         for bar in bars:
             bar.close()
     # With --json - the JSON owns stdout; the human-readable text goes to stderr.
-    out = sys.stderr if args.json == "-" else sys.stdout
-    print(result.table(), file=out)
+    print(result.table())
     data = result.to_json()
     study = None
     if any(arm.name == "pa10" for arm in arms):
@@ -158,15 +157,14 @@ def run(args: argparse.Namespace) -> int:
         study = tool_offset_study(
             offsets, samples=args.tool_offset_samples, seed=args.seed, starts=3, maxiter=400
         )
-        print(file=out)
-        print(format_tool_offset_trend(study), file=out)
+        print()
+        print(format_tool_offset_trend(study))
         for obj in data:
             if obj["robot"] == "pa10":
                 obj["tool_offset_trend"] = study.to_dict()
     if args.json:
         write_json(args.json, data)
-        if args.json != "-":
-            print(f"wrote {args.json}", file=out)
+        wrote(args.json)
     if args.plot:
         paths = plot_comparison(result, args.plot)
         if study is not None:
@@ -175,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
             from ftrobot.plots.tool_offset import plot_tool_offset
 
             paths.append(plot_tool_offset(study, Path(args.plot) / PLOTS[3]))
-        print("wrote " + ", ".join(str(p) for p in paths), file=out)
+        print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
 

@@ -68,10 +68,15 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.jacobian.fault_tolerance import fault_tolerance
     from ftrobot.jacobian.files import load_jacobian
 
-    from .common import check_paths, jacobian_file, write_json
+    from .common import check_paths, jacobian_file, write_json, write_text, wrote
 
+    inputs = {"--jacobian": jacobian_file(args.jacobian)}
+    if args.best is not None:  # --urdf is the folder of the front's URDFs, new or not
+        inputs |= {"--best": args.best}
+        check_paths({"--json": args.json}, inputs, folders={"--urdf": (args.urdf, [])})
+        return _best(args, load_jacobian(args.jacobian))
     outputs = {"--urdf": args.urdf, "--json": args.json, "--dh-csv": args.dh_csv}
-    check_paths(outputs, {"--jacobian": jacobian_file(args.jacobian)})
+    check_paths(outputs, inputs)
     if args.urdf and args.name is None:
         from pathlib import Path
 
@@ -82,10 +87,7 @@ def run(args: argparse.Namespace) -> int:
             raise OptionValueError(
                 "--name", stem, f"(by default the --urdf file's stem) {e.requirement}"
             ) from e
-    jac = load_jacobian(args.jacobian)
-    if args.best is not None:
-        return _best(args, jac)
-    syn = synthesize(jac, args.order)
+    syn = synthesize(load_jacobian(args.jacobian), args.order)
     built = fault_tolerance(syn.jacobian)
     requested = fault_tolerance(syn.jacobian_requested)
     print(f"Design from {args.jacobian} Jacobian, column order {syn.order_string}")
@@ -102,10 +104,8 @@ def run(args: argparse.Namespace) -> int:
         path = write_urdf(syn.dh, args.urdf, name=args.name)
         print(f"wrote {path}")
     if args.dh_csv:
-        from ftrobot.files import atomic_write_text
-
-        atomic_write_text(args.dh_csv, syn.dh.to_csv())
-        print(f"wrote {args.dh_csv}")
+        write_text(args.dh_csv, syn.dh.to_csv())
+        wrote(args.dh_csv)
     if args.json:
         write_json(args.json, design_json(syn))
     return 0

@@ -107,7 +107,7 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
 
 
 #: The file in a ``ftrobot failure`` store that says which ``--method`` made it.
-METHOD_FILE = "method.json"
+METHOD_FILE = "method.json"  # ftrobot.workspace.failure.METHOD_FILE (a test says so)
 
 
 def check_store_method(store: Any, method: str) -> None:
@@ -123,8 +123,10 @@ def check_store_method(store: Any, method: str) -> None:
     from pathlib import Path
 
     from ftrobot.exceptions import StoreError
+    from ftrobot.workspace.failure import check_failure_store
 
     folder = Path(store)
+    check_failure_store(folder)  # another command's store, or other files: refused
     marker = folder / METHOD_FILE
     if marker.is_file():
         try:
@@ -156,6 +158,7 @@ def _write_method(store: Any, method: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
+    from pathlib import Path
 
     from ftrobot.arm.ik import IKOptions
     from ftrobot.arm.robots import load_robot
@@ -180,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
         robot_file,
         set_workers,
         write_json,
+        wrote,
     )
 
     if args.restarts < 0:
@@ -206,10 +210,6 @@ def run(args: argparse.Namespace) -> int:
     grid = failure.grid(arm)  # bad joints and angles fail here, before any work
     plots = [f"{arm.name}_failure_map.png", f"{arm.name}_failure_slice.png"]
     inputs = {"ROBOT": robot_file(args.robot), "--store": args.store}
-    check_paths({"--json": args.json}, inputs, folders={"--plot": (args.plot, plots)})
-    if args.store is not None:
-        check_output_folder(args.store)  # the folder may be made here, its parent must exist
-        check_store_method(args.store, args.method)
     options = VolumeOptions(
         samples=args.samples,
         seed=args.seed,
@@ -219,20 +219,27 @@ def run(args: argparse.Namespace) -> int:
         self_motion=loops,
     )
     ik = IKOptions()
+    digest = params_digest(run_params(arm, options, ik, args.reach_samples))
+    name = f"{arm.name}-{args.method}-{digest}" if loops else f"{arm.name}-{digest}"
+    default_folder = Path("results") / "failure" / name
+    # Every output before any work, and none inside the store (given or default).
+    check_paths(
+        {"--json": args.json},
+        inputs,
+        folders={"--plot": (args.plot, plots)},
+        stores={"--store": args.store or default_folder},
+    )
+    if args.store is not None:
+        check_output_folder(args.store)  # the folder may be made here, its parent must exist
+    check_store_method(args.store or default_folder, args.method)
     store = args.store
     by_ik = tasks if not loops or union else tuple(t for t in tasks if t == "position")
     total = args.samples * (len(grid) * bool(by_ik) + 1)
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
         if store is None:  # made once the scheduler answered: a refused run writes nothing
-            from pathlib import Path
-
             from ftrobot.files import make_folder
 
-            digest = params_digest(run_params(arm, options, ik, args.reach_samples))
-            name = f"{arm.name}-{args.method}-{digest}" if loops else f"{arm.name}-{digest}"
-            folder = Path("results") / "failure" / name
-            check_store_method(folder, args.method)
-            store = make_folder(folder, make_parents=True)
+            store = make_folder(default_folder, make_parents=True)
         # the locked arms run the same kernels, on chains of the same types
         compile_kernels(lambda: warm_up(arm, options, ik))
         with progress_bar(total, "samples", disable=args.no_progress) as bar:
@@ -294,7 +301,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"chunks saved in {store}")
     if args.json:
         write_json(args.json, data)
-        print(f"wrote {args.json}")
+        wrote(args.json)
     if args.plot:
         from ftrobot.plots.failure import plot_failure_map, plot_failure_slice
 

@@ -142,38 +142,34 @@ def summary(result: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
     import time
     from pathlib import Path
 
     from threadpoolctl import threadpool_limits
 
-    from ftrobot.files import atomic_write_text
     from ftrobot.jacobian.optimize import jacobian_csv, optimize_jacobian
 
-    from .common import check_paths, write_json
+    from .common import check_paths, write_json, write_text, wrote
 
     # Every output before any work; --plot DIR may be made, its parent must exist.
     outputs = {"--out": args.out, "--json": args.json}
     check_paths(outputs, folders={"--plot": (args.plot, [PLOT_NAME])})
-    out = sys.stderr if args.json == "-" else sys.stdout
     began = time.perf_counter()
     # scipy.optimize loads its own BLAS after the CLI limited the others to one thread; the
     # optimiser's 6 x 6 matrices only lose time to more.
     with threadpool_limits(limits=1, user_api="blas"):
         result = optimize_jacobian(args.joints, args.starts, args.seed, args.length)
     elapsed = time.perf_counter() - began
-    print(summary(result), file=out)
-    print(f"optimised in {elapsed:.2f} s", file=out)
+    print(summary(result))
+    print(f"optimised in {elapsed:.2f} s")
     if args.out:
-        atomic_write_text(args.out, jacobian_csv(result.jacobian))
-        print(f"wrote {args.out}", file=out)
+        write_text(args.out, jacobian_csv(result.jacobian))
+        wrote(args.out)
     if args.plot:
         from ftrobot.plots.optimize import plot_optimization
 
-        print(f"wrote {plot_optimization(result, Path(args.plot) / PLOT_NAME)}", file=out)
+        print(f"wrote {plot_optimization(result, Path(args.plot) / PLOT_NAME)}")
     if args.json:
         write_json(args.json, optimization_json(result))
-        if args.json != "-":
-            print(f"wrote {args.json}", file=out)
+        wrote(args.json)
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 from ftrobot import validate
@@ -100,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.kinematics.engine import BatchEngine
     from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
 
-    from .common import check_paths, robot_file, write_json
+    from .common import check_paths, robot_file, write_json, wrote
     from .view import parse_q
 
     urdf = robot_file(args.robot)
@@ -117,15 +116,13 @@ def run(args: argparse.Namespace) -> int:
             "self-motion is not one curve there; start from a nearby configuration"
         )
     best = maximize_k(engine, loop.q, args.step, loop=loop)
-    out = sys.stderr if args.json == "-" else sys.stdout
-    print(summary_table(loop, best.k), file=out)
+    print(summary_table(loop, best.k))
     if args.plot:
         from ftrobot.plots.self_motion import plot_self_motion
 
         path = plot_self_motion(loop, Path(args.plot) / f"{arm.name}_self_motion.png")
-        print(f"wrote {path}", file=out)
+        print(f"wrote {path}")
     if args.json:
         write_json(args.json, loop.to_json())
-        if args.json != "-":
-            print(f"wrote {args.json}")
+        wrote(args.json)
     return 0

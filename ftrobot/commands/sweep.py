@@ -339,6 +339,8 @@ def run(args: argparse.Namespace) -> int:
     synthesize(jacobian, orders[0])  # a Jacobian that cannot be built fails here, not in workers
     params = _params(args, jacobian)
     loop_cache = _loop_cache(args, params)
+    if loop_cache is not None:  # its files are removed as designs finish: no output there
+        check_paths(outputs, inputs, folders=plots, stores={"--loop-cache": loop_cache})
     if args.scheduler is not None and not os.path.lexists(args.store):
         with sweep_client(args.scheduler, quiet=True):  # unreachable: refused before the store
             pass
@@ -529,18 +531,14 @@ def _pooled(args: argparse.Namespace) -> int:
 
 
 def _outputs(args: argparse.Namespace, store: Any) -> None:
-    import sys
     from pathlib import Path
 
-    from ftrobot.files import atomic_write_text
     from ftrobot.plots.sweep import plot_fig3
     from ftrobot.sweep.report import annotated, named_designs, ranking_csv, summary
 
-    from .common import write_json
+    from .common import write_json, write_text, wrote
 
     designs = store.designs()
-    to_stdout = args.json == "-"  # the JSON goes to stdout, the summary to stderr
-    text = sys.stderr if to_stdout else sys.stdout
     front = cert = None
     named = named_designs(store.meta.get("params", {}))
     if args.pareto:
@@ -550,30 +548,29 @@ def _outputs(args: argparse.Namespace, store: Any) -> None:
         pareto_front(designs, str(store.path))  # no full measures: StoreError, exit 2
         cert = store_certificate(designs, store.meta)
         front = front_table(designs, str(store.path), named, cert)
-    print(summary(designs, store.meta, top=args.top), file=text)
+    print(summary(designs, store.meta, top=args.top))
     if front is not None:
-        print("", file=text)
-        print(front, file=text)
+        print("")
+        print(front)
     if args.json:
         write_json(args.json, annotated(designs, store.meta, pareto=args.pareto, certificate=cert))
-        if not to_stdout:
-            print(f"wrote {args.json}")
+        wrote(args.json)
     if args.csv:
-        atomic_write_text(args.csv, ranking_csv(designs, named))
-        print(f"wrote {args.csv}")
+        write_text(args.csv, ranking_csv(designs, named))
+        wrote(args.csv)
     if args.plot and designs:
         png = plot_fig3(designs, Path(args.plot) / PLOTS[0], named=named)
-        print(f"wrote {png}", file=text)
+        print(f"wrote {png}")
         if args.pareto:
             from ftrobot.plots.pareto import plot_pareto
 
             pareto_png = plot_pareto(
                 designs, Path(args.plot) / PLOTS[1], named=named, certificate=cert
             )
-            print(f"wrote {pareto_png}", file=text)
+            print(f"wrote {pareto_png}")
     if args.archive:
         from ftrobot.sweep.archive import write_part
 
         part = write_part(store, args.archive)
         done = f"{args.archive}: every row already archived" if part is None else f"wrote {part}"
-        print(done, file=text)
+        print(done)

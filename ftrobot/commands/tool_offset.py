@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.plots.tool_offset import plot_tool_offset
     from ftrobot.studies.tool_offset import DEFAULT_OFFSETS, tool_offset_study
 
-    from .common import check_paths, write_json
+    from .common import check_paths, write_json, write_text, wrote
 
     offsets = tuple(args.offsets) if args.offsets is not None else DEFAULT_OFFSETS
     check_paths(
@@ -84,10 +84,8 @@ def run(args: argparse.Namespace) -> int:
         path = plot_tool_offset(study, Path(args.plot) / "tool_offset.png")
         print(f"wrote {path}")
     if args.csv:
-        from ftrobot.files import atomic_write_text
-
-        atomic_write_text(args.csv, study.to_csv())
-        print(f"wrote {args.csv}")
+        write_text(args.csv, study.to_csv())
+        wrote(args.csv)
     if args.json:
         write_json(args.json, study.to_dict())
     return 0

@@ -23,8 +23,8 @@ whether it was there (tested). Files are written atomically, one per design
 (its latest stage's loops, ``ORDER-KEY-N.npz``, and its volume run,
 ``ORDER-KEY-vN.npz``), named by the order, a digest of the sweep's parameters
 and of the code (:func:`sweep_key`) and the sample count; a design's files are
-removed once its full measures are taken, and the folder when the sweep has
-nothing pending. On a Dask cluster
+removed once its full measures are taken, and the folder, if the cache made
+it, when the sweep has nothing pending (a folder that was there before stays). On a Dask cluster
 each worker reads and writes the folder it is given: a folder the workers
 share gives every stage its head; without one, a stage that misses the file
 traces its loops, as without a cache.
@@ -54,6 +54,10 @@ if TYPE_CHECKING:
 #: Parameters that set how many samples a stage takes or which designs get it,
 #: not the loops of a sample: left out of the digest, so every stage shares it.
 STAGE_COUNTS = ("samples", "screen_samples", "refine_samples", "alpha", "screen_angles")
+
+
+#: The file that marks a cache folder the cache made itself (and so may remove).
+MADE_HERE = ".ftrobot-loop-cache"
 
 
 def sweep_key(params: SweepParams) -> str:
@@ -103,6 +107,20 @@ class LoopCache:
         """The file of ``order``'s volume run at ``samples`` samples."""
         return self.folder / f"{order}-{self.key}-v{samples}.npz"
 
+    def _make_folder(self) -> None:
+        """Make the folder if it is missing, and mark it as the cache's own.
+
+        :meth:`clear` removes only a folder the cache made (:data:`MADE_HERE`
+        inside it): a folder that was there before, which the user may have
+        made for it, stays.
+        """
+        try:
+            self.folder.mkdir(parents=True)
+        except FileExistsError:
+            return
+        with contextlib.suppress(OSError):
+            (self.folder / MADE_HERE).touch()
+
     def _files(self, order: str) -> list[tuple[int, Path]]:
         out = []
         for p in self.folder.glob(f"{order}-{self.key}-*.npz"):
@@ -141,7 +159,7 @@ class LoopCache:
         buf = io.BytesIO()
         np.savez_compressed(buf, **loops._asdict())
         try:
-            self.folder.mkdir(parents=True, exist_ok=True)
+            self._make_folder()
             atomic_write_bytes(self.path(order, count), buf.getvalue())
         except (OSError, OutputPathError):
             return
@@ -189,7 +207,7 @@ class LoopCache:
             **run.results.to_arrays(),  # type: ignore[arg-type]
         )
         try:
-            self.folder.mkdir(parents=True, exist_ok=True)
+            self._make_folder()
             atomic_write_bytes(self.volume_path(order, len(run.results)), buf.getvalue())
         except (OSError, OutputPathError):
             return
@@ -208,7 +226,7 @@ class LoopCache:
                     p.unlink()
 
     def clear(self) -> None:
-        """Remove every file of this sweep, and the folder if that leaves it empty.
+        """Remove every file of this sweep, and the folder if the cache made it and it is empty.
 
         Also the temporary files of writes that an interrupted worker left.
         """
@@ -216,8 +234,11 @@ class LoopCache:
             for p in self.folder.glob(pattern):
                 with contextlib.suppress(OSError):
                     p.unlink()
-        with contextlib.suppress(OSError):
-            self.folder.rmdir()
+        marker = self.folder / MADE_HERE
+        if marker.is_file() and [p.name for p in self.folder.iterdir()] == [MADE_HERE]:
+            with contextlib.suppress(OSError):
+                marker.unlink()
+                self.folder.rmdir()
 
 
 @dataclass(frozen=True)
@@ -248,4 +269,4 @@ class DesignLoops:
         self.cache.discard(self.order)
 
 
-__all__ = ["STAGE_COUNTS", "DesignLoops", "LoopCache", "sweep_key"]
+__all__ = ["MADE_HERE", "STAGE_COUNTS", "DesignLoops", "LoopCache", "sweep_key"]

@@ -32,6 +32,7 @@ is; reopened with the same parameters to be resumed, it gains the columns.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sqlite3
@@ -159,6 +160,27 @@ def _upgrade(conn: sqlite3.Connection, path: Path, meta: dict[str, Any]) -> dict
     return {**meta, "format": FORMAT}
 
 
+def _store_files(p: Path) -> list[Path]:
+    """The store's file and SQLite's files beside it (``-wal``, ``-shm``, ``-journal``)."""
+    return [p, *(p.with_name(p.name + suffix) for suffix in ("-wal", "-shm", "-journal"))]
+
+
+def _never_created(p: Path) -> bool:
+    """A regular, empty file with no write-ahead log: a store whose creation never began.
+
+    SQLite itself reads a 0-byte file as an empty database; an older ftrobot
+    that ran out of disk while making its store left one. It holds nothing, so
+    it is made a store in place instead of being refused as another program's.
+    """
+    try:
+        st = p.stat()
+        wal = p.with_name(p.name + "-wal")
+        logged = wal.exists() and wal.stat().st_size > 0
+        return stat.S_ISREG(st.st_mode) and st.st_size == 0 and not logged
+    except OSError:
+        return False
+
+
 class SweepStore:
     """An open sweep store.
 
@@ -192,7 +214,7 @@ class SweepStore:
         p = Path(path)
         wanted = {"format": FORMAT, "code_version": code_version(), "params": params}
         wanted = json.loads(json.dumps(wanted))
-        if p.exists() or p.is_symlink():
+        if (p.exists() or p.is_symlink()) and not _never_created(p):
             _check_file(p)
             check = _connect_read_only(p)
             try:
@@ -216,23 +238,37 @@ class SweepStore:
                 raise
             return SweepStore(p, conn, meta)
         check_output_file(p, make_parents=make_parents)
-        conn = _connect(p)
+        existed = {f for f in _store_files(p) if f.exists()}
+        new: sqlite3.Connection | None = None
         try:
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("BEGIN IMMEDIATE")
+            new = _connect(p)
+            new.execute("PRAGMA journal_mode=WAL")
+            new.execute("BEGIN IMMEDIATE")
             for statement in _SCHEMA.split(";"):
                 if statement.strip():
-                    conn.execute(statement)
+                    new.execute(statement)
             for key, value in wanted.items():
-                conn.execute(
+                new.execute(
                     "INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)",
                     (key, json.dumps(value, sort_keys=True)),
                 )
-            conn.execute("COMMIT")
-        except sqlite3.Error as e:
-            conn.close()
-            raise StoreError(f"cannot create sweep store {p}: {e}") from e
-        return SweepStore(p, conn, _read_meta(conn, p))
+            new.execute("COMMIT")
+            return SweepStore(p, new, _read_meta(new, p))
+        except (sqlite3.Error, OSError, StoreError) as e:
+            # A store that could not be made (a full disk, say) leaves no file behind
+            # that the next run would take for another program's.
+            if new is not None:
+                new.close()
+            for f in _store_files(p):
+                if f not in existed:
+                    with contextlib.suppress(OSError):
+                        f.unlink()
+            if isinstance(e, StoreError):
+                raise
+            raise StoreError(
+                f"cannot create sweep store {p}: {e}; check the folder's free space and "
+                "permissions (nothing was left behind)"
+            ) from e
 
     @staticmethod
     def create_from(path: Path, meta: dict[str, Any], rows: list[dict[str, Any]]) -> None:

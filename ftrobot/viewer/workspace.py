@@ -105,20 +105,43 @@ def load_workspace(
             f"{source}: K values must lie in 0..{MAX_K_THRESHOLD:g}, or be null where not reached"
         )
     if lock is not None and "survives_r" in pts:
-        keep, reach = _survivors(pts, lock, len(position), reach, source)
+        locks = result.get("locks")
+        locked = {
+            int(x["joint"])
+            for x in (locks if isinstance(locks, list) else [])
+            if isinstance(x, Mapping) and isinstance(x.get("joint"), int)
+        }
+        keep, reach = _survivors(pts, lock, len(position), reach, source, locked)
         position, k = position[keep], k[keep]
     return WorkspacePoints(str(result["robot"]), position, k, reach)
 
 
 def _survivors(
-    pts: Mapping[str, Any], lock: int, count: int, reach: NDArray[np.bool_], source: str
+    pts: Mapping[str, Any],
+    lock: int,
+    count: int,
+    reach: NDArray[np.bool_],
+    source: str,
+    locked: set[int],
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Points kept after joint ``lock``'s design-angle failure, and their 6-D flags."""
+    """Points kept after joint ``lock``'s design-angle failure, and their 6-D flags.
+
+    ``locked`` are the joints the run locked at any angle: the message then
+    says whether the joint was left out (``--joints``) or only its design
+    angle was (``--angle``).
+    """
     joints = [int(j) for j in pts.get("design_angle_joints", [])]
     if lock not in joints:
+        fix = (
+            f"the run locked joint {lock} only at other angles (--angle); rerun ftrobot failure "
+            "without --angle (the default grid has the design angle) or with the design angle "
+            "among the --angle values"
+            if lock in locked
+            else f"run ftrobot failure with joint {lock} in --joints"
+        )
         raise InvalidOptionError(
             f"{source} holds the design-angle failures of joints {joints}, not joint {lock}; "
-            f"run ftrobot failure with joint {lock} in --joints"
+            + fix
         )
     try:
         kept = np.array([lock in row for row in pts["survives_r"]], dtype=bool)

@@ -84,15 +84,30 @@ class VolumeEstimate:
         """Standard error of :attr:`percent`."""
         return self.fraction_stderr * self.percent_scale
 
+    @property
+    def possible_fraction(self) -> float:
+        """The largest fraction ``N_x / N`` the volume can have: the R_max sphere's share.
+
+        Samples are drawn in a ball larger than the R_max sphere (110% of
+        R_max, Section III-D), and no reachable point lies outside the sphere,
+        so the fraction is at most ``100 / percent_scale`` (``1 / 1.1^3``).
+        """
+        return min(1.0, 100.0 / self.percent_scale) if self.percent_scale > 0 else 1.0
+
     def interval(self, confidence: float = 0.95) -> tuple[float, float]:
-        """Exact (Clopper-Pearson) interval of the fraction ``N_x / N``."""
+        """Exact (Clopper-Pearson) interval of ``N_x / N``, clipped to what is possible.
+
+        The upper end is at most :attr:`possible_fraction` (the whole R_max
+        sphere), unless the estimate itself is larger; clipping the interval
+        to the values the fraction can take keeps its coverage.
+        """
         from scipy.stats import beta
 
         a = 1 - confidence
         k, n = self.count, self.samples
         lo = 0.0 if k == 0 else float(beta.ppf(a / 2, k, n - k + 1))
         hi = 1.0 if k == n else float(beta.ppf(1 - a / 2, k + 1, n - k))
-        return lo, hi
+        return lo, min(hi, max(self.possible_fraction, self.fraction))
 
     def ci95_percent(self) -> tuple[float, float]:
         """95% interval of :attr:`percent`."""

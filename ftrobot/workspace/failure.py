@@ -51,7 +51,7 @@ from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
 from ftrobot.workspace.results import SampleResults
-from ftrobot.workspace.run_store import RunStore, params_digest
+from ftrobot.workspace.run_store import RunStore, check_holds_only, params_digest
 
 #: The failure tasks, with the per-sample flag that says "reached" and the measure's name.
 TASK_FLAG: dict[str, int] = {"position": POS_ANY, "pose": POSE_ANY}
@@ -474,6 +474,34 @@ def _volume(name: str, mask: np.ndarray, pre: Analysis, task: str) -> VolumeEsti
     )
 
 
+#: The file in a failure store that says which method made it (``ftrobot failure --method``).
+METHOD_FILE = "method.json"
+
+
+def is_failure_store_entry(path: Path) -> bool:
+    """Whether ``path`` (an entry of a folder) belongs in a failure store.
+
+    Its method file, the pre-failure run ``pre/``, one ``lock*`` folder per
+    lock, and the temporary files of interrupted writes.
+    """
+    name = path.name
+    if name.startswith(".") and name.endswith(".tmp"):
+        return True
+    if name == METHOD_FILE:
+        return not path.is_dir()
+    return path.is_dir() and (name == "pre" or name.startswith("lock"))
+
+
+def check_failure_store(folder: str | Path) -> None:
+    """Refuse a failure store folder that holds another store or other files.
+
+    Raises:
+        StoreError: An entry that is not of a failure store (an analyze run
+            store's manifest or chunks, say); nothing is changed.
+    """
+    check_holds_only(Path(folder), is_failure_store_entry, "a failure store")
+
+
 def lock_folder(store: Path, lock: JointLock) -> Path:
     """The store folder of one failure's chunks."""
     return store / f"lock{lock.joint}_{lock.angle:+.9f}rad"
@@ -573,6 +601,7 @@ def failure_analysis(
     grid = fail.grid(arm)
     folder = Path(store) if store is not None else None
     if folder is not None:
+        check_failure_store(folder)
         make_folder(folder)  # the store folder itself; its parent must exist
     if pre is None:
         pre = analyze(

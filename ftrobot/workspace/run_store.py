@@ -124,6 +124,51 @@ def param_differences(have: Any, want: Any) -> str:
     return "; ".join(diffs) or "unknown difference"
 
 
+def is_run_store_entry(path: Path) -> bool:
+    """Whether ``path`` (an entry of a folder) is a file a :class:`RunStore` writes.
+
+    Its manifest, its chunks, a later stage's ``<name>.npz`` and the temporary
+    files of writes that were interrupted (``.<name>.<random>.tmp``).
+    """
+    name = path.name
+    if name.startswith(".") and name.endswith(".tmp"):
+        return True
+    return not path.is_dir() and (name == MANIFEST or name.endswith(".npz"))
+
+
+def check_holds_only(folder: Path, belongs: Callable[[Path], bool], kind: str) -> None:
+    """Refuse a store folder that holds something that is not of its kind.
+
+    A store that is new to a command (no manifest of its own yet) must be
+    missing, empty or hold only what the command itself writes: a folder of
+    another command's store (``ftrobot failure``'s given to ``analyze``, or
+    the other way round) or of the user's own files is not filled.
+
+    Args:
+        folder: The store folder.
+        belongs: Whether an entry of the folder is of the store's kind.
+        kind: What the store is, for the message (``"an analyze run store"``).
+
+    Raises:
+        StoreError: An entry that does not belong; it and the folder are left as they are.
+    """
+    if not folder.is_dir():
+        return
+    try:
+        entries = sorted(folder.iterdir())
+    except OSError as e:
+        raise StoreError(f"cannot list the store {folder}: {e.strerror or e}") from e
+    foreign = [p for p in entries if not belongs(p)]
+    if foreign:
+        names = ", ".join(p.name + ("/" if p.is_dir() else "") for p in foreign[:3])
+        more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+        raise StoreError(
+            f"the store {folder} holds {names}{more}, which is not of {kind} (another "
+            "command's store, or other files); give an empty or new --store folder "
+            "(this one is left as it is)"
+        )
+
+
 class RunStore:
     """A folder holding ``manifest.json`` and ``chunk_<start>.npz`` files.
 
@@ -176,6 +221,7 @@ class RunStore:
                     f"restore {where} to resume them, or use another --store folder "
                     "(this one is left as it is)"
                 )
+            check_holds_only(self.folder, is_run_store_entry, "an analyze run store")
             return None
         keep = (
             f"its chunks are kept: restore {MANIFEST} (a JSON object with format, params and "
@@ -286,6 +332,23 @@ class RunStore:
             for path in self.chunk_files():
                 self._load_chunk(path)
 
+    def _check_still_there(self) -> None:
+        """Refuse to write a chunk once the store's folder or manifest has gone.
+
+        The folder is made with the manifest (:meth:`write_manifest`); a chunk
+        written after the folder was removed would make a store without a
+        manifest, which no later run could use.
+
+        Raises:
+            StoreError: The manifest is no longer there.
+        """
+        if not self.manifest_path.is_file():
+            raise StoreError(
+                f"the store {self.folder} lost its {MANIFEST} during the run (was the folder "
+                "removed?); the chunks of this run are not written without it: rerun the "
+                "command (with --resume to keep the chunks still there)"
+            )
+
     def chunk_path(self, start: int) -> Path:
         """File of the chunk starting at sample ``start``."""
         return self.folder / f"chunk_{start:010d}.npz"
@@ -303,7 +366,7 @@ class RunStore:
             params_sha256=np.array(self.sha256),
             **results.to_arrays(),  # type: ignore[arg-type]
         )
-        make_folder(self.folder, make_parents=self.make_parents)
+        self._check_still_there()
         atomic_write_bytes(self.chunk_path(start), buf.getvalue())
 
     def arrays_path(self, name: str) -> Path:
@@ -318,7 +381,7 @@ class RunStore:
         """
         buf = io.BytesIO()
         np.savez_compressed(buf, params_sha256=np.array(self.sha256), **arrays)  # type: ignore[arg-type]
-        make_folder(self.folder, make_parents=self.make_parents)
+        self._check_still_there()
         atomic_write_bytes(self.arrays_path(name), buf.getvalue())
 
     def load_arrays(self, name: str) -> dict[str, np.ndarray] | None:

@@ -23,7 +23,7 @@ from ftrobot.arm.model import load_arm
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.kinematics.engine import BatchEngine
-from ftrobot.sweep.loop_cache import DesignLoops, LoopCache, sweep_key
+from ftrobot.sweep.loop_cache import MADE_HERE, DesignLoops, LoopCache, sweep_key
 from ftrobot.sweep.measures import _volume_run, platform_fingerprint, without_cost
 from ftrobot.sweep.run import SweepParams, evaluate_design, refining
 from ftrobot.workspace.analysis import VolumeRun, analyze
@@ -167,17 +167,33 @@ def test_the_files_follow_the_design(tmp_path: Path, runs) -> None:  # type: ign
     assert cache.head(ORDER, 119, 3, 7) is None  # a head of more samples than the run's
     assert cache.head(ORDER, 300, 2, 7) is None  # another restart count
     cache.keep(ORDER, full.self_motion.loops)  # the next stage replaces the file
-    assert sorted(p.name for p in cache.folder.iterdir()) == sorted(
+    assert _names(cache.folder) == sorted(
         [cache.path(ORDER, 300).name, cache.path("1234567", 120).name]
     )
     cache.prune({ORDER})
-    assert [p.name for p in cache.folder.iterdir()] == [cache.path(ORDER, 300).name]
+    assert _names(cache.folder) == [cache.path(ORDER, 300).name]
     DesignLoops(cache, ORDER).discard()
-    assert not list(cache.folder.iterdir())
+    assert not _names(cache.folder)
     cache.keep(ORDER, head)
     (cache.folder / f".{cache.path(ORDER, 120).name}.x1y2.tmp").write_bytes(b"")  # a killed write
     cache.clear()
-    assert not cache.folder.exists()
+    assert not cache.folder.exists()  # the cache made it (MADE_HERE), so it goes
+
+
+def _names(folder: Path) -> list[str]:
+    """The files of a cache folder but its marker."""
+    return sorted(p.name for p in folder.iterdir() if p.name != MADE_HERE)
+
+
+def test_clear_keeps_a_folder_it_did_not_make(tmp_path: Path, runs) -> None:  # type: ignore[no-untyped-def]
+    head = runs[3]
+    mine = tmp_path / "made-by-the-user"
+    mine.mkdir()
+    cache = LoopCache.of_sweep(mine, params())
+    cache.keep(ORDER, head)
+    assert not (mine / MADE_HERE).exists()
+    cache.clear()
+    assert mine.is_dir() and not list(mine.iterdir())  # its files gone, the folder kept
 
 
 def test_a_corrupt_or_foreign_file_is_not_read(tmp_path: Path, runs) -> None:  # type: ignore[no-untyped-def]
