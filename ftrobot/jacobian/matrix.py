@@ -84,15 +84,15 @@ def as_jacobian(jacobian: ArrayLike, *, require_redundant: bool = True) -> Float
         )
     m, n = array.shape
     if require_redundant and m >= n:
-        hint: list[str] = []
-        if m > n >= 2:
-            hint.append("did you pass its transpose? (rows are task coordinates, columns joints)")
-        if m == 6 and n > 3:
-            hint.append(
+        if m == 6 and 3 < n <= 6:  # a spatial Jacobian of too few joints for the 6-D task
+            why = (
                 f"{n} joints have no redundancy in the 6-D task: for the 3-D positioning task "
                 "give only the 3 linear rows (the first three, v)"
             )
-        why = "; ".join(hint) or "give a Jacobian with more columns (joints) than rows"
+        elif m > n:
+            why = "did you pass its transpose? (rows are task coordinates, columns joints)"
+        else:
+            why = "give a Jacobian with more columns (joints) than rows (task coordinates)"
         raise InvalidJacobianError(
             f"Jacobian is {m} x {n}: fault tolerance needs more joints than task "
             f"dimensions (m < n); {why}"

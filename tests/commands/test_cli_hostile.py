@@ -223,9 +223,23 @@ def silent_port() -> Iterator[int]:
         server.close()
 
 
+class Quiet(http.server.SimpleHTTPRequestHandler):
+    """An HTTP server's handler that logs nothing (its log would be on stderr)."""
+
+    def log_message(self, format: str, *args: object) -> None:
+        pass
+
+
+class QuietServer(http.server.HTTPServer):
+    """An HTTP server that does not print a client's hang-up (ftrobot reads a line and goes)."""
+
+    def handle_error(self, request: object, client_address: object) -> None:
+        pass
+
+
 @contextlib.contextmanager
 def http_port() -> Iterator[int]:
-    httpd = http.server.HTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    httpd = QuietServer(("127.0.0.1", 0), Quiet)
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
     thread.start()
     try:
@@ -256,7 +270,7 @@ def test_a_scheduler_without_workers_says_so() -> None:
 
     from ftrobot.sweep.cluster import sweep_client
 
-    with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         address = cluster.scheduler_address
         with (
             pytest.raises(SchedulerError, match=r"has no workers.*dask worker"),
@@ -337,6 +351,8 @@ def test_messages_name_the_right_fix(here: Path, capfd: pytest.CaptureFixture[st
     np.savetxt(here / "j65.csv", np.eye(6, 5), delimiter=",")
     line = refused_unchanged(["fault-tolerance", "j65.csv"], here, capfd, "3 linear rows")
     assert "transpose" not in line
+    np.savetxt(here / "j76.csv", np.ones((7, 6)), delimiter=",")
+    refused_unchanged(["fault-tolerance", "j76.csv"], here, capfd, "its transpose")
     (here / "with space").mkdir()
     line = refused_unchanged(
         ["design", "--json", "with space/missing/o.json"], here, capfd, "mkdir -p 'with space"

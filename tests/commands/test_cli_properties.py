@@ -24,12 +24,17 @@ from __future__ import annotations
 import argparse
 import contextlib
 import hashlib
+import http.server
 import io
+import json
 import os
+import re
 import shutil
+import socket
 import stat
 import subprocess
 import tempfile
+import threading
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -54,6 +59,20 @@ BAD_PATHS = ["adir", "fifo", "missing/x.out", "../outside/missing/x.out", "/dev/
 #: The inputs in each folder (any of them may also be given as an output).
 INPUTS = ["r1.urdf", "j.csv", "ws.json", "orders.txt", "S.sqlite", "blob.json", "link"]
 OUTPUTS = ["out.json", "out2.csv", "sub/out.txt"]
+#: Outputs inside the stores of the folder: a failure store ``fst`` and an analyze store ``ast``.
+IN_STORES = ["fst/pre/manifest.json", "fst/method.json", "ast/manifest.json", "ast/sub/x.json"]
+#: URDFs no model can be built from (made by :func:`prepared`).
+DEGENERATE = ["inverted.urdf", "nan.urdf", "zero.urdf", "equal.urdf"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+#: Ports of the folder's servers that are not Dask schedulers (started by :func:`base`).
+SILENT_PORT, HTTP_PORT = _free_port(), _free_port()
 
 
 def pools(valid: list[str], hostile: list[str]) -> tuple[list[str], list[str]]:
@@ -81,12 +100,17 @@ POOLS: dict[str, tuple[list[str], list[str]]] = {
     "tool_offsets": pools(["0", "0.5"], ["1e308", ",", "", "-1", "nan", "0,,1"]),
     "jacobian": pools(["paper", "j.csv"], ["c.npy", "h.npy", "e.csv", "blob.json", *BAD_PATHS]),
     "file": pools(["paper", "j.csv"], ["c.npy", "h.npy", "e.csv", "blob.json", *BAD_PATHS]),
-    "robot": pools(["robot1", "pa10", "r1.urdf"], ["robot9", "blob.json", "j.csv", *BAD_PATHS]),
+    "robot": pools(
+        ["robot1", "pa10", "r1.urdf"], ["robot9", "blob.json", "j.csv", *DEGENERATE, *BAD_PATHS]
+    ),
     "robots": pools(["robot1", "pa10", "r1.urdf"], ["robot9", "j.csv", *BAD_PATHS]),
     "orders": pools(["1234567", "orders.txt"], [",", "", "1234567,,7654321", "12345678", "1e5"]),
     "report": pools(["S.sqlite"], ["blob.json", "j.csv", "missing.sqlite", *BAD_PATHS]),
     "workspace": pools(["ws.json"], ["blob.json", "j.csv", "other.json", *BAD_PATHS]),
-    "q": pools(["design", "0,0,0,0,0,0,0"], ["nan,0,0,0,0,0,0", "1e308,0,0,0,0,0,0", "1,2", ","]),
+    "q": pools(
+        ["design", "0,0,0,0,0,0,0", "-0.1,0.2,-0.3,0.4,-0.5,0.6,-0.7"],
+        ["nan,0,0,0,0,0,0", "1e308,0,0,0,0,0,0", "1,2", ",", "0,0,0,,0,0,0,0"],
+    ),
     "lock": pools(["1", "7"], ["0", "8", "2.5", "x", "1e99"]),
     "port": pools(["7000", "7e3"], ["0", "65536", "-1", "x"]),
     "host": pools(["127.0.0.1", "::1", "[::1]"], ["", "a b", "999.1.1.1", "/x"]),
@@ -94,25 +118,31 @@ POOLS: dict[str, tuple[list[str], list[str]]] = {
     "order": pools(["1234567", "7642315", "1,2,3,4,5,6,7"], ["1234566", "", "abc", "12345678"]),
     "name": pools(["r", "robot_x"], ["../x", "", "a b", "x" * 65]),
     "step": pools(["0.1", "0.05"], ["nan", "-1", "0", "1e308", "inf", "x"]),
-    "scheduler": pools([], ["tcp://127.0.0.1:1", "not an address"]),
+    "scheduler": pools(
+        [],
+        [
+            *("tcp://127.0.0.1:1", "not an address", "http://127.0.0.1:1"),
+            *(f"tcp://127.0.0.1:{SILENT_PORT}", f"tcp://127.0.0.1:{HTTP_PORT}"),
+        ],
+    ),
     "measures": pools(["rmax", "full"], ["bogus"]),
     "joints": pools(["1", "1,7", "4"], ["0", "8", "1,,2", "", "x", "1,1"]),
     "angles": pools(["1", "2"], HOSTILE),
     "failure_angles": pools(["0", "1"], [*HOSTILE[:1], *HOSTILE[2:], "1e4"]),
-    "angle": pools(["0", "45"], ["nan", "1e308", "x", ""]),
+    "angle": pools(["0", "45", "-30"], ["nan", "1e308", "x", "", "405"]),
     "length": pools(["1", "0.5"], ["0", "-1", "nan", "inf", "1e308", "x"]),
-    "out": pools(OUTPUTS, [*BAD_PATHS, *INPUTS]),
+    "out": pools(["-", *OUTPUTS, *IN_STORES], [*BAD_PATHS, *INPUTS]),
     "task": pools(["pose", "position"], ["bogus"]),
     # Outputs: files a command writes, folders it writes into (the store of analyze
     # is a folder, that of a sweep a file); inputs are hostile outputs.
-    "json": pools(["-", *OUTPUTS], [*BAD_PATHS, *INPUTS]),
-    "csv": pools(OUTPUTS, [*BAD_PATHS, *INPUTS]),
-    "dh_csv": pools(OUTPUTS, [*BAD_PATHS, *INPUTS]),
-    "urdf": pools(OUTPUTS, [*BAD_PATHS, *INPUTS, "bad name.urdf"]),
-    "html": pools(OUTPUTS, [*BAD_PATHS, *INPUTS]),
-    "screenshot": pools([], BAD_PATHS),  # a valid one would start Chromium
-    "plot": pools(["plots", ".", "adir", "sub/plots"], [*BAD_PATHS[1:], "r1.urdf"]),
-    "store": pools(["st", "adir", "S.sqlite", "sub/st"], [*BAD_PATHS[1:], "r1.urdf"]),
+    "json": pools(["-", *OUTPUTS, *IN_STORES, "plots"], [*BAD_PATHS, *INPUTS]),
+    "csv": pools(["-", *OUTPUTS], [*BAD_PATHS, *INPUTS]),
+    "dh_csv": pools(["-", *OUTPUTS], [*BAD_PATHS, *INPUTS]),
+    "urdf": pools(OUTPUTS, [*BAD_PATHS, *INPUTS, "bad name.urdf", "-"]),
+    "html": pools(OUTPUTS, [*BAD_PATHS, *INPUTS, "-"]),
+    "screenshot": pools([], [*BAD_PATHS, "-"]),  # a valid one would start Chromium
+    "plot": pools(["plots", ".", "adir", "sub/plots"], [*BAD_PATHS[1:], "r1.urdf", "fst/pre"]),
+    "store": pools(["st", "adir", "S.sqlite", "sub/st", "fst", "ast"], [*BAD_PATHS[1:], "r1.urdf"]),
 }
 
 #: A sweep's own values: only the prepared store and its order, so that no Dask
@@ -237,6 +267,20 @@ def prepared(tmp_path_factory: pytest.TempPathFactory) -> Path:
         store.add(evaluate_design(PAPER_JACOBIAN, (1, 2, 3, 4, 5, 6, 7), params, folder))
     for leftover in folder.glob("design_*.urdf"):
         leftover.unlink()
+    text = (folder / "r1.urdf").read_text()
+    for name, pattern, repl in (
+        ("inverted", r'lower="([^"]*)" upper="([^"]*)"', r'lower="\2" upper="\1"'),
+        ("nan", r'<origin xyz="[^"]*"', '<origin xyz="nan 0 0"'),
+        ("zero", r'<origin xyz="[^"]*"', '<origin xyz="0 0 0"'),
+        ("equal", r'lower="[^"]*" upper="[^"]*"', 'lower="0.5" upper="0.5"'),
+    ):
+        (folder / f"{name}.urdf").write_text(re.sub(pattern, repl, text))
+    (folder / "fst" / "pre").mkdir(parents=True)  # a failure store: its files are not outputs
+    (folder / "fst" / "pre" / "manifest.json").write_text('{"format": 3, "params": {}}')
+    (folder / "fst" / "method.json").write_text('{"method": "ik"}')
+    (folder / "ast").mkdir()  # an analyze store
+    (folder / "ast" / "manifest.json").write_text('{"format": 3, "params": {}}')
+    (folder / "ast" / "chunk_0000000000.npz").write_bytes(b"x")
     return folder
 
 
@@ -248,7 +292,10 @@ def _json(data: Any) -> str:
 
 def populate(folder: Path, prepared: Path) -> None:
     for item in prepared.iterdir():
-        shutil.copy(item, folder / item.name)
+        if item.is_dir():
+            shutil.copytree(item, folder / item.name)
+        else:
+            shutil.copy(item, folder / item.name)
     (folder / "adir").mkdir()
     (folder / "sub").mkdir()
     os.mkfifo(folder / "fifo")
@@ -356,6 +403,8 @@ def check_run(argv: list[str], base: Path, prepared: Path) -> None:
     text = err.getvalue()
     where = f"argv {argv!r}, status {status}, stderr {text[-2000:]!r}"
     assert status in (0, 2), where
+    if status == 0:
+        check_outputs_of_a_run(argv, folder, out.getvalue(), where)
     assert "Traceback" not in text and "Exception ignored" not in text, where
     shown = [f"{w.category.__name__}: {w.message}" for w in caught if shown_by_python(w)]
     assert not shown, (shown, where)
@@ -377,6 +426,55 @@ def check_run(argv: list[str], base: Path, prepared: Path) -> None:
     shutil.rmtree(folder)
 
 
+def check_outputs_of_a_run(argv: list[str], folder: Path, stdout: str, where: str) -> None:
+    """A run that succeeded kept its promises on outputs.
+
+    No output lies inside the store the run used (it could replace a
+    manifest or a chunk); with ``--json -`` standard output is JSON alone,
+    with a CSV at ``-`` it holds no line of the table.
+    """
+    outputs = [v for dest in OUTPUT_OPTIONS for v in value_of(argv, dest) if v not in ("", "-")]
+    for store in value_of(argv, "store"):
+        if argv[0] in ("analyze", "failure") and store:
+            for out in outputs:
+                assert not inside(folder / out, [Path(os.path.realpath(folder / store))]), where
+    if value_of(argv, "json") == ["-"]:
+        json.loads(stdout)  # nothing but the JSON
+    elif any(value_of(argv, dest) == ["-"] for dest in ("csv", "dh_csv", "out")):
+        assert stdout and all("," in line for line in stdout.strip().splitlines()), where
+
+
+class Quiet(http.server.SimpleHTTPRequestHandler):
+    """An HTTP server's handler that logs nothing (its log would be on stderr)."""
+
+    def log_message(self, format: str, *args: object) -> None:
+        pass
+
+
+class QuietServer(http.server.HTTPServer):
+    """An HTTP server that does not print a client's hang-up (ftrobot reads a line and goes)."""
+
+    def handle_error(self, request: object, client_address: object) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def not_dask_servers() -> Iterator[None]:
+    """A port that accepts and never answers, and an HTTP server (neither is a scheduler)."""
+    silent = socket.socket()
+    silent.bind(("127.0.0.1", SILENT_PORT))
+    silent.listen(64)  # connections wait in the backlog, never answered
+    httpd = QuietServer(("127.0.0.1", HTTP_PORT), Quiet)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+        silent.close()
+
+
 @pytest.fixture(scope="module")
 def base(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """The folder of the examples' folders, with a sentinel folder beside them."""
@@ -384,7 +482,8 @@ def base(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     (folder / "outside").mkdir()
     (folder / "outside" / "sentinel.json").write_text("{}")
     before = repo_files()
-    yield folder
+    with not_dask_servers():
+        yield folder
     assert repo_files() == before  # no tracked file of the repository was touched
 
 
@@ -437,6 +536,18 @@ def test_every_option_of_every_command_has_values_to_draw() -> None:
         ["design", "--jacobian=j.csv", "--urdf=link", "--dh-csv=out2.csv"],
         ["view", "link", "--no-serve", "--html=out.json", "--workspace=ws.json"],
         ["tool-offset", "--samples=2", "--offsets=0", "--maxiter=1", "--starts=1", "--plot=."],
+        # the classes of issue 32: each was accepted (or lost data) before its fix
+        ["failure", "robot1", "--samples=2", "--store=fst", "--json=fst/pre/manifest.json"],
+        ["analyze", "robot1", "--samples=2", "--reach-samples=10", "--store=fst"],
+        ["failure", "robot1", "--samples=2", "--reach-samples=10", "--store=ast", "--angles=1"],
+        ["failure", "robot1", "--samples=2", "--reach-samples=10", "--joints=1,,2"],
+        ["analyze", "zero.urdf", "--samples=2", "--reach-samples=10"],
+        ["analyze", "nan.urdf", "--samples=2", "--reach-samples=10", "--json=-"],
+        ["design", "--jacobian=j.csv", "--json=-"],
+        ["design", "--jacobian=j.csv", "--dh-csv=-"],
+        ["analyze", "robot1", "--samples=2", "--reach-samples=10", "--json=plots", "--plot=plots"],
+        ["analyze", "robot1", "--samples=2", f"--scheduler=tcp://127.0.0.1:{SILENT_PORT}"],
+        ["failure", "robot1", "--samples=2", f"--scheduler=tcp://127.0.0.1:{HTTP_PORT}"],
     ],
 )
 def test_examples_the_strategies_can_draw(argv: list[str], base: Path, prepared: Path) -> None:
