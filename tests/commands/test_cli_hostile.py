@@ -365,3 +365,46 @@ def test_urdf_errors_name_the_file_only_once(tmp_path: Path) -> None:
     path = _edited_urdf(tmp_path, "nan_origin", r'<origin xyz="[^"]*"', '<origin xyz="nan 0 0"')
     with pytest.raises(URDFError, match="of <visual> of <link name='base_link'>"):
         load_arm(path)
+
+
+# --- documented limits are the enforced ones ----------------------------------------------------
+
+
+def _limit(text: str) -> int:
+    """``1000``, ``10^4`` or ``10^9`` (the last number of a limit cell) as an integer."""
+    number = text.replace("`", "").split("=")[-1].strip()
+    if "^" in number:
+        base, power = number.split("^")
+        return int(base) ** int(power)
+    return int(number)
+
+
+def test_documented_limits_are_the_enforced_ones() -> None:
+    import argparse
+
+    from ftrobot.cli import UsageError, get_argument_parser
+
+    text = (REPO / "docs" / "reliability.md").read_text()
+    rows = re.findall(r"^\| (`[^|]*`) \| (\d+) \.\. ([^|]*?) \|$", text, flags=re.M)
+    assert len(rows) >= 6
+    parser = get_argument_parser()
+    (sub,) = (a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    checked = 0
+    for names, low, high in rows:
+        for spelled in re.findall(r"`([^`]+)`", names):
+            command, _, flag = spelled.rpartition(" ")
+            commands = [command] if command else list(sub.choices)
+            for name in commands:
+                actions = {o: a for a in sub.choices[name]._actions for o in a.option_strings}
+                if flag not in actions:
+                    assert command == "", f"{spelled}: no such option"
+                    continue
+                convert = actions[flag].type
+                assert callable(convert), spelled
+                lo, hi = int(low), _limit(high)
+                assert convert(str(lo)) == lo and convert(str(hi)) == hi, (name, flag)
+                for outside in (lo - 1, hi + 1):
+                    with pytest.raises((argparse.ArgumentTypeError, UsageError, ValueError)):
+                        convert(str(outside))
+                checked += 1
+    assert checked >= 15
