@@ -9,7 +9,9 @@ the threshold mode the volume measures use (thresholds ``--bands``, as
 extreme changes band), once following the least K (a design-point loop) and
 once not. Also times the parts of one step on one Jacobian: FK + Jacobian,
 K (Eq. (3)), the threshold mode's ``k_above`` and ``rank_above`` and the
-post-failure determinant signs.
+post-failure determinant signs, and the peak refinement's cost in each mode:
+the time with it (the default) and without (``P_REFINE`` 0, interleaved), the
+steps it searched and its K evaluations.
 
     python benchmarks/bench_self_motion.py [--robot robot1] [--loops 200] [--step 0.1]
 
@@ -121,6 +123,31 @@ def main() -> None:
             lambda: _trace_all(qs, chain, banded, tb, kb, none, summary, out), args.repeat
         )
         assert out[:, tk.S_STEPS].sum() == steps  # the same path in both modes
+    # the peak refinement's cost: each mode with it (the default) and without, interleaved
+    refine_rows = []
+    modes = [("K at every point", params.copy())]
+    for watch, label in (
+        (1.0, "threshold mode, following the least K"),
+        (0.0, "threshold mode, largest K only"),
+    ):
+        modes.append((label, banded.copy()))
+        modes[-1][1][tk.P_WATCH_MIN] = watch
+    for label, p in modes:
+        off = p.copy()
+        off[tk.P_REFINE] = 0.0
+        _trace_all(qs[:2], chain, off, tb, kb, none, summary, out[:2])
+        t_on, t_off = np.inf, np.inf
+        for _ in range(args.repeat):
+            for which in (off, p):
+                t0 = time.perf_counter()
+                _trace_all(qs, chain, which, tb, kb, none, summary, out)
+                t = time.perf_counter() - t0
+                if which is off:
+                    t_off = min(t_off, t)
+                else:
+                    t_on = min(t_on, t)
+        work = out[:, [tk.S_REFINED, tk.S_REFINE_EVALS, tk.S_WINDOW_K]].sum(axis=0)
+        refine_rows.append((label, t_on, t_off, work))
     reps = 20_000
     us_k = []
     for q in qs[:20]:  # K's eigen-solver takes a varying number of sweeps
@@ -158,6 +185,13 @@ def main() -> None:
             f"step, {t / args.loops * 1e3:.2f} ms per loop ({t_none / t:.2f}x)"
         )
     print("  parts of one step, us per call: " + ", ".join(f"{k} {v:.2f}" for k, v in part.items()))
+    for label, t_on, t_off, (count, evals, window) in refine_rows:
+        print(
+            f"  peak refinement, {label}: {t_on / steps * 1e6:.2f} us per accepted step with it, "
+            f"{t_off / steps * 1e6:.2f} without ({t_on / t_off:.3f}x); {count:.0f} steps "
+            f"searched ({count / steps * 100:.2f}%), {evals:.0f} K evaluations on the loop and "
+            f"{window:.0f} at recorded points ({(evals + window) / steps * 100:.1f}% of the steps)"
+        )
 
 
 if __name__ == "__main__":

@@ -29,9 +29,6 @@ from ftrobot.kinematics import k_kernel
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
 
-#: Golden-section ratio ``(sqrt(5) - 1) / 2``.
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-
 
 @dataclass(frozen=True)
 class TraceOptions:
@@ -51,6 +48,9 @@ class TraceOptions:
             (taken from the eigenvalues of ``J J^T``, which resolve the ratio
             down to about ``1e-8``, so smaller values never trigger).
         close_tol: Distance to the start that closes the loop [rad].
+        refine: Refine the largest and least K between the recorded points
+            (the tracer's peak refinement, ``docs/self_motion.md``); False
+            gives the recorded points' extremes, as before it existed.
     """
 
     step: float = 0.1
@@ -63,6 +63,7 @@ class TraceOptions:
     max_newton: int = 6
     rank_tol: float = 1e-6
     close_tol: float = 1e-9
+    refine: bool = True
 
     def __post_init__(self) -> None:
         names = ("step", "min_step", "max_length", "max_turn", "tol_pos", "tol_rot")
@@ -77,6 +78,10 @@ class TraceOptions:
             value = getattr(self, name)
             if not (isinstance(value, numbers.Integral) and int(value) >= 1):
                 raise InvalidOptionError(f"self-motion option {name} must be an integer >= 1")
+        if not isinstance(self.refine, bool):
+            raise InvalidOptionError(
+                f"self-motion option refine must be True or False, got {self.refine!r}"
+            )
         if not self.min_step < self.step:
             raise InvalidOptionError(
                 f"the step ({self.step} rad) must exceed min_step ({self.min_step} rad)"
@@ -103,6 +108,7 @@ class TraceOptions:
         p[tk.P_K_COUNT] = 0  # K at every accepted point
         p[tk.P_WATCH_MIN] = 0.0
         p[tk.P_K_KNOWN] = -np.inf
+        p[tk.P_REFINE] = 1.0 if self.refine else 0.0
         return p
 
 
@@ -123,10 +129,16 @@ class SelfMotionLoop:
         length: Arc length in joint space [rad].
         k_start: K (Eq. (3)) at ``q``.
         k_min: Least K on the loop: 0 when a post-failure determinant changes
-            sign (K passes through 0 between two points), else the least recorded K.
-        k_max: Largest recorded K.
-        q_k_min: The recorded point of least K [rad].
-        q_k_max: The recorded point of largest K [rad].
+            sign (K passes through 0 between two points), else the least K,
+            refined between the recorded points (as ``k_max``).
+        k_max: Largest K on the loop: the largest recorded K, or larger where
+            the tracer's search between two recorded points found more (it
+            searches beside each local maximum that could hold the largest K).
+        q_k_min: The configuration of least K the trace found, on the loop
+            (a recorded point or one a search found; K there is ``k_min``
+            unless a crossing made ``k_min`` 0) [rad].
+        q_k_max: The configuration of ``k_max``, on the loop (a recorded point
+            or one the search found) [rad].
         k_zero_crossings: Sign changes of the post-failure determinants
             ``det(^f J)`` along the trace (the loop passes through K = 0 there).
         joint_ranges: The range each joint sweeps [rad] (``2 pi`` for a joint
@@ -306,11 +318,6 @@ def trace_self_motion(
     )
 
 
-def _wrapped(delta: FloatArray, wraps: np.ndarray) -> FloatArray:
-    """Joint differences with full-turn joints taken modulo 2 pi into [-pi, pi)."""
-    return np.where(wraps, (delta + math.pi) % (2 * math.pi) - math.pi, delta)
-
-
 def maximize_k(
     arm_or_engine: ArmModel | BatchEngine,
     q: ArrayLike,
@@ -318,17 +325,16 @@ def maximize_k(
     *,
     loop: SelfMotionLoop | None = None,
     options: TraceOptions | None = None,
-    tol: float = 1e-9,
 ) -> KMaximum:
     """The configuration of largest K (Eq. (3)) on ``q``'s self-motion, with ``q``'s tool pose.
 
-    A redundancy resolution: trace the loop (or take ``loop``), then refine
-    the recorded point of largest K by golden-section search between its two
-    neighbours, each trial point being the loop point that a predictor step of
-    length ``h`` along the tangent at the first neighbour leads to after the
-    Newton correction onto the pose. K is the minimum of smooth functions, so
-    it is unimodal on so short a stretch even where it has a kink (the
-    critical joint changes there). The result's K is at least every traced point's.
+    A redundancy resolution: trace the loop (or take ``loop``) and return its
+    refined maximum (``q_k_max``, ``k_max``). The tracer refines every local
+    maximum of K along the loop that could hold the largest K by a
+    one-dimensional search on the loop between its neighbours
+    (:mod:`ftrobot.kinematics.trace_kernel`, ``docs/self_motion.md``): K is
+    the minimum of smooth functions, so its peaks are kinks between the
+    recorded points. The result's K is at least every traced point's.
 
     Args:
         arm_or_engine: A 7-joint arm, or its :class:`BatchEngine`.
@@ -336,7 +342,6 @@ def maximize_k(
         step: Tracer step [rad] (when ``loop`` is not given).
         loop: The loop through ``q``, if already traced.
         options: Tracer options (also the corrector's tolerances).
-        tol: Length of the final search interval [rad].
 
     Raises:
         InvalidOptionError: As :func:`trace_self_motion`.
@@ -346,51 +351,4 @@ def maximize_k(
     q0 = _start(engine, q)
     if loop is None:
         loop = trace_self_motion(engine, q0, options=opts)
-    i = int(np.argmax(loop.k))
-    best = KMaximum(loop.points[i].copy(), float(loop.k[i]))
-    count = len(loop.k)
-    if loop.stop_reason == "singular_start" or count < 3:
-        return best
-    if loop.closed:  # the last point is the start again
-        period = count - 1
-        before, after = (i - 1) % period, (i + 1) % period
-    else:
-        before, after = max(i - 1, 0), min(i + 1, count - 1)
-    arm = engine.arm
-    wraps = arm.wraps
-    qa = loop.points[before].copy()
-    chord = _wrapped(loop.points[after] - qa, wraps)
-    _, _, jac = engine.fk_jacobian(qa)
-    _, _, vt = np.linalg.svd(jac[0])
-    tangent = np.ascontiguousarray(vt[-1])
-    if tangent @ chord < 0:
-        tangent = -tangent
-    hi = float(tangent @ chord)
-    n = engine.n
-    params = opts.params(engine.length_scale)
-    chain = engine.chain.arrays
-    tb = tk.new_trace_buffers(n)
-    kb = k_kernel.new_track_buffers(n)
-    tk.set_target(loop.q, chain, tb)
-
-    def k_at(h: float) -> float:
-        ok, k = tk.point_on_loop(qa, tangent, h, chain, params, tb, kb)
-        return float(k) if ok else -np.inf
-
-    lo = 0.0
-    x1, x2 = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    f1, f2 = k_at(x1), k_at(x2)
-    while hi - lo > tol:
-        if f1 >= f2:
-            hi, x2, f2 = x2, x1, f1
-            x1 = hi - _GOLDEN * (hi - lo)
-            f1 = k_at(x1)
-        else:
-            lo, x1, f1 = x1, x2, f2
-            x2 = lo + _GOLDEN * (hi - lo)
-            f2 = k_at(x2)
-    h = 0.5 * (lo + hi)
-    k = k_at(h)
-    if k > best.k:
-        return KMaximum(arm.clip_to_limits(tb.x.copy()), k)
-    return best
+    return KMaximum(loop.q_k_max.copy(), loop.k_max)

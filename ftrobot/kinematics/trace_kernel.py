@@ -49,6 +49,26 @@ as 0. A K within rounding of a threshold can
 fall in the neighbouring band; otherwise every band, stop, step, range and
 point equals the other mode's.
 
+Peak refinement: K is the least of ``n`` smooth functions ``^f sigma_m``, so
+its peaks are kinks (two of them cross) and fall between the recorded points;
+the largest recorded K of a loop is low by up to ``slope x step / 2``. Each
+local maximum of recorded K brackets a peak with its two neighbours. The
+tracer keeps a window of the last three points (:func:`_examine`) and, at a
+local maximum, searches each of its two steps whose bound on K (Weyl's
+``(K_a + K_b + D) / 2``, ``D`` bounding ``|J_b - J_a|_2``, and the chords of the
+critical ``^f sigma`` plus a curvature term, :func:`_model_bound`) exceeds the
+largest K so far: on the loop, by :func:`point_on_loop` at predictor lengths
+between the step's ends, with the Illinois method on ``^a sigma - ^b sigma``
+at a kink and golden section otherwise (:func:`_refine`). The least K is
+refined the same way at local minima while it is followed (no crossing yet).
+In threshold mode the targets are the next threshold above the largest K (and
+below the least K), and K is computed at the window's three points only when
+the middle one is within ``D / 2`` of it (:func:`k_above`), so a loop whose
+recorded points are all below a threshold but whose peak is above it is
+counted. The refined extremes (``S_K_MAX``, ``S_K_MIN_RECORDED``,
+``tb.q_kmax``, ``tb.q_kmin``) are K at points of the loop; the recorded points
+are unchanged, and ``S_REFINED`` and ``S_REFINE_EVALS`` count the work.
+
 Everything works on buffers passed in (:class:`TraceBuffers`,
 :class:`~ftrobot.kinematics.k_kernel.TrackBuffers`, :class:`TracePoints`), so a
 trace allocates nothing and can run per sample inside a compiled volume
@@ -109,7 +129,8 @@ P_LENGTH = 10  # length scale L [m] of the error and the scaled Jacobian
 P_K_COUNT = 11  # T: K thresholds after the vector (0: K at every point; threshold mode below)
 P_WATCH_MIN = 12  # threshold mode: 1 to follow the least K of this trace, 0 not
 P_K_KNOWN = 13  # threshold mode: the largest K already found at this pose (-inf: none)
-N_PARAMS = 14
+P_REFINE = 14  # 1: refine the K extremes between the recorded points (peak refinement), 0 not
+N_PARAMS = 15
 # params[N_PARAMS : N_PARAMS + T]: the K thresholds, ascending (threshold mode).
 
 # Indices of the summary vector written by trace_loop.
@@ -128,7 +149,10 @@ S_START_INDEX = 11  # row of the start in the points
 S_COUNT = 12  # points recorded
 S_K_MIN_RECORDED = 13  # least K over the recorded points
 S_RANK_START = 14  # sigma_6 / sigma_1 of J at the start
-SUMMARY_SIZE = 15
+S_REFINED = 15  # steps refined around a local extreme of K (peak refinement)
+S_REFINE_EVALS = 16  # loop points the refinements evaluated K at
+S_WINDOW_K = 17  # threshold mode: K computed at recorded points for the refinement
+SUMMARY_SIZE = 18
 
 # Step control constants (see the module docstring and docs/self_motion.md).
 RHO = 0.25  # the first correction may be at most RHO h long
@@ -139,6 +163,19 @@ CLOSE_ALIGN = 0.9  # aim at the start only if |t . (q0 - q)| >= CLOSE_ALIGN |q0 
 #: Relative to sigma_1(J): a post-failure sigma below this at both ends of a step
 #: belongs to a determinant that vanishes identically (round-off signs, not crossings).
 SIGMA_FLOOR = 1e-6
+#: Peak refinement: the bound ``(K_a + K_b + D) / 2`` of K on a step uses
+#: ``D = WEYL_MARGIN`` times the spectral norm bound of ``J_b - J_a`` (the chord of the
+#: Jacobian's path, which its arc exceeds by a factor ``1 + O(step^2)``).
+WEYL_MARGIN = 1.1
+#: Peak refinement: a step is also bounded by the chords of the critical ``^f sigma``
+#: plus ``MODEL_SAFETY`` times their curvature term ``kappa L^2 / 8`` (kappa from
+#: the window's second differences, L the step's arc length).
+MODEL_SAFETY = 4.0
+#: Peak refinement: the golden-section search on a step stops when its interval
+#: times the step's slope bound ``D / |h|`` is below this (K units).
+REFINE_TOL = 1e-7
+#: Peak refinement: most K evaluations of one step's search.
+REFINE_MAX_EVALS = 60
 
 # Corrector outcomes.
 _OK = 0
@@ -157,8 +194,16 @@ class TraceBuffers(NamedTuple):
     (the least and largest value of each joint along the trace, unwrapped [rad])
     and ``limit`` are results; ``jac_prev``, ``jac0`` (the Jacobian at the
     previous accepted point and at the start) serve the threshold mode's
-    crossings. ``limit[f]`` says which limit of a joint that
-    does not turn fully a direction that stopped with ``JOINT_LIMIT`` reached:
+    crossings. The peak refinement (:func:`_examine`) keeps a window:
+    ``pq``, ``pt``, ``pk``, ``psig`` (the last three accepted points, their
+    tangents, K, NaN where not computed, and post-failure sigmas), ``sq``,
+    ``st``, ``sv`` (the two steps between them: origin, tangent, predictor
+    length, Weyl bound, origin-is-later flag, arc length), ``fq``, ``fsig``,
+    ``fv`` (the first forward step's end, its sigmas, its K, predictor
+    length, bound, whether it exists and arc length), ``jlast`` (the
+    Jacobian at the newest point) and ``qbest`` (a search's best point).
+    ``limit[f]`` says which limit of a joint that does not turn fully a
+    direction that stopped with ``JOINT_LIMIT`` reached:
     :data:`AT_LOWER` and / or :data:`AT_UPPER` (bits), when that joint alone
     left its limits at the last, rejected, corrected point; the loop then
     passes through the limit between the last accepted point and that point
@@ -194,6 +239,18 @@ class TraceBuffers(NamedTuple):
     limit: np.ndarray
     jac_prev: np.ndarray
     jac0: np.ndarray
+    pq: np.ndarray
+    pt: np.ndarray
+    pk: np.ndarray
+    psig: np.ndarray
+    sq: np.ndarray
+    st: np.ndarray
+    sv: np.ndarray
+    fq: np.ndarray
+    fsig: np.ndarray
+    fv: np.ndarray
+    jlast: np.ndarray
+    qbest: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -228,6 +285,18 @@ def new_trace_buffers(n):
         np.zeros(n, np.int64),
         np.empty((6, n)),
         np.empty((6, n)),
+        np.empty((3, n)),
+        np.empty((3, n)),
+        np.empty(3),
+        np.empty((3, n)),
+        np.empty((2, n)),
+        np.empty((2, n)),
+        np.empty((2, 4)),
+        np.empty(n),
+        np.empty(n),
+        np.zeros(5),
+        np.empty((6, n)),
+        np.empty(n),
     )
 
 
@@ -527,6 +596,366 @@ def _evaluate_bands(chain, tb, kb, summary, params):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
+def _weyl(jac, jac_prev, b):
+    """An upper bound of the spectral norm ``|E|_2``: ``|(E E^T)^2|_F^(1/4)``, ``E = J - J_prev``.
+
+    ``b`` (6 x 6) is scratch. By Weyl's inequality no singular value of any
+    ``^f J`` moves by more than this between the two points.
+    """
+    n = jac.shape[1]
+    for i in range(6):
+        for j in range(i, 6):
+            s = 0.0
+            for k in range(n):
+                s += (jac[i, k] - jac_prev[i, k]) * (jac[j, k] - jac_prev[j, k])
+            b[i, j] = s
+            b[j, i] = s
+    f2 = 0.0
+    for i in range(6):
+        for j in range(6):
+            s = 0.0
+            for k in range(6):
+                s += b[i, k] * b[k, j]
+            f2 += s * s
+    return math.sqrt(math.sqrt(math.sqrt(f2)))
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _push(oq, ot, hs, bound, ds, rev, q, t, k, sig, tb):
+    """Shift the peak refinement's window: a step from ``oq`` along ``ot`` (length ``hs``) to ``q``.
+
+    The window holds the last three points (``tb.pq``, ``tb.pt``, ``tb.pk``,
+    newest last; ``tb.psig``: their post-failure sigmas ``sig``) and the two
+    steps between them (``tb.sq``, ``tb.st``, ``tb.sv``: origin, tangent,
+    predictor length, Weyl bound ``D``, arc length ``ds`` and ``rev`` 1 when
+    the origin is the later of the step's two points).
+    """
+    n = q.shape[0]
+    for i in range(n):
+        tb.sq[0, i] = tb.sq[1, i]
+        tb.st[0, i] = tb.st[1, i]
+    for c in range(4):
+        tb.sv[0, c] = tb.sv[1, c]
+    for i in range(n):
+        tb.sq[1, i] = oq[i]
+        tb.st[1, i] = ot[i]
+    tb.sv[1, 0] = hs
+    tb.sv[1, 1] = bound
+    tb.sv[1, 2] = rev
+    tb.sv[1, 3] = ds
+    for r in range(2):
+        for i in range(n):
+            tb.pq[r, i] = tb.pq[r + 1, i]
+            tb.pt[r, i] = tb.pt[r + 1, i]
+            tb.psig[r, i] = tb.psig[r + 1, i]
+        tb.pk[r] = tb.pk[r + 1]
+    for i in range(n):
+        tb.pq[2, i] = q[i]
+        tb.pt[2, i] = t[i]
+        tb.psig[2, i] = sig[i]
+    tb.pk[2] = k
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _offer(k, q, chain, tb, summary):
+    """Widen the K extremes by K at the loop point ``q`` (kept within the limits)."""
+    for i in range(q.shape[0]):
+        tb.qw[i] = q[i]
+    project_limits(tb.qw, chain)
+    _update_extremes(k, tb, summary)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _window_k(r, chain, tb, kb, summary):
+    """K at point ``r`` of the window, computed (and offered to the extremes) if not known."""
+    if math.isnan(tb.pk[r]):
+        fk_jac(tb.pq[r], chain, tb.r, tb.p, tb.jac)
+        tb.pk[r], _w = k_measure(tb.jac, POSE_ROWS, kb.k)
+        summary[S_WINDOW_K] += 1
+        for i in range(tb.pq.shape[1]):
+            tb.psig[r, i] = kb.k.sig[i]
+        _offer(tb.pk[r], tb.pq[r], chain, tb, summary)
+    return tb.pk[r]
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _critical(sig):
+    """The failed joint of least post-failure sigma (K's critical joint)."""
+    w = 0
+    for f in range(sig.shape[0]):
+        if sig[f] < sig[w]:
+            w = f
+    return w
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _loop_value(j, h, sign, chain, params, tb, kb):
+    """``sign`` times K at the loop point of step ``j`` of the window at predictor length ``h``.
+
+    The point goes into ``tb.x`` and its post-failure sigmas into ``kb.k.sig``;
+    ``-inf`` when the corrector fails or the point leaves the limits of a
+    joint that does not turn fully.
+    """
+    ok, k = point_on_loop(tb.sq[j], tb.st[j], h, chain, params, tb, kb)
+    if not ok:
+        return -np.inf
+    for i in range(tb.x.shape[0]):
+        if not chain.wraps[i] and (tb.x[i] < chain.lower[i] or tb.x[i] > chain.upper[i]):
+            return -np.inf
+    return sign * k
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _keep(f, best, tb):
+    """The better of ``f`` and ``best``; the point ``tb.x`` goes into ``tb.qbest`` if ``f``."""
+    if f > best:
+        for i in range(tb.x.shape[0]):
+            tb.qbest[i] = tb.x[i]
+        return f
+    return best
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _golden(j, lo, hi, sign, smooth, best, chain, params, tb, kb):
+    """Golden-section search of ``sign`` K over ``[lo, hi]`` (predictor lengths of step ``j``).
+
+    Stops when the interval ``w`` bounds the error: ``w D / |h|`` (the step's
+    slope bound) in general, ``w^2 D / h^2`` while every point has the critical
+    joint ``smooth`` (a smooth extreme of one ``^f sigma``; -1: none).
+    Returns ``(best, evaluations)``.
+    """
+    golden = (math.sqrt(5.0) - 1.0) / 2.0
+    hs = abs(tb.sv[j, 0])
+    slope = tb.sv[j, 1] / hs
+    x1 = hi - golden * (hi - lo)
+    f1 = _loop_value(j, x1, sign, chain, params, tb, kb)
+    best = _keep(f1, best, tb)
+    if _critical(kb.k.sig) != smooth:
+        smooth = -1
+    x2 = lo + golden * (hi - lo)
+    f2 = _loop_value(j, x2, sign, chain, params, tb, kb)
+    best = _keep(f2, best, tb)
+    if _critical(kb.k.sig) != smooth:
+        smooth = -1
+    evals = 2
+    while evals < REFINE_MAX_EVALS:
+        w = hi - lo
+        if w * slope * (w / hs if smooth >= 0 else 1.0) <= REFINE_TOL:
+            break
+        if f1 >= f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - golden * (hi - lo)
+            f1 = _loop_value(j, x1, sign, chain, params, tb, kb)
+            best = _keep(f1, best, tb)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + golden * (hi - lo)
+            f2 = _loop_value(j, x2, sign, chain, params, tb, kb)
+            best = _keep(f2, best, tb)
+        if _critical(kb.k.sig) != smooth:
+            smooth = -1
+        evals += 1
+    return best, evals
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _kink(j, lo, hi, a, b, gl, gh, best, chain, params, tb, kb):
+    """The largest K on a kink: where ``^a sigma = ^b sigma`` in ``[lo, hi]`` (Illinois method).
+
+    ``gl = ^a sigma - ^b sigma <= 0`` at ``lo`` (``a`` critical there), ``gh >= 0``
+    at ``hi`` (``b`` critical). Returns ``(best, evaluations, done, lo, hi)``;
+    not done when a trial fails or has another critical joint (a golden-section
+    search of the bracket ``[lo, hi]`` then takes over).
+    """
+    slope = tb.sv[j, 1] / abs(tb.sv[j, 0])
+    side = 0
+    evals = 0
+    while evals < REFINE_MAX_EVALS:
+        if (hi - lo) * slope <= REFINE_TOL:
+            return best, evals, True, lo, hi
+        u = (lo * gh - hi * gl) / (gh - gl)
+        if not lo < u < hi:
+            u = 0.5 * (lo + hi)
+        f = _loop_value(j, u, 1.0, chain, params, tb, kb)
+        evals += 1
+        if f == -np.inf:
+            return best, evals, False, lo, hi
+        best = _keep(f, best, tb)
+        w = _critical(kb.k.sig)
+        if w != a and w != b:
+            return best, evals, False, lo, hi
+        g = kb.k.sig[a] - kb.k.sig[b]
+        if abs(g) <= REFINE_TOL:  # K at u is within |g| of the crossing's
+            return best, evals, True, lo, hi
+        if g < 0.0:
+            lo, gl = u, g
+            if side < 0:
+                gh *= 0.5
+            side = -1
+        else:
+            hi, gh = u, g
+            if side > 0:
+                gl *= 0.5
+            side = 1
+    return best, evals, True, lo, hi
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _refine(j, sign, chain, params, tb, kb, summary):
+    """Search step ``j`` of the window for a larger (``sign`` 1) or smaller (-1) K; offer it.
+
+    Each trial point is :func:`point_on_loop` at a predictor length between 0
+    (the step's origin) and the step's own (its end), so every trial is a
+    point of the loop with the start's pose. A maximum where the critical
+    joint differs at the step's ends is a kink, the crossing of two
+    ``^f sigma`` (:func:`_kink`); otherwise, and for minima, golden section
+    (:func:`_golden`).
+    """
+    hs = tb.sv[j, 0]
+    if hs == 0.0:
+        return
+    rev = int(tb.sv[j, 2])
+    p0, p1 = j + rev, j + 1 - rev  # the window points at predictor lengths 0 and hs
+    if hs > 0.0:
+        lo, plo, hi, phi = 0.0, p0, hs, p1
+    else:
+        lo, plo, hi, phi = hs, p1, 0.0, p0
+    a = _critical(tb.psig[plo])
+    b = _critical(tb.psig[phi])
+    best = -np.inf
+    evals = 0
+    done = False
+    if sign > 0.0 and a != b:
+        gl = tb.psig[plo, a] - tb.psig[plo, b]
+        gh = tb.psig[phi, a] - tb.psig[phi, b]
+        if gl <= 0.0 <= gh and gh > gl:
+            best, evals, done, lo, hi = _kink(j, lo, hi, a, b, gl, gh, best, chain, params, tb, kb)
+    if not done:
+        best, more = _golden(j, lo, hi, sign, a if a == b else -1, best, chain, params, tb, kb)
+        evals += more
+    summary[S_REFINED] += 1
+    summary[S_REFINE_EVALS] += evals
+    if best > -np.inf:
+        _offer(sign * best, tb.qbest, chain, tb, summary)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _k_above_at(r, c, chain, tb, kb):
+    """Whether K at point ``r`` of the window exceeds ``c`` (:func:`k_above`; True if ``c < 0``)."""
+    if not math.isnan(tb.pk[r]):
+        return tb.pk[r] > c
+    if c < 0.0:
+        return True
+    fk_jac(tb.pq[r], chain, tb.r, tb.p, tb.jac)
+    return k_above(tb.jac, POSE_ROWS, c, kb.k)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _model_bound(j, side, tb):
+    """The chord bound of K on step ``j`` of the window: largest (``side`` 1) or least (-1).
+
+    With ``a``, ``b`` the critical joints at the step's ends, K on the step is
+    at most ``min(^a sigma, ^b sigma)``; their chords meet where a kink would
+    be, and each function departs from its chord by at most ``kappa L^2 / 8``
+    (``kappa`` its curvature, here the second difference over the window's
+    three points, times :data:`MODEL_SAFETY`). The least K is at least the
+    smaller end's K less that term (the chords of all ``^f sigma`` are
+    linear, so their minimum is least at an end).
+    """
+    p, r = j, j + 1
+    a = _critical(tb.psig[p])
+    b = _critical(tb.psig[r])
+    d1 = tb.sv[0, 3]
+    d2 = tb.sv[1, 3]
+    kappa = 0.0
+    if d1 > 0.0 and d2 > 0.0:
+        for f in (a, b):
+            c = (
+                tb.psig[0, f] / (d1 * (d1 + d2))
+                - tb.psig[1, f] / (d1 * d2)
+                + tb.psig[2, f] / (d2 * (d1 + d2))
+            )
+            kappa = max(kappa, 2.0 * abs(c))
+    length = tb.sv[j, 3]
+    margin = MODEL_SAFETY * kappa * length * length / 8.0
+    if side < 0:
+        return min(tb.pk[p], tb.pk[r]) - margin
+    top = max(tb.pk[p], tb.pk[r])
+    if a != b:
+        g0 = tb.psig[p, a] - tb.psig[p, b]
+        g1 = tb.psig[r, a] - tb.psig[r, b]
+        if g1 != g0:
+            u = min(max(-g0 / (g1 - g0), 0.0), 1.0)
+            sa = tb.psig[p, a] + u * (tb.psig[r, a] - tb.psig[p, a])
+            sb = tb.psig[p, b] + u * (tb.psig[r, b] - tb.psig[p, b])
+            top = max(top, min(sa, sb))
+    return top + margin
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _refine_extremes(side, target, chain, params, tb, kb, summary):
+    """Refine the steps beside the window's middle point if it is a local extreme of K.
+
+    ``side`` 1: a local maximum (K there at least its neighbours'), each
+    step whose bound (the smaller of Weyl's ``(K_a + K_b + D) / 2`` and
+    :func:`_model_bound`) exceeds ``target`` is searched for a larger K;
+    ``side`` -1: a local minimum, each step whose bound (the larger of
+    ``(K_a + K_b - D) / 2`` and the model's) is below ``target`` for a smaller one.
+    """
+    ka = _window_k(0, chain, tb, kb, summary)
+    km = _window_k(1, chain, tb, kb, summary)
+    kz = _window_k(2, chain, tb, kb, summary)
+    if side * (km - ka) < 0.0 or side * (km - kz) < 0.0:
+        return
+    for j in range(2):
+        k_end = ka if j == 0 else kz
+        weyl = 0.5 * (km + k_end + side * tb.sv[j, 1])
+        model = _model_bound(j, side, tb)
+        bound = min(weyl, model) if side > 0 else max(weyl, model)
+        if side * (bound - target) > 0.0:
+            _refine(j, float(side), chain, params, tb, kb, summary)
+            if side > 0:
+                target = max(target, summary[S_K_MAX])
+            else:
+                target = min(target, summary[S_K_MIN_RECORDED])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _examine(chain, params, tb, kb, summary):
+    """Peak refinement at the window's middle point (module docstring, ``docs/self_motion.md``).
+
+    K at a recorded point need not be K's largest value near it: K is the
+    least of ``n`` smooth functions and its peaks are kinks between points.
+    K on a step from ``a`` to ``b`` is at most ``(K_a + K_b + D) / 2`` (Weyl's
+    inequality: no ``^f sigma`` moves faster than ``|J - J_a|_2``), so only the
+    steps beside a local maximum whose bound exceeds the largest K so far are
+    searched, and beside a local minimum whose bound is below the least K so
+    far (while the least K is followed: no crossing yet). In threshold mode
+    the targets are the next threshold above the largest K and below the
+    least K, and K is computed at the three points only when the middle one
+    lies within ``D / 2`` of that threshold (:func:`k_above`).
+    """
+    count = int(params[P_K_COUNT])
+    if count == 0:
+        _refine_extremes(1, summary[S_K_MAX], chain, params, tb, kb, summary)
+        if summary[S_CROSSINGS] == 0:
+            _refine_extremes(-1, summary[S_K_MIN_RECORDED], chain, params, tb, kb, summary)
+        return
+    half = 0.5 * max(tb.sv[0, 1], tb.sv[1, 1])
+    b = _band(max(summary[S_K_MAX], params[P_K_KNOWN]), params)
+    if b < count:
+        c = params[N_PARAMS + b]
+        if _k_above_at(1, c - half, chain, tb, kb):
+            _refine_extremes(1, c, chain, params, tb, kb, summary)
+    if params[P_WATCH_MIN] > 0.0 and summary[S_CROSSINGS] == 0:
+        low = _band(summary[S_K_MIN_RECORDED], params) - 1
+        if low >= 0:
+            c = params[N_PARAMS + low]
+            if not _k_above_at(1, c + half, chain, tb, kb):
+                _refine_extremes(-1, c, chain, params, tb, kb, summary)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _evaluate(chain, tb, kb, summary, start, params):
     """K, critical joint, determinant signs and crossings at ``tb.qa`` (``tb.jac`` there).
 
@@ -670,6 +1099,21 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         tb.ref[i] = tb.ref0[i]
         tb.sig_prev[i] = tb.sig0[i]
     _copy_jac(tb.jac0, tb.jac_prev)
+    refine = params[P_REFINE] > 0.0
+    _copy_jac(tb.jac0, tb.jlast)
+    window = 1  # points in the peak refinement's window
+    if sign < 0.0 and tb.fv[3] > 0.0:  # the forward direction's first step ends at q0 too
+        _push(tb.q0, tb.t0, tb.fv[1], tb.fv[2], tb.fv[4], 1.0, tb.fq, tb.t0, tb.fv[0], tb.fsig, tb)
+        window = 2
+    _push(tb.q0, tb.ta, 0.0, 0.0, 0.0, 0.0, tb.q0, tb.ta, summary[S_K_START], tb.sig0, tb)
+    if window == 2:  # _push moved the forward step out of the newest slot: put it back
+        for i in range(n):
+            tb.sq[1, i] = tb.q0[i]
+            tb.st[1, i] = tb.t0[i]
+        tb.sv[1, 0] = tb.fv[1]
+        tb.sv[1, 1] = tb.fv[2]
+        tb.sv[1, 2] = 1.0
+        tb.sv[1, 3] = tb.fv[4]
     orient = _orientation(tb.ta, tb.ref0)
     h = h_max
     s = 0.0
@@ -739,6 +1183,22 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         _record(idx, sign * s, k, worst, tb, kb, pts)
         idx += 1
         summary[S_STEPS] += 1
+        if refine:
+            bound = WEYL_MARGIN * _weyl(tb.jac, tb.jlast, tb.a)
+            _copy_jac(tb.jac, tb.jlast)
+            _push(tb.pq[2], tb.pt[2], hs, bound, ds, 0.0, tb.qa, tb.ta, k, kb.k.sig, tb)
+            if sign > 0.0 and tb.fv[3] == 0.0:  # the forward direction's first step
+                for i in range(n):
+                    tb.fq[i] = tb.qa[i]
+                    tb.fsig[i] = kb.k.sig[i]
+                tb.fv[0] = k
+                tb.fv[1] = hs
+                tb.fv[2] = bound
+                tb.fv[3] = 1.0
+                tb.fv[4] = ds
+            window = min(window + 1, 3)
+            if window == 3:
+                _examine(chain, params, tb, kb, summary)
         o = _orientation(tb.ta, kb.signs)
         if rank <= rank_tol or (o != 0 and orient != 0 and o != orient):
             return SINGULAR, idx  # J lost rank at this point or on the step to it
@@ -746,6 +1206,11 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
             orient = o
         d = _distance_to_start(tb.qa, tb.q0, wraps, tb.dq)
         if left and d <= close_tol:
+            if refine and sign > 0.0 and tb.fv[3] > 0.0 and window >= 2:
+                # the closing point is the start: its next step is the first one
+                f = tb.fv
+                _push(tb.q0, tb.t0, f[1], f[2], f[4], 0.0, tb.fq, tb.t0, f[0], tb.fsig, tb)
+                _examine(chain, params, tb, kb, summary)
             return CLOSED, idx
         if closing and d > 0.5 * d_before:
             aim = False  # the start is beside this part of the loop, not on it
@@ -814,6 +1279,7 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
         tb.lo[i] = q0[i]
         tb.hi[i] = q0[i]
         tb.limit[i] = 0
+    tb.fv[3] = 0.0  # no forward step yet (peak refinement)
     set_target(q0, chain, tb)
     k0, worst0, rank0 = _evaluate(chain, tb, kb, summary, True, params)
     summary[S_RANK_START] = rank0

@@ -16,7 +16,11 @@ through each distinct solution the IK attempts found
   singular point K = 0.
 
 Per sample, ``V_FT_loop <= V_FT <= V_FT_best`` for the same threshold: the
-loop passes through the configuration whose K V_FT counts.
+loop passes through the configuration whose K V_FT counts. The largest and
+least K of a loop are the tracer's refined extremes, not only the recorded
+points' (peak refinement, :mod:`ftrobot.kinematics.trace_kernel`): K's peaks
+are kinks between the points, and in both of the tracer's modes a peak above
+a threshold between two points below it is counted.
 
 Which configurations are traced: the compiled stage reruns, for each sample
 flagged ``POSE_ANY``, the classification's own attempts (position IK, then
@@ -115,8 +119,9 @@ class LoopArrays(NamedTuple):
         stop: Stop code of that trace (:data:`~ftrobot.kinematics.trace_kernel.STOP_REASONS`).
         design: 1 if the first solution is the design-point one, 0 if a restart's.
         k_start: K (Eq. (3)) at the first solution.
-        k_max: Largest K on its loop.
-        k_min: Least K on its loop (0 once a post-failure determinant changed sign).
+        k_max: Largest K on its loop (refined between the recorded points).
+        k_min: Least K on its loop (0 once a post-failure determinant changed
+            sign; else refined between the recorded points).
         length: Arc length of its loop [rad].
         size: Size of its loop ``sum(joint ranges) / (n 2 pi)``.
         steps: Accepted tracer steps over every loop traced at the pose.

@@ -95,8 +95,10 @@ def test_k_matches_svd_at_every_point(robot1: ArmModel, robot1_loops: list[SelfM
             clear = np.abs(dets) > 1e-9
             assert np.array_equal(np.sign(dets[clear]), signs[clear])
         assert loop.k_start == pytest.approx(fault_tolerance(robot1.jacobian(loop.q)).k, abs=1e-8)
-        assert loop.k_max == pytest.approx(loop.k.max(), abs=0)
-        assert np.array_equal(loop.q_k_max, loop.points[int(np.argmax(loop.k))])
+        # the largest K is refined between the recorded points (test_peak_refinement.py)
+        assert loop.k_max >= loop.k.max()
+        k_best = fault_tolerance(robot1.jacobian(loop.q_k_max)).k
+        assert loop.k_max == pytest.approx(k_best, abs=1e-8)
 
 
 def test_crossings_are_joint_turning_points(

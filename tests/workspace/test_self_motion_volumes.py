@@ -8,7 +8,7 @@ import pytest
 from ftrobot.exceptions import FtrobotError, InvalidOptionError
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
-from ftrobot.kinematics.self_motion import trace_self_motion
+from ftrobot.kinematics.self_motion import TraceOptions, trace_self_motion
 from ftrobot.workspace.classify import POSE_ANY, POSE_DESIGN
 from ftrobot.workspace.estimate import Thresholds, estimate_volumes, fault_tolerant_mask
 from ftrobot.workspace.options import VolumeOptions
@@ -86,6 +86,21 @@ def test_loops_match_the_python_tracer(run) -> None:  # type: ignore[no-untyped-
         assert loop.k_max == pytest.approx(sm.loops.k_max[s], rel=1e-9)
         assert loop.length == pytest.approx(sm.loops.length[s], rel=1e-9)
         assert tk.STOP_REASONS.index(loop.stop_reason) == sm.loops.stop[s]
+
+
+def test_k_best_converged_at_the_default_step(run) -> None:  # type: ignore[no-untyped-def]
+    """The largest K per pose and per first loop at 0.1 rad equal a 0.01 rad trace's within 1e-4.
+
+    K's peaks are kinks between recorded points; the tracer refines them
+    (``tests/kinematics/test_peak_refinement.py``), so V_FT_best does not
+    depend on the step.
+    """
+    engine, results, _th, sm = run
+    fine = trace_sample_loops(engine, R_MAX, OPTIONS, results, TraceOptions(step=0.01))
+    traced = sm.loops.stop != tk.NOT_TRACED
+    for name in ("k_best", "k_max"):
+        coarse_k, fine_k = getattr(sm.loops, name)[traced], getattr(fine, name)[traced]
+        np.testing.assert_allclose(coarse_k, fine_k, rtol=0, atol=1e-4, err_msg=name)
 
 
 def test_independent_of_chunks_and_threads(robot1, run) -> None:  # type: ignore[no-untyped-def]
