@@ -408,3 +408,10 @@ def test_documented_limits_are_the_enforced_ones() -> None:
                         convert(str(outside))
                 checked += 1
     assert checked >= 15
+
+
+def test_the_method_file_has_one_name() -> None:
+    from ftrobot.commands import failure as command
+    from ftrobot.workspace import failure
+
+    assert command.METHOD_FILE == failure.METHOD_FILE

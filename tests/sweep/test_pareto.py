@@ -125,6 +125,11 @@ def test_design_best_writes_the_front(store: Path, tmp_path: Path, capsys) -> No
     again = tmp_path / f"design_{r0['order']}.urdf"
     assert main(["design", "--order", r0["order"], "--urdf", str(again)]) == 0
     assert again.read_bytes() == Path(r0["urdf"]).read_bytes()
+    # an existing folder, written as the README does (`--urdf front/`): its files replaced
+    assert main(["design", "--best", str(store), "--urdf", f"{folder}/"]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        name for r in records for name in (Path(r["urdf"]).name, Path(r["dh_csv"]).name)
+    )
 
 
 def test_the_recommended_arm_is_the_best_certified_design(store: Path, tmp_path: Path) -> None:
