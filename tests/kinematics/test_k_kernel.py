@@ -224,7 +224,7 @@ def error_bound(jac: np.ndarray, sig: np.ndarray) -> np.ndarray:
 
 
 def near_dependent(rng: np.random.Generator, delta: float) -> np.ndarray:
-    """Column 5 = column 1 plus ``delta`` times a random unit vector: K of order ``delta``."""
+    """Column 5 = column 1 plus ``delta`` times a random unit vector: K about ``delta / 10``."""
     jac = random_realizable_jacobian(rng)
     d = rng.normal(size=6)
     jac[:, 5] = jac[:, 1] + delta * d / np.linalg.norm(d)
@@ -377,9 +377,9 @@ def test_k_within_the_proved_bound_of_svd(task: str, seed: int) -> None:
         assert old_worse > 150
 
 
-@pytest.mark.parametrize("delta", [1e-6, 1e-10])
+@pytest.mark.parametrize("delta", [1e-5, 1e-9])
 def test_k_of_near_singular_jacobians(delta: float) -> None:
-    """A column nearly dependent on another: K ~ delta, to ~eps sigma_1 (the old kernel: ~1e-8)."""
+    """A column nearly dependent on another: K ~ 1e-6, 1e-10, to ~eps sigma_1 (old: ~1e-8)."""
     rng = np.random.default_rng(24)
     old_errors = []
     for _ in range(50):
@@ -387,13 +387,13 @@ def test_k_of_near_singular_jacobians(delta: float) -> None:
         k, worst, sig = k_sigmas(jac)
         ref = post_failure_sigmas(jac)
         s1 = np.linalg.norm(jac, 2)
-        assert ref.min() < 10 * delta  # the construction does make K small
+        assert 1e-3 * delta < ref.min() < delta  # the construction does make K small
         np.testing.assert_array_less(np.abs(sig - ref), BOUND_C * EPS * s1)
         assert abs(k - ref.min()) <= BOUND_C * EPS * s1
         assert worst not in (1, 5)  # losing either copy leaves a regular ^fJ
         old_errors.append(np.abs(old_post_failure_sigmas(jac) - ref).max() / (EPS * s1))
     # through J J^T the error is ~ eps sigma_1^2 / K: far outside the bound for K ~ 1e-10
-    if delta == 1e-10:
+    if delta == 1e-9:
         assert np.median(old_errors) > 100 * BOUND_C
 
 
