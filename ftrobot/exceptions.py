@@ -58,19 +58,39 @@ class URDFError(FtrobotError, ValueError):
 
 
 class FrameNotFoundError(URDFError):
-    """The requested tip frame is not in the model.
+    """The requested tip (or base) frame is not in the model.
 
     Attributes:
         frame: The name that was asked for.
         available: Names of the frames the model has.
+        candidates: Leaf links that end the longest revolute chain (tip candidates).
+        option: The option that chooses the frame (``--tip`` or ``--base``).
     """
 
-    def __init__(self, frame: str, available: Sequence[str]) -> None:
+    def __init__(
+        self,
+        frame: str,
+        available: Sequence[str],
+        candidates: Sequence[str] = (),
+        depth: int = 0,
+        option: str = "--tip",
+    ) -> None:
         self.frame = frame
         self.available = list(available)
+        self.candidates = list(candidates)
+        self.option = option
         shown = ", ".join(self.available[:40])
         more = "" if len(self.available) <= 40 else f", ... ({len(self.available)} in all)"
-        super().__init__(f"no frame named {frame!r} in the model; available frames: {shown}{more}")
+        hint = f"choose one with {option} FRAME"
+        if self.candidates:
+            chain = f" ({depth} joints)" if depth else ""
+            hint += (
+                f"; the leaves that end the longest revolute chain{chain}: "
+                + ", ".join(self.candidates[:20])
+            )
+        super().__init__(
+            f"no frame named {frame!r} in the model: {hint}; available frames: {shown}{more}"
+        )
 
 
 class UnknownRobotError(FtrobotError, ValueError):

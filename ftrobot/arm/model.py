@@ -25,7 +25,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ftrobot.design.urdf_export import read_design_q
-from ftrobot.exceptions import FrameNotFoundError, InvalidOptionError, URDFError
+from ftrobot.exceptions import InvalidOptionError, URDFError
 from ftrobot.jacobian.fault_tolerance import FaultTolerance, fault_tolerance
 from ftrobot.jacobian.matrix import FloatArray
 from ftrobot.validate import MAX_ANGLE, identifier
@@ -77,8 +77,16 @@ class ArmModel:
         urdf_path: The URDF it came from, if any.
         design_q: The design-point configuration [rad] (from the URDF's
             ``ftrobot:design_q`` comment, else the middle of the joint ranges).
-        locked_joints: Names of joints off the chain that were locked.
+        locked_joints: Names of the joints that were locked at their neutral value
+            (off the chain, mimic joints, joints before the base).
         package_dirs: Folders for ``package://`` mesh paths (viewer only).
+        base: The base frame FK, the Jacobian, the R_max sphere and the tasks are
+            expressed in (``""``: the model's root).
+        base_placement: The base frame in the URDF's root frame (``None``: the root).
+        model_xml: The URDF text the model was built from when it differs from
+            the file's (``continuous`` joints made full-turn revolute ones).
+        notes: One line each on what was chosen for the user (the tip, locked
+            mimic joints, full-turn joints), printed by every command.
         failure: The locked-joint failure this arm is left with (:meth:`locked`), if any.
         unlocked: The arm before that failure, if any.
     """
@@ -90,6 +98,10 @@ class ArmModel:
     design_q: FloatArray = field(default_factory=lambda: np.zeros(0))
     locked_joints: tuple[str, ...] = ()
     package_dirs: tuple[str, ...] = ()
+    base: str = ""
+    base_placement: pin.SE3 | None = None
+    model_xml: str | None = None
+    notes: tuple[str, ...] = ()
     failure: JointLock | None = None
     unlocked: ArmModel | None = None
 
@@ -109,6 +121,16 @@ class ArmModel:
     def joint_names(self) -> list[str]:
         """Names of the chain's joints, base to tip."""
         return list(self.model.names)[1:]
+
+    def chain_line(self) -> str:
+        """The chain in one line: joint count and names, base and tip."""
+        names = self.joint_names
+        turns = int(np.count_nonzero(self.wraps))
+        full = f", {turns} of them full-turn" if turns else ""
+        return (
+            f"chain of {self.name}: {self.n} revolute joints ({', '.join(names)}){full}, "
+            f"base {self.base or 'the root'}, tip {self.tip}"
+        )
 
     @property
     def lower(self) -> FloatArray:
@@ -287,6 +309,10 @@ class ArmModel:
             design_q=np.delete(self.design_q, j - 1),
             locked_joints=self.locked_joints,
             package_dirs=self.package_dirs,
+            base=self.base,
+            base_placement=self.base_placement,
+            model_xml=self.model_xml,
+            notes=self.notes,
             failure=JointLock(j, self.joint_names[j - 1], value),
             unlocked=self,
         )
@@ -460,83 +486,103 @@ def _check_chain(model: pin.Model, tip: str, path: Path) -> None:
         )
 
 
-def _chain_joint_ids(model: pin.Model, frame_id: int) -> list[int]:
-    joint = int(model.frames[frame_id].parentJoint)
-    chain = []
-    while joint > 0:
-        chain.append(joint)
-        joint = int(model.parents[joint])
-    return chain[::-1]
-
-
 def load_arm(
     urdf: str | Path,
-    tip: str = "tool",
+    tip: str | None = "tool",
     *,
     name: str | None = None,
     design_q: ArrayLike | None = None,
     package_dirs: tuple[str, ...] = (),
+    base: str | None = None,
 ) -> ArmModel:
     """Load a serial revolute arm from a URDF into Pinocchio.
 
+    The chain, its base and its tip are chosen by :mod:`ftrobot.arm.urdf_chain`:
+    ``continuous`` joints are full-turn revolute joints, mimic joints, joints
+    before the base and joints off the chain are locked at their neutral value,
+    and the model is expressed in the base frame.
+
     Args:
         urdf: Path to the URDF file.
-        tip: Name of the tip (tool) frame.
+        tip: Name of the tip (tool) frame; ``None``: ``tool`` if the model has
+            it, else the one leaf that ends the longest revolute chain.
         name: Robot name, safe as a file stem (default: the file's stem,
             made safe by :func:`file_stem_name`).
-        design_q: Design-point configuration; default from the URDF's
-            ``ftrobot:design_q`` comment, else the middle of the ranges.
+        design_q: Design-point configuration [rad]; default from the URDF's
+            ``<!-- ftrobot:design_q J1 ... Jn -->`` comment, else the middle of
+            the ranges (0 for full-turn joints).
         package_dirs: Folders for ``package://`` mesh paths.
+        base: The frame the chain is expressed in (default: the parent link of
+            the first joint of the revolute run that ends at the tip).
 
     Raises:
         URDFError: Missing or malformed file, a non-revolute joint on the
-            chain to the tip, a continuous joint, or no joint at all.
-        FrameNotFoundError: No frame named ``tip`` (lists the frames there are).
+            chain to the tip, or no joint at all.
+        FrameNotFoundError: No frame named ``tip`` or ``base`` (names the option,
+            the candidates and the frames there are).
+        InvalidOptionError: A design point of the wrong length.
     """
+    from ftrobot.arm.urdf_chain import (
+        UrdfTree,
+        base_placement,
+        choose_tip,
+        full_turn_xml,
+        plan_chain,
+        rebase,
+    )
+
     path = Path(urdf)
     text = _check_urdf_file(path)
+    root = ET.fromstring(text)
+    tree = UrdfTree.from_xml(root)
+    xml, full_turn = full_turn_xml(root)
     with _parser_output() as said:
         try:
-            full = pin.buildModelFromUrdf(str(path))
+            full = pin.buildModelFromXML(xml) if full_turn else pin.buildModelFromUrdf(str(path))
         except (ValueError, RuntimeError) as e:
             why = str(e).strip() or (said[0] if said else type(e).__name__)
             raise URDFError(f"Pinocchio cannot load URDF {path}: {why}") from e
-    if not full.existFrame(tip):
-        frames = [f.name for f in full.frames if f.name != "universe"]
-        raise FrameNotFoundError(tip, frames)
-    chain = _chain_joint_ids(full, full.getFrameId(tip))
-    if not chain:
-        raise URDFError(
-            f"URDF {path}: frame {tip!r} is not moved by any joint; "
-            "it must be the end of a serial chain of revolute joints"
-        )
-    for jid in chain:
-        kind = full.joints[jid].shortname()
-        jname = full.names[jid]
-        if kind in _UNBOUNDED:
-            raise URDFError(
-                f"URDF {path}: joint {jname!r} is 'continuous' (two coordinates in "
-                "Pinocchio); declare it 'revolute' with limits such as [-pi, pi]"
-            )
-        if kind not in _REVOLUTE:
-            raise URDFError(
-                f"URDF {path}: joint {jname!r} on the chain to {tip!r} is not revolute "
-                f"({kind}); ftrobot analyses serial revolute arms"
-            )
-    off_chain = [j for j in range(1, full.njoints) if j not in chain]
+    frames = [f.name for f in full.frames if f.name != "universe"]
+    tip_name, tip_note = choose_tip(tree, frames, tip)
+    plan = plan_chain(full, tree, tip_name, base, path)
     model = full
-    if off_chain:
-        model = pin.buildReducedModel(full, off_chain, pin.neutral(full))
-    _check_chain(model, tip, path)
-    q0 = read_design_q(text) if design_q is None else np.asarray(design_q, dtype=float)
+    if plan.locked:
+        locked = [int(full.getJointId(j)) for j in plan.locked]
+        model = pin.buildReducedModel(full, locked, pin.neutral(full))
+    placement = base_placement(model, plan.base) if plan.base != "universe" else pin.SE3.Identity()
+    moved = not placement.isIdentity(1e-15)
+    if moved:
+        rebase(model, placement)
+    _check_chain(model, tip_name, path)
+    on_chain = [j for j in full_turn if j in plan.chain]
+    notes = [
+        tip_note,
+        plan.note(),
+        f"continuous joints as full-turn joints [-180, 180] deg: {', '.join(on_chain)}"
+        if on_chain
+        else "",
+    ]
+    if design_q is None:
+        q0 = read_design_q(text)
+    else:
+        q0 = np.asarray(design_q, dtype=float)
+        if q0.shape != (model.nq,):
+            raise InvalidOptionError(
+                f"--design-q has {q0.size} angles; the chain of {path.name} has {model.nq} "
+                f"joints ({', '.join(plan.chain)})"
+            )
     arm = ArmModel(
         model=model,
-        tip=tip,
+        tip=tip_name,
         name=identifier(name, "name") if name is not None else file_stem_name(path),
         urdf_path=path,
         design_q=q0 if q0 is not None else np.zeros(0),
-        locked_joints=tuple(full.names[j] for j in off_chain),
+        locked_joints=plan.locked,
         package_dirs=package_dirs,
+        base=plan.base if plan.base != "universe" else "",
+        base_placement=placement if moved else None,
+        model_xml=xml if full_turn else None,
+        notes=tuple(n for n in notes if n),
     )
     if not arm.within_limits(arm.design_q, tol=1e-6):
         arm.design_q = arm.clip_to_limits(arm.design_q)

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from numpy.typing import ArrayLike
+
 from ftrobot.arm.model import ArmModel, load_arm
 from ftrobot.design.synthesis import synthesize
 from ftrobot.design.urdf_export import dh_to_urdf
@@ -148,12 +150,24 @@ def robot_urdf_path(name: str) -> Path:
     raise UnknownRobotError(name, bundled_names())
 
 
-def load_robot(name: str, tip: str | None = None) -> ArmModel:
+def load_robot(
+    name: str,
+    tip: str | None = None,
+    *,
+    base: str | None = None,
+    design_q: ArrayLike | None = None,
+    package_dirs: tuple[str, ...] = (),
+) -> ArmModel:
     """A bundled robot by name, or a URDF by path, as an :class:`ArmModel`.
 
     Args:
         name: ``robot1``, ``robot2``, ``panda``, ``xarm7``, ... or a URDF path.
-        tip: Tip frame; default the robot's own (``tool`` for URDF files).
+        tip: Tip frame; default the robot's own (for URDF files ``tool``, else
+            the one leaf that ends the longest revolute chain).
+        base: Base frame (default: the parent link of the first chain joint).
+        design_q: Design point [rad] (default: the robot's own, the URDF's
+            ``ftrobot:design_q`` comment, else the middle of the joint ranges).
+        package_dirs: Folders for ``package://`` mesh paths, searched first.
     """
     if name in BUNDLED:
         robot = BUNDLED[name]
@@ -161,10 +175,33 @@ def load_robot(name: str, tip: str | None = None) -> ArmModel:
             robot.locate(),
             tip or robot.tip,
             name=name,
-            design_q=robot.design_q,
-            package_dirs=robot.package_dirs(),
+            design_q=robot.design_q if design_q is None else design_q,
+            package_dirs=tuple(package_dirs) + robot.package_dirs(),
+            base=base,
         )
-    return load_arm(robot_urdf_path(name), tip or "tool")
+    path = robot_urdf_path(name)
+    return load_arm(
+        path, tip, design_q=design_q, package_dirs=mesh_dirs(path, package_dirs), base=base
+    )
+
+
+def mesh_dirs(urdf: Path, given: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """Folders searched for ``package://NAME/...`` meshes, in order.
+
+    The folders given (``--package-dir``), then those of ``ROS_PACKAGE_PATH``,
+    then the URDF's own folder and its three parents (a package laid out as
+    ``NAME/urdf/robot.urdf`` next to its ``NAME/meshes`` is found so).
+    """
+    import os
+
+    ros = [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    folder = Path(urdf).resolve().parent
+    near = [folder, *list(folder.parents)[:3]]
+    out: list[str] = []
+    for d in [*given, *ros, *(str(f) for f in near)]:
+        if d not in out:
+            out.append(d)
+    return tuple(out)
 
 
 def paper_robot_urdf(name: str) -> str:

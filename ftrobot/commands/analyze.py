@@ -7,7 +7,7 @@ from typing import Any
 
 from ftrobot import validate
 
-from .common import add_options, workers_arg
+from .common import add_options, add_robot_options, workers_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -21,7 +21,7 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
-    p.add_argument("--tip", default=None, help="tip frame (default: the robot's own)")
+    add_robot_options(p)
     add_options(
         p,
         samples=(100_000, "workspace samples N (default 100000; the paper uses 1000000)"),
@@ -105,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.workspace.run_store import RunStore
 
     from .common import (
+        announce,
         check_k_min,
         check_paths,
         compile_kernels,
@@ -120,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
     urdf = robot_file(args.robot)
     if args.store is not None:
         check_output_folder(args.store)  # the folder may be made here, its parent must exist
-    (arm,) = load_robots([args.robot], args.tip)
+    (arm,) = load_robots([args.robot], args=args)
+    announce(arm, args.task)
     if arm.n < 7 and args.task == "pose":
         raise InvalidOptionError(
             f"{arm.name} has {arm.n} joints: a 6-D fault-tolerance measure needs at least 7 "

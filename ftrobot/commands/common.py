@@ -124,13 +124,107 @@ def jacobian_file(source: str, option: str = "--jacobian") -> Path | None:
     return validate.input_file(source, option, "Jacobian file")
 
 
-def load_robots(names: Sequence[str], tip: str | None = None, option: str = "ROBOT") -> list[Any]:
-    """:func:`~ftrobot.arm.robots.load_robot` of each name, after :func:`robot_file` checks."""
+def add_robot_options(p: Any, several: bool = False) -> None:
+    """``--tip``, ``--base`` and ``--design-q``: the options of every command that takes ROBOT.
+
+    With ``several`` (``compare``) they apply to the robots given as URDF
+    files; the bundled robots keep their own.
+    """
+    scope = " of the URDF files among the robots (bundled robots keep their own)" if several else ""
+    p.add_argument(
+        "--tip",
+        default=None,
+        metavar="FRAME",
+        help=f"tip frame{scope} (default: the robot's own; for a URDF file 'tool', else the one "
+        "leaf link that ends the longest revolute chain)",
+    )
+    p.add_argument(
+        "--base",
+        default=None,
+        metavar="FRAME",
+        help=f"base frame{scope}: the chain, the R_max sphere and the task are expressed in it "
+        "(default: the parent link of the chain's first joint); joints before it are locked",
+    )
+    p.add_argument(
+        "--design-q",
+        default=None,
+        metavar="J1,...,Jn",
+        help=f"design point{scope} [rad], comma separated, negative values allowed after a "
+        "space (default: the robot's own, the URDF's <!-- ftrobot:design_q J1 ... Jn --> "
+        "comment, else the middle of the joint ranges)",
+    )
+
+
+def robot_options(args: Any) -> dict[str, Any]:
+    """The keywords of :func:`~ftrobot.arm.robots.load_robot` from the robot options of ``args``.
+
+    Raises:
+        OptionValueError: ``--design-q`` is not a list of finite angles.
+    """
+    design_q = getattr(args, "design_q", None)
+    return {
+        "tip": getattr(args, "tip", None),
+        "base": getattr(args, "base", None),
+        "design_q": None
+        if design_q is None
+        else validate.number_list(
+            design_q,
+            "--design-q",
+            minimum=-validate.MAX_ANGLE,
+            maximum=validate.MAX_ANGLE,
+            what="joint angle [rad]",
+        ),
+        "package_dirs": tuple(getattr(args, "package_dir", None) or ()),
+    }
+
+
+def load_robots(
+    names: Sequence[str],
+    tip: str | None = None,
+    option: str = "ROBOT",
+    *,
+    args: Any = None,
+    files_only: bool = False,
+) -> list[Any]:
+    """:func:`~ftrobot.arm.robots.load_robot` of each name, after :func:`robot_file` checks.
+
+    Args:
+        names: Robot names or URDF paths.
+        tip: Tip frame (when ``args`` has no robot options).
+        option: The argument's name, for messages.
+        args: Parsed arguments with the robot options (:func:`add_robot_options`).
+        files_only: The robot options apply to URDF files only (``compare``).
+    """
     from ftrobot.arm.robots import load_robot
 
-    for name in names:
-        robot_file(name, option)
-    return [load_robot(name, tip) for name in names]
+    files = [robot_file(name, option) for name in names]
+    given = robot_options(args) if args is not None else {"tip": tip}
+    arms = []
+    for name, file in zip(names, files, strict=True):
+        kwargs = given if file is not None or not files_only else {}
+        arms.append(load_robot(name, **kwargs))
+    return arms
+
+
+def announce(arm: Any, task: str | None = "pose") -> None:
+    """Print the chain (joint count and names, base, tip), the notes and a singular design point.
+
+    ``task`` is the task the design point is checked in (``None``: not checked).
+    """
+    from ftrobot.arm.scale import design_singularity
+
+    print(arm.chain_line())
+    for note in arm.notes:
+        print(f"note: {note}")
+    if task is not None and (task == "position" or arm.n >= 7):
+        why = design_singularity(arm, task)
+        if why:
+            angles = ",".join(f"{v:.3f}" for v in arm.design_q)
+            print(
+                f"warning: the design point of {arm.name} ({angles} rad) is singular in the "
+                f"{task} task ({why}); give --design-q J1,..,J{arm.n}, for example the "
+                f"configuration of largest K that `ftrobot fault-tolerance ROBOT` finds"
+            )
 
 
 def chain_reach(arm: Any) -> Any:

@@ -8,7 +8,7 @@ from typing import Any
 from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import add_options, positive_int
+from .common import add_options, add_robot_options, positive_int
 
 DEFAULT_TOOL_OFFSETS = "0,0.25,0.5,0.75,1"
 
@@ -32,6 +32,7 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("robots", nargs="+", metavar="ROBOT", help="bundled robot names or URDF paths")
+    add_robot_options(p, several=True)
     add_options(
         p,
         samples=(20_000, "workspace samples (default 20000)"),
@@ -98,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.workspace.options import VolumeOptions
 
     from .common import (
+        announce,
         check_k_min,
         check_paths,
         load_robots,
@@ -124,7 +126,9 @@ def run(args: argparse.Namespace) -> int:
         self_motion=args.self_motion,
     )
     options = with_k_min(base, args)
-    arms = load_robots(args.robots)
+    arms = load_robots(args.robots, args=args, files_only=True)
+    for arm in arms:
+        announce(arm, args.task)
     check_k_min(args.k_min, arms, args.task)
     bars: list[Any] = []
 

@@ -9,7 +9,7 @@ from typing import Any
 from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import add_options, positive_int, workers_arg
+from .common import add_options, add_robot_options, positive_int, workers_arg
 
 #: The choices of ``--method``: :data:`ftrobot.workspace.failure_loops.METHODS` (a test
 #: says so), spelled here so that building the parser imports no kernel.
@@ -35,6 +35,7 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
+    add_robot_options(p)
     p.add_argument(
         "--joints",
         default=None,
@@ -168,7 +169,6 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ftrobot.arm.ik import IKOptions
-    from ftrobot.arm.robots import load_robot
     from ftrobot.files import check_output_folder
     from ftrobot.sweep.cluster import scheduler_chunks
     from ftrobot.workspace.analysis import analyze, run_params, warm_up
@@ -184,8 +184,10 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.workspace.run_store import params_digest
 
     from .common import (
+        announce,
         check_paths,
         compile_kernels,
+        load_robots,
         progress_bar,
         robot_file,
         set_workers,
@@ -196,7 +198,8 @@ def run(args: argparse.Namespace) -> int:
     if args.restarts < 0:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
     set_workers(args.workers)
-    arm = load_robot(args.robot)
+    (arm,) = load_robots([args.robot], args=args)
+    announce(arm, "pose" if arm.n >= 7 else "position")
     loops = args.method in ("loops", "union")  # the pre-failure run traces its loops
     union = args.method == "union"
     both = args.failure_task == "both"

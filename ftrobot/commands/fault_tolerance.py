@@ -5,19 +5,90 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .common import add_options
+from .common import add_options, add_robot_options, positive_int
 
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "fault-tolerance",
-        help="K (Eq. 3) of a Jacobian file",
+        help="K (Eq. 3) of a Jacobian file, or of a robot at its design point and at its best",
         description="Print K (Eq. 3), every post-failure minimum singular value, the "
-        "worst joint, the Eq. (4) bound and the realizability residuals.",
+        "worst joint, the Eq. (4) bound and the realizability residuals. Given a robot "
+        "(a bundled name or a URDF path), the same at its design point, then the "
+        "configuration of largest K (searched from --samples uniform configurations), "
+        "as a --design-q value.",
     )
-    p.add_argument("file", help="'paper', or a .csv / .npy Jacobian file")
-    add_options(p, json="write the result as JSON")
+    p.add_argument(
+        "file", help="'paper', a .csv / .npy Jacobian file, or a robot (name or URDF path)"
+    )
+    add_robot_options(p)
+    add_options(p, task=True)
+    p.add_argument(
+        "--samples",
+        type=positive_int,
+        default=2000,
+        help="uniform configurations that rank the starts of the search for a robot's "
+        "largest K (default 2000)",
+    )
+    add_options(p, json="write the result as JSON", seed="seed of the configurations (default 0)")
     p.set_defaults(run=run)
+
+
+def _is_robot(source: str) -> bool:
+    from ftrobot.arm.robots import BUNDLED
+
+    return source in BUNDLED or source.lower().endswith(".urdf")
+
+
+def run_robot(args: argparse.Namespace) -> int:
+    """K of a robot at its design point, then at the configuration of largest K."""
+    import numpy as np
+
+    from ftrobot.arm.scale import characteristic_length, scale_free_k
+    from ftrobot.kinematics.engine import BatchEngine
+    from ftrobot.studies.best_k import best_k
+
+    from .common import announce, check_paths, load_robots, write_json
+
+    (arm,) = load_robots([args.file], "FILE", args=args)
+    check_paths({"--json": args.json}, {"FILE": arm.urdf_path})
+    task = args.task
+    announce(arm, None)
+    length = characteristic_length(arm)
+    ft = arm.fault_tolerance(arm.design_q, task)
+    print(
+        f"{arm.name} at its design point ({task} task): K = {ft.k:.6g}, scale-free "
+        f"K_s = {scale_free_k(arm, arm.design_q, task):.6g} (lengths / L = {length:.4g} m), "
+        f"worst joint {ft.worst_joint}"
+    )
+    rng = np.random.default_rng(args.seed)
+    qs = arm.random_configurations(args.samples, rng)
+    best = best_k(BatchEngine(arm), task, qs, arm.jacobians(qs), length)
+    q_best = np.asarray(best.q)
+    print(
+        f"largest K found: {best.k:.6g} (scale-free K_s = {scale_free_k(arm, q_best, task):.6g}) "
+        f"at --design-q {','.join(f'{v:.4f}' for v in q_best)}"
+    )
+    print(
+        f"largest K_s found: {best.k_scaled:.6g} at --design-q "
+        f"{','.join(f'{v:.4f}' for v in best.q_scaled)}"
+    )
+    if args.json:
+        write_json(
+            args.json,
+            {
+                "robot": arm.name,
+                "task": task,
+                "length_scale_m": length,
+                "k_design": ft.k,
+                "q_design": [float(v) for v in arm.design_q],
+                "k_best": best.k,
+                "q_best": list(best.q),
+                "k_scaled_best": best.k_scaled,
+                "q_scaled_best": list(best.q_scaled),
+            },
+        )
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
 
     from .common import check_paths, jacobian_file, write_json
 
+    if _is_robot(args.file):
+        return run_robot(args)
     check_paths({"--json": args.json}, {"FILE": jacobian_file(args.file, "FILE")})
     jac = load_jacobian(args.file)
     ft = fault_tolerance(jac)

@@ -8,6 +8,8 @@ from typing import Any
 from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError, OptionValueError
 
+from .common import add_robot_options
+
 #: The tracer's default largest step [rad], shown in the help; a test checks
 #: that it equals ``TraceOptions().step`` (not imported here: it loads numba).
 _DEFAULT_STEP_TEXT = "0.1"
@@ -42,6 +44,7 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("robot", help="robot1, robot2, pa10, panda, xarm7, ... or a URDF path")
+    add_robot_options(p)
     p.add_argument(
         "--q",
         default="design",
@@ -95,15 +98,15 @@ def summary_table(loop: Any, best_k: float) -> str:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ftrobot.arm.robots import load_robot
     from ftrobot.kinematics.engine import BatchEngine
     from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
 
-    from .common import check_paths, robot_file, write_json, wrote
+    from .common import announce, check_paths, load_robots, robot_file, write_json, wrote
     from .view import parse_q
 
     urdf = robot_file(args.robot)
-    arm = load_robot(args.robot)
+    (arm,) = load_robots([args.robot], args=args)
+    announce(arm, "pose")
     plots = {"--plot": (args.plot, [f"{arm.name}_self_motion.png"])}
     check_paths({"--json": args.json}, {"ROBOT": urdf}, folders=plots)
     values = parse_q(args.q, arm.n, arm.name)

@@ -11,7 +11,7 @@ from typing import Any
 from ftrobot.exceptions import InvalidOptionError, OptionValueError
 from ftrobot.validate import MAX_ANGLE, integer_arg, number_list, port_arg
 
-from .common import add_options
+from .common import add_options, add_robot_options
 
 
 def add_parser(sub: Any) -> None:
@@ -26,6 +26,16 @@ def add_parser(sub: Any) -> None:
         ),
     )
     p.add_argument("robot", help="robot1, robot2, panda, xarm7, ... or a URDF path")
+    add_robot_options(p)
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="folder holding the packages of package://NAME/... mesh paths, repeatable; "
+        "searched before ROS_PACKAGE_PATH and the URDF's own folder and its parents "
+        "(a mesh found in none: a warning and the kinematic skeleton is drawn)",
+    )
     p.add_argument(
         "--q",
         default="design",
@@ -135,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.viewer import load_workspace
     from ftrobot.viewer.server import check_host
 
-    from .common import check_paths, load_robots, robot_file
+    from .common import announce, check_paths, load_robots, robot_file
 
     urdf = robot_file(args.robot)
     if args.workspace is not None:
@@ -143,7 +153,8 @@ def run(args: argparse.Namespace) -> int:
     outputs = {"--html": args.html, "--screenshot": args.screenshot}
     check_paths(outputs, {"--workspace": args.workspace, "ROBOT": urdf})
     host = check_host(args.host)
-    (arm,) = load_robots([args.robot])
+    (arm,) = load_robots([args.robot], args=args)
+    announce(arm, args.task)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:

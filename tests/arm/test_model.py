@@ -78,7 +78,7 @@ def test_bad_urdfs(tmp_path) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(URDFError, match="not revolute"):
         load_arm(_write(tmp_path, prismatic))
     continuous = prismatic.replace('type="prismatic"', 'type="continuous"')
-    with pytest.raises(URDFError, match="continuous"):
+    with pytest.raises(URDFError, match="zero length"):  # loads as a full-turn joint
         load_arm(_write(tmp_path, continuous))
     no_joint = """<robot name="p"><link name="a"/><link name="tool"/>
       <joint name="t" type="fixed"><parent link="a"/><child link="tool"/></joint></robot>"""
