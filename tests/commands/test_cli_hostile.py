@@ -415,3 +415,22 @@ def test_the_method_file_has_one_name() -> None:
     from ftrobot.workspace import failure
 
     assert command.METHOD_FILE == failure.METHOD_FILE
+
+
+def test_a_busy_dashboard_port_is_not_four_lines_of_warning() -> None:
+    import warnings
+
+    from ftrobot.sweep.cluster import sweep_client
+
+    held = socket.socket()
+    with contextlib.suppress(OSError):  # already taken: the case itself
+        held.bind(("127.0.0.1", 8787))
+        held.listen(1)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with sweep_client(workers=1, quiet=True):
+                pass
+    finally:
+        held.close()
+    assert not [w for w in caught if "already in use" in str(w.message)]
