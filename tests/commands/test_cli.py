@@ -165,23 +165,6 @@ def test_compile_notice_only_on_a_cache_miss(tmp_path: Path) -> None:
     assert any((tmp_path / "numba-cache").rglob("*.nbi"))
 
 
-@pytest.mark.slow
-def test_analyze_says_it_compiles_on_the_first_run_only(tmp_path: Path) -> None:
-    """``ftrobot analyze`` twice on a fresh numba cache: the notice, then none."""
-    env = _fresh_cache_env(tmp_path)
-    argv = [sys.executable, "-m", "ftrobot.cli", "analyze", "robot1", "--samples", "1"]
-    argv += ["--reach-samples", "10", "--store", str(tmp_path / "store")]
-    errs = []
-    for _ in range(2):
-        proc = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=900)
-        assert proc.returncode == 0, proc.stderr
-        errs.append(proc.stderr)
-    first = errs[0].splitlines()
-    assert first[0] == COMPILE_NOTICE  # before the progress bar
-    assert COMPILE_NOTICE not in errs[1]
-    assert "samples/s" in errs[1]  # the bar itself is still there
-
-
 def test_a_closed_pipe_exits_quietly(tmp_path: Path) -> None:
     """``ftrobot robots | head -0``: the reader is gone before the first line; no traceback.
 

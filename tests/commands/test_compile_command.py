@@ -28,22 +28,38 @@ def test_every_tiny_run_is_a_valid_command_line(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_after_compile_a_new_process_compiles_nothing(tmp_path: Path) -> None:
-    """On a fresh numba cache: ``ftrobot compile``, then ``analyze`` prints no compile notice."""
+def test_the_first_run_says_it_compiles_and_after_compile_nothing_does(tmp_path: Path) -> None:
+    """One fresh numba cache, one cold compile of every kernel, four processes in turn.
+
+    ``analyze`` on the empty cache prints the compile notice before its
+    progress bar; ``analyze`` again prints none (its kernels are cached) but
+    keeps its bar; ``ftrobot compile`` then compiles the kernels of every
+    other command (the notice again, first); after it, ``self-motion`` (the
+    tracer, which ``analyze`` never ran) compiles nothing. The two
+    promises shared one cold compile instead of two (the suite's cost).
+    """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(REPO)}
-    first = subprocess.run(
-        [sys.executable, "-m", "ftrobot.cli", "compile"],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=1200,
-        cwd=tmp_path,
-    )
-    assert first.returncode == 0, first.stderr
-    assert first.stderr.splitlines()[0] == COMPILE_NOTICE
-    assert "kernels compiled into numba's cache" in first.stdout
-    argv = [sys.executable, "-m", "ftrobot.cli", "analyze", "robot1", "--samples", "3"]
-    argv += ["--reach-samples", "10", "--store", str(tmp_path / "store"), "--no-progress"]
-    second = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600)
-    assert second.returncode == 0, second.stderr
-    assert COMPILE_NOTICE not in second.stderr
+
+    def run(*argv: str) -> subprocess.CompletedProcess[str]:
+        done = subprocess.run(
+            [sys.executable, "-m", "ftrobot.cli", *argv],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=1200,
+            cwd=tmp_path,
+        )
+        assert done.returncode == 0, done.stderr
+        return done
+
+    tiny = ["--samples", "1", "--reach-samples", "10"]
+    first = run("analyze", "robot1", *tiny, "--store", str(tmp_path / "a"))
+    assert first.stderr.splitlines()[0] == COMPILE_NOTICE  # before the progress bar
+    again = run("analyze", "robot1", *tiny, "--store", str(tmp_path / "a"))
+    assert COMPILE_NOTICE not in again.stderr
+    assert "samples/s" in again.stderr  # the bar itself is still there
+    compiled = run("compile")
+    assert compiled.stderr.splitlines()[0] == COMPILE_NOTICE
+    assert "kernels compiled into numba's cache" in compiled.stdout
+    after = run("self-motion", "robot1")  # the tracer, which analyze did not compile
+    assert COMPILE_NOTICE not in after.stderr and "K" in after.stdout
