@@ -164,8 +164,8 @@ CLOSE_ALIGN = 0.9  # aim at the start only if |t . (q0 - q)| >= CLOSE_ALIGN |q0 
 #: belongs to a determinant that vanishes identically (round-off signs, not crossings).
 SIGMA_FLOOR = 1e-6
 #: Peak refinement: the bound ``(K_a + K_b + D) / 2`` of K on a step uses
-#: ``D = WEYL_MARGIN`` times the spectral norm bound of ``J_b - J_a`` (the chord of the
-#: Jacobian's path, which its arc exceeds by a factor ``1 + O(step^2)``).
+#: ``D = WEYL_MARGIN |J_b - J_a|_F`` (the chord of the Jacobian's path, which its
+#: arc exceeds by a factor ``1 + O(step^2)``).
 WEYL_MARGIN = 1.1
 #: Peak refinement: a step is also bounded by the chords of the critical ``^f sigma``
 #: plus ``MODEL_SAFETY`` times their curvature term ``kappa L^2 / 8`` (kappa from
@@ -595,32 +595,22 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     return k, worst, rank
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _weyl(jac, jac_prev, b):
-    """An upper bound of the spectral norm ``|E|_2``: ``|(E E^T)^2|_F^(1/4)``, ``E = J - J_prev``.
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _weyl(jac, jac_prev):
+    """``|J - J_prev|_F``, a bound of the spectral norm ``|J - J_prev|_2``.
 
-    ``b`` (6 x 6) is scratch. By Weyl's inequality no singular value of any
-    ``^f J`` moves by more than this between the two points.
+    By Weyl's inequality no singular value of any ``^f J`` moves by more
+    than this between the two points.
     """
-    n = jac.shape[1]
-    for i in range(6):
-        for j in range(i, 6):
-            s = 0.0
-            for k in range(n):
-                s += (jac[i, k] - jac_prev[i, k]) * (jac[j, k] - jac_prev[j, k])
-            b[i, j] = s
-            b[j, i] = s
-    f2 = 0.0
-    for i in range(6):
-        for j in range(6):
-            s = 0.0
-            for k in range(6):
-                s += b[i, k] * b[k, j]
-            f2 += s * s
-    return math.sqrt(math.sqrt(math.sqrt(f2)))
+    s = 0.0
+    for i in range(jac.shape[0]):
+        for k in range(jac.shape[1]):
+            d = jac[i, k] - jac_prev[i, k]
+            s += d * d
+    return math.sqrt(s)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _push(oq, ot, hs, bound, ds, rev, q, t, k, sig, tb):
     """Shift the peak refinement's window: a step from ``oq`` along ``ot`` (length ``hs``) to ``q``.
 
@@ -678,7 +668,7 @@ def _window_k(r, chain, tb, kb, summary):
     return tb.pk[r]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _critical(sig):
     """The failed joint of least post-failure sigma (K's critical joint)."""
     w = 0
@@ -920,6 +910,14 @@ def _refine_extremes(side, target, chain, params, tb, kb, summary):
                 target = min(target, summary[S_K_MIN_RECORDED])
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _extreme(pk, low):
+    """Whether the window's middle K is a local maximum (or, with ``low``, minimum)."""
+    if pk[1] >= pk[0] and pk[1] >= pk[2]:
+        return True
+    return low and pk[1] <= pk[0] and pk[1] <= pk[2]
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _examine(chain, params, tb, kb, summary):
     """Peak refinement at the window's middle point (module docstring, ``docs/self_motion.md``).
@@ -1100,6 +1098,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         tb.sig_prev[i] = tb.sig0[i]
     _copy_jac(tb.jac0, tb.jac_prev)
     refine = params[P_REFINE] > 0.0
+    banded = params[P_K_COUNT] > 0
     _copy_jac(tb.jac0, tb.jlast)
     window = 1  # points in the peak refinement's window
     if sign < 0.0 and tb.fv[3] > 0.0:  # the forward direction's first step ends at q0 too
@@ -1184,7 +1183,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         idx += 1
         summary[S_STEPS] += 1
         if refine:
-            bound = WEYL_MARGIN * _weyl(tb.jac, tb.jlast, tb.a)
+            bound = WEYL_MARGIN * _weyl(tb.jac, tb.jlast)
             _copy_jac(tb.jac, tb.jlast)
             _push(tb.pq[2], tb.pt[2], hs, bound, ds, 0.0, tb.qa, tb.ta, k, kb.k.sig, tb)
             if sign > 0.0 and tb.fv[3] == 0.0:  # the forward direction's first step
@@ -1197,7 +1196,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
                 tb.fv[3] = 1.0
                 tb.fv[4] = ds
             window = min(window + 1, 3)
-            if window == 3:
+            if window == 3 and (banded or _extreme(tb.pk, summary[S_CROSSINGS] == 0)):
                 _examine(chain, params, tb, kb, summary)
         o = _orientation(tb.ta, kb.signs)
         if rank <= rank_tol or (o != 0 and orient != 0 and o != orient):
