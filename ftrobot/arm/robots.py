@@ -189,14 +189,14 @@ def mesh_dirs(urdf: Path, given: tuple[str, ...] = ()) -> tuple[str, ...]:
     """Folders searched for ``package://NAME/...`` meshes, in order.
 
     The folders given (``--package-dir``), then those of ``ROS_PACKAGE_PATH``,
-    then the URDF's own folder and its three parents (a package laid out as
+    then the URDF's own folder and its four parents (a package laid out as
     ``NAME/urdf/robot.urdf`` next to its ``NAME/meshes`` is found so).
     """
     import os
 
     ros = [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
     folder = Path(urdf).resolve().parent
-    near = [folder, *list(folder.parents)[:3]]
+    near = [folder, *list(folder.parents)[:4]]
     out: list[str] = []
     for d in [*given, *ros, *(str(f) for f in near)]:
         if d not in out:

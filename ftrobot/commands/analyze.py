@@ -7,7 +7,7 @@ from typing import Any
 
 from ftrobot import validate
 
-from .common import add_options, add_robot_options, workers_arg
+from .common import SCALE_FREE_SAMPLES, add_options, add_robot_options, workers_arg
 
 
 def add_parser(sub: Any) -> None:
@@ -70,6 +70,14 @@ def add_parser(sub: Any) -> None:
         "K quantiles); 'bands' only compares K with the thresholds where an extreme may cross "
         "one: the same measures in about half the self-motion time, no K quantiles",
     )
+    p.add_argument(
+        "--scale-free-samples",
+        type=validate.count_arg(minimum=0),
+        default=SCALE_FREE_SAMPLES,
+        metavar="N",
+        help="samples of the scale-free reading, V_FT(K_s > 0.001) with lengths over the arm's "
+        f"length (default {SCALE_FREE_SAMPLES}, at most --samples; 0: none)",
+    )
     add_options(p, seed="base seed (default 0)")
     p.add_argument(
         "--workers", type=workers_arg, default=None, help="threads (default: every core)"
@@ -112,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         load_robots,
         progress_bar,
         robot_file,
+        scale_free_lines,
+        scale_free_reading,
         set_workers,
         with_k_min,
         write_json,
@@ -176,9 +186,17 @@ def run(args: argparse.Namespace) -> int:
     print()
     print("Every reading of the counts (percent of the R_max sphere ± s.e.):")
     print(result.readings_table())
+    scale_free = None
+    if args.scale_free_samples and (arm.n >= 7 or args.task == "position"):
+        length, scale_free = scale_free_reading(arm, result, options, ik, args.scale_free_samples)
+        print()
+        print("\n".join(scale_free_lines(result, length, scale_free)))
     print(f"chunks saved in {result.store}")
     if args.json:
-        write_json(args.json, result.to_json())
+        data = result.to_json()
+        if scale_free is not None:
+            data["scale_free"] = {"length_m": length, **scale_free.to_dict()}
+        write_json(args.json, data)
         wrote(args.json)
     if args.plot:
         from ftrobot.files import atomic_write_text

@@ -554,3 +554,79 @@ def progress_bar(total: int, unit: str, disable: bool = False) -> Any:
         file=sys.stderr,
         smoothing=0.1,
     )
+
+
+#: Samples of the scale-free reading of ``analyze`` (the first ones of the run's stream).
+SCALE_FREE_SAMPLES = 20_000
+
+
+def scale_free_reading(arm: Any, result: Any, options: Any, ik: Any, samples: int) -> Any:
+    """The scale-free reading of a finished :func:`~ftrobot.workspace.analysis.analyze`.
+
+    The same analysis on :func:`~ftrobot.arm.scale.scaled_arm` (every length over
+    the arm's characteristic length ``L``), whose K is the scale-free ``K_s``,
+    counted at ``K_s > K_S_MIN``, on the first ``samples`` samples of the same
+    seed (the same points, scaled), the R_max of ``result`` scaled (no second
+    reach search) and the IK's position tolerance scaled with the lengths.
+
+    Returns:
+        ``(length, estimate)``: ``L`` [m] and the :class:`VolumeEstimate` of
+        ``V_FT(K_s > K_S_MIN)`` in percent of the R_max sphere.
+    """
+    from ftrobot.arm.scale import K_S_MIN, characteristic_length, scaled_arm
+    from ftrobot.workspace.analysis import analyze
+    from ftrobot.workspace.estimate import threshold_label
+
+    length = characteristic_length(arm)
+    scaled = scaled_arm(arm, length)
+    reach = dataclasses.replace(
+        result.reach,
+        r_max=result.reach.r_max / length,
+        r_best_sample=result.reach.r_best_sample / length,
+    )
+    opts = dataclasses.replace(
+        options,
+        samples=min(samples, options.samples),
+        k_min=(K_S_MIN,),
+        gamma=(),
+        track_path=False,
+        self_motion=False,
+    )
+    ik_scaled = dataclasses.replace(ik, tol_pos=ik.tol_pos / length)
+    run = analyze(scaled, opts, reach_samples=result.reach.samples, ik=ik_scaled, reach=reach)
+    return length, run.report.measures[f"V_FT({threshold_label(K_S_MIN)})"]
+
+
+def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
+    """The scale-free reading beside the paper's, and the warning when they part.
+
+    The warning: the scale-free reading keeps less than half of the paper's
+    ``V_FT(K>0)``, 3 standard errors apart: most of what K > 0 counts has a K
+    that is a modelling detail's (a sub-millimetre offset), not the arm's.
+    """
+    import numpy as np
+
+    from ftrobot.arm.scale import K_S_MIN
+
+    lo, hi = estimate.ci95_percent()
+    lines = [
+        f"scale-free reading (lengths over L = {length:.4g} m, the chain's length from its "
+        f"first joint to the tip; {estimate.samples} samples): V_FT(K_s > {K_S_MIN:g}) = "
+        f"{estimate.percent:.2f} ± {estimate.percent_stderr:.2f} % [{lo:.2f}, {hi:.2f}]"
+    ]
+    paper = result.report.measures.get("V_FT(K>0)")
+    if paper is None:
+        return lines
+    gap = paper.percent - estimate.percent
+    spread = 3 * float(np.hypot(paper.percent_stderr, estimate.percent_stderr))
+    if gap > spread and estimate.percent < 0.5 * paper.percent:
+        k = np.asarray(result.results.k_design, dtype=float)
+        positive = k[np.isfinite(k) & (k > 0)]
+        median = float(np.median(positive)) if positive.size else 0.0
+        lines.append(
+            f"warning: the paper's V_FT(K>0) = {paper.percent:.2f} % rests on small K (median "
+            f"{median:.2g} of the K > 0 samples) that the scale-free reading does not count "
+            f"({estimate.percent:.2f} %): K > 0 there may count a sub-millimetre modelling "
+            "detail, such as a tiny offset between joint axes (docs/own_arm.md)"
+        )
+    return lines

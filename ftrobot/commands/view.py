@@ -183,6 +183,8 @@ def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any
     with ArmViewer(arm, port=args.port, open_browser=args.open, host=host) as viewer:
         if viewer.port_notice:
             print(f"ftrobot view: {viewer.port_notice}", file=sys.stderr)
+        if viewer.geometry_notice:
+            print(f"ftrobot view: warning: {viewer.geometry_notice}", file=sys.stderr)
         viewer.show(q)
         if workspace is not None:
             viewer.show_workspace(workspace)

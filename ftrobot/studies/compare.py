@@ -111,6 +111,9 @@ def design_loop(arm: ArmModel, task: str) -> DesignLoop:
         note = "n/a (3-D task)" if task != "pose" else f"n/a ({arm.n} joints)"
         return DesignLoop(arm.name, reason, note)
     loop = trace_self_motion(arm, arm.design_q)
+    if loop.stop_reason == "singular_start":
+        why = "J loses rank at the design point, so no loop was traced: give --design-q"
+        return DesignLoop(arm.name, why, "n/a (singular design point)")
     best = maximize_k(arm, arm.design_q, loop=loop)
     return DesignLoop(
         arm.name,

@@ -42,7 +42,7 @@ from ftrobot.viewer.scene import (
     play_animation,
     send_animation,
     stop_animation,
-    visual_geometry,
+    viewer_geometry,
 )
 from ftrobot.viewer.server import (
     MeshcatSession,
@@ -122,7 +122,7 @@ class ArmViewer:
 
         first = check_port(port)
         address = check_host(host)
-        model, geom = visual_geometry(arm)
+        model, geom, self.geometry_notice = viewer_geometry(arm)
         self.arm = arm
         self.q = arm.design_q.copy()
         self.locked_joint: int | None = None

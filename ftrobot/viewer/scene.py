@@ -65,28 +65,63 @@ def homogeneous(rotation: ArrayLike, translation: ArrayLike) -> FloatArray:
 
 
 def visual_geometry(arm: ArmModel) -> tuple[pin.Model, pin.GeometryModel]:
-    """The arm's chain model and its visual geometry, reduced as :func:`load_arm` did.
+    """The arm's chain model and its visual geometry (:func:`viewer_geometry`, no notice)."""
+    model, geom, _ = viewer_geometry(arm)
+    return model, geom
+
+
+def viewer_geometry(arm: ArmModel) -> tuple[pin.Model, pin.GeometryModel, str]:
+    """The arm's chain model and its visual geometry, reduced and rebased as :func:`load_arm` did.
+
+    Meshes are looked up in ``arm.package_dirs`` (``--package-dir``,
+    ``ROS_PACKAGE_PATH``, the URDF's folder and its parents). When one cannot
+    be found, or the URDF has no visual geometry, the kinematic skeleton
+    (:func:`~ftrobot.viewer.skeleton.skeleton_geometry`) is drawn instead.
+
+    Returns:
+        ``(model, geometry, notice)``; ``notice`` is one line saying the
+        skeleton is drawn and why (``""``: the URDF's own geometry).
 
     Raises:
-        ViewerError: No URDF, unloadable geometry, or a reduced model of the wrong size.
+        ViewerError: No URDF, an unloadable model, or a reduced model of the wrong size.
     """
+    from ftrobot.arm.urdf_chain import rebase
+    from ftrobot.viewer.skeleton import skeleton_geometry
+
     if arm.urdf_path is None:
         raise ViewerError(f"{arm.name} has no URDF file; the viewer needs its visual geometry")
     urdf = str(arm.urdf_path)
     try:
-        full = pin.buildModelFromUrdf(urdf)
+        full = (
+            pin.buildModelFromXML(arm.model_xml) if arm.model_xml else pin.buildModelFromUrdf(urdf)
+        )
+    except (ValueError, RuntimeError) as e:
+        raise ViewerError(f"cannot load the model of {urdf}: {e}") from e
+    notice = ""
+    try:
         geom = pin.buildGeomFromUrdf(
             full, urdf, pin.GeometryType.VISUAL, package_dirs=list(arm.package_dirs)
         )
     except (ValueError, RuntimeError) as e:
-        raise ViewerError(f"cannot load the visual geometry of {urdf}: {e}") from e
-    if not arm.locked_joints:
-        return full, geom
-    locked = [int(full.getJointId(name)) for name in arm.locked_joints]
-    model, geom = pin.buildReducedModel(full, geom, locked, pin.neutral(full))
+        why = str(e).strip().splitlines()[0].rstrip(".") if str(e).strip() else type(e).__name__
+        notice = (
+            f"{why}; drawing the kinematic skeleton instead (give the folder that holds the "
+            "package with --package-dir DIR or ROS_PACKAGE_PATH)"
+        )
+        geom = None
+    if geom is not None and geom.ngeoms == 0:
+        notice, geom = f"{urdf} has no visual geometry; drawing the kinematic skeleton", None
+    if geom is None:
+        return arm.model, skeleton_geometry(arm), notice
+    model = full
+    if arm.locked_joints:
+        locked = [int(full.getJointId(name)) for name in arm.locked_joints]
+        model, geom = pin.buildReducedModel(full, geom, locked, pin.neutral(full))
     if model.nq != arm.n:
         raise ViewerError(f"reduced visual model of {arm.name} has {model.nq} joints, not {arm.n}")
-    return model, geom
+    if arm.base_placement is not None:
+        rebase(model, arm.base_placement, geom)
+    return model, geom, notice
 
 
 def arm_points(arm: ArmModel, configs: Iterable[ArrayLike]) -> FloatArray:

@@ -214,6 +214,8 @@ def run_params(
         "urdf": str(arm.urdf_path) if arm.urdf_path else None,
         "urdf_sha256": file_sha256(arm.urdf_path) if arm.urdf_path else None,
         "tip": arm.tip,
+        # the base frame, when the chain is not expressed in the URDF's root (else unchanged)
+        **({"base": arm.base} if arm.base_placement is not None else {}),
         "design_q": [float(x) for x in arm.design_q],
         "reach_samples": reach_samples,
         "ik": {k: getattr(ik, k) for k in ik.__dataclass_fields__},
