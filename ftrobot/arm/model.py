@@ -561,6 +561,10 @@ def load_arm(
         f"continuous joints as full-turn joints [-180, 180] deg: {', '.join(on_chain)}"
         if on_chain
         else "",
+        f"the chain has {len(plan.chain)} joints: a tip inside a gripper adds its finger "
+        "joints; choose a tip before them with --tip"
+        if len(plan.chain) > 7
+        else "",
     ]
     if design_q is None:
         q0 = read_design_q(text)
