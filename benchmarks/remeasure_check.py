@@ -19,6 +19,17 @@ record none) is expected to differ in the last bits: it is ROUNDING when every
 integer (each count and sample total) is equal and every other number agrees
 to 1e-9 relative, and DIFFERENT otherwise, as is any inexact design of this
 platform.
+
+Stores ranked before the tracer's peak refinement (``docs/self_motion.md``;
+the archived rankings in ``docs/data/stores``) hold the largest K of each
+loop at its recorded points only. This code refines K's peaks between them,
+so those stores' ``V_FT_best`` cells (and a ``V_FT_loop`` cell, where a least
+K dips below a threshold between two points) can differ, and the check then
+says DIFFERENT. That is the refinement, not a regression. This check is for
+changes meant to keep the numbers, and the refinement is not one. To check
+such a change against an old store, run it with the code of the store's
+time (a ``git worktree`` at the ranking's commit), or against a store
+ranked after the refinement.
 """
 
 from __future__ import annotations
