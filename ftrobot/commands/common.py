@@ -217,7 +217,7 @@ def announce(arm: Any, task: str | None = "pose") -> None:
     for note in arm.notes:
         print(f"note: {note}")
     if task is not None and (task == "position" or arm.n >= 7):
-        why = design_singularity(arm, task)
+        why = design_singularity(arm, "position" if task == "position" else "pose")
         if why:
             angles = ",".join(f"{v:.3f}" for v in arm.design_q)
             print(
@@ -597,16 +597,24 @@ def scale_free_reading(arm: Any, result: Any, options: Any, ik: Any, samples: in
     return length, run.report.measures[f"V_FT({threshold_label(K_S_MIN)})"]
 
 
-def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
-    """The scale-free reading beside the paper's, and the warning when they part.
+#: The paper's V_FT(K>0) "rests on its floor" when the median K it counts is within
+#: this factor of ``VolumeOptions.k_floor`` (three orders of magnitude).
+FLOOR_FACTOR = 1e3
 
-    The warning: the scale-free reading keeps less than half of the paper's
-    ``V_FT(K>0)``, 3 standard errors apart: most of what K > 0 counts has a K
-    that is a modelling detail's (a sub-millimetre offset), not the arm's.
+
+def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
+    """The scale-free reading beside the paper's, and the warning when the paper's is fragile.
+
+    The warning: the median K of the samples that the paper's ``V_FT(K>0)``
+    counts (design-point IK, K above ``k_floor``) is within :data:`FLOOR_FACTOR`
+    of ``k_floor``, or the scale-free reading keeps less than half of it (3
+    standard errors apart): what K > 0 counts is then a modelling detail's
+    K (a sub-millimetre offset), not the arm's.
     """
     import numpy as np
 
     from ftrobot.arm.scale import K_S_MIN
+    from ftrobot.workspace.estimate import fault_tolerant_mask
 
     lo, hi = estimate.ci95_percent()
     lines = [
@@ -615,18 +623,19 @@ def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
         f"{estimate.percent:.2f} ± {estimate.percent_stderr:.2f} % [{lo:.2f}, {hi:.2f}]"
     ]
     paper = result.report.measures.get("V_FT(K>0)")
-    if paper is None:
+    if paper is None or paper.count == 0:
         return lines
-    gap = paper.percent - estimate.percent
+    floor = result.options.k_floor
+    counted = fault_tolerant_mask(result.results, 0.0, "endpoint", floor)
+    k = np.asarray(result.results.k_design, dtype=float)[counted]
+    median = float(np.median(k)) if k.size else float("inf")
     spread = 3 * float(np.hypot(paper.percent_stderr, estimate.percent_stderr))
-    if gap > spread and estimate.percent < 0.5 * paper.percent:
-        k = np.asarray(result.results.k_design, dtype=float)
-        positive = k[np.isfinite(k) & (k > 0)]
-        median = float(np.median(positive)) if positive.size else 0.0
+    parted = paper.percent - estimate.percent > spread and estimate.percent < 0.5 * paper.percent
+    if median < FLOOR_FACTOR * floor or parted:
         lines.append(
             f"warning: the paper's V_FT(K>0) = {paper.percent:.2f} % rests on small K (median "
-            f"{median:.2g} of the K > 0 samples) that the scale-free reading does not count "
-            f"({estimate.percent:.2f} %): K > 0 there may count a sub-millimetre modelling "
-            "detail, such as a tiny offset between joint axes (docs/own_arm.md)"
+            f"{median:.2g}, K > 0 meaning K > {floor:g}); the scale-free reading counts "
+            f"{estimate.percent:.2f} %: K > 0 may count a sub-millimetre modelling detail, "
+            "such as a tiny offset between joint axes (docs/own_arm.md)"
         )
     return lines

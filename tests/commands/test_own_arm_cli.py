@@ -1,0 +1,154 @@
+"""Every ROBOT command on unedited URDFs nobody here wrote, with only ``--tip`` (issue 29).
+
+Baxter's left arm and PR2's left arm (two continuous joints, behind a
+prismatic torso lift) from example-robot-data, as installed. Each command
+must print the chain it used; the numbers it reports are checked against
+Pinocchio's full model of the same file. Sample counts are tiny.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftrobot.arm.model import load_arm
+from ftrobot.arm.robots import example_robot_data_share
+from ftrobot.cli import main
+
+ROBOTS = example_robot_data_share() / "robots"
+ARMS = {
+    "baxter": (ROBOTS / "baxter_description" / "urdf" / "baxter.urdf", "left_gripper"),
+    "pr2": (ROBOTS / "pr2_description" / "urdf" / "pr2.urdf", "l_gripper_tool_frame"),
+}
+TINY = ["--samples", "200", "--reach-samples", "2000", "--no-progress"]
+
+
+def _distance_from_base(path: Path, arm, q) -> float:  # type: ignore[no-untyped-def]
+    """|tip - base origin| at ``q`` from Pinocchio's full model of the unedited file."""
+    full = pin.buildModelFromUrdf(str(path))
+    data = full.createData()
+    qf = pin.neutral(full)
+    for name, value in zip(arm.joint_names, q, strict=True):
+        j = full.joints[full.getJointId(name)]
+        if j.nq == 2:
+            qf[j.idx_q : j.idx_q + 2] = (np.cos(value), np.sin(value))
+        else:
+            qf[j.idx_q] = value
+    pin.framesForwardKinematics(full, data, qf)
+    base = data.oMf[full.getFrameId(arm.base)]
+    return float(np.linalg.norm((base.inverse() * data.oMf[full.getFrameId(arm.tip)]).translation))
+
+
+@pytest.mark.parametrize("robot", sorted(ARMS))
+def test_analyze_prints_the_chain_and_measures_from_the_base(
+    robot: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, tip = ARMS[robot]
+    arm = load_arm(path, tip)
+    out = tmp_path / "a.json"
+    argv = ["analyze", str(path), "--tip", tip, *TINY, "--scale-free-samples", "200"]
+    assert main([*argv, "--store", str(tmp_path / "s"), "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert arm.chain_line() in printed
+    assert "singular" in printed  # the middle of the ranges is singular for both arms
+    data = json.loads(out.read_text())
+    assert data["scale_free"]["samples"] == 200
+    # R_max is a distance from the base frame's origin: at least the design point's (from
+    # Pinocchio's full model), at most the first joint's distance plus the chain's length
+    from ftrobot.arm.scale import characteristic_length
+
+    first = float(np.linalg.norm(arm.model.jointPlacements[1].translation))
+    assert _distance_from_base(path, arm, arm.design_q) <= data["r_max_m"] + 1e-9
+    assert data["r_max_m"] <= first + characteristic_length(arm) + 1e-9
+
+
+@pytest.mark.parametrize("robot", sorted(ARMS))
+def test_failure_self_motion_compare_and_view_take_the_tip(
+    robot: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, tip = ARMS[robot]
+    arm = load_arm(path, tip)
+    failure = ["failure", str(path), "--tip", tip, *TINY, "--angles", "1", "--joints", "4"]
+    assert main([*failure, "--store", str(tmp_path / "f")]) == 0
+    assert arm.chain_line() in capsys.readouterr().out
+    loop = tmp_path / "loop.json"
+    assert main(["self-motion", str(path), "--tip", tip, "--json", str(loop)]) == 0
+    assert arm.chain_line() in capsys.readouterr().out
+    traced = json.loads(loop.read_text())
+    assert len(traced["q"]) == 7
+    compare = ["compare", str(path), "--tip", tip, *TINY, "--joint-samples", "200"]
+    assert main([*compare, "--failure-angles", "0"]) == 0
+    assert arm.chain_line() in capsys.readouterr().out
+    html = tmp_path / "arm.html"
+    assert main(["view", str(path), "--tip", tip, "--html", str(html)]) == 0
+    assert arm.chain_line() in capsys.readouterr().out
+    assert html.stat().st_size > 0
+
+
+def test_design_q_takes_negative_values_after_a_space(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, tip = ARMS["baxter"]
+    q = "-0.3,-0.5,0.2,1.2,0.3,0.5,0.1"
+    out = tmp_path / "ft.json"
+    argv = ["fault-tolerance", str(path), "--tip", tip, "--design-q", q, "--samples", "50"]
+    assert main([*argv, "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["q_design"] == [float(v) for v in q.split(",")]
+    arm = load_arm(path, tip, design_q=data["q_design"])
+    assert data["k_design"] == pytest.approx(arm.k(arm.design_q), rel=1e-12)
+    # the configuration of largest K it reports has that K, and no less than the design point's
+    assert data["k_best"] == pytest.approx(arm.k(data["q_best"]), rel=1e-9)
+    assert data["k_best"] >= data["k_design"]
+    assert "singular" not in capsys.readouterr().out
+
+
+def test_a_missing_tool_is_one_line_naming_tip(capsys: pytest.CaptureFixture[str]) -> None:
+    path, _ = ARMS["baxter"]
+    assert main(["self-motion", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--tip FRAME" in err[0] and "left_gripper" in err[0]
+
+
+def test_sub_millimetre_offsets_are_not_a_fault_tolerant_workspace(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The iiwa's case: an S-R-S arm (the PA-10-like one) whose only K > 0 is 0.44 mm offsets.
+
+    With the offsets zeroed the locked elbow leaves every configuration singular
+    (V_FT(K>0) = 0); with them the paper's reading counts K of order 1e-5 and the
+    scale-free one counts nothing, and the warning says so.
+    """
+    from ftrobot.arm.pa10 import pa10_dh
+    from ftrobot.design.urdf_export import dh_to_urdf
+
+    dh = pa10_dh()
+    rows = list(dh.rows)
+    for i in (1, 5):  # shoulder and wrist axes 0.44 mm apart
+        rows[i] = dataclasses.replace(rows[i], a=0.00044)
+    results = {}
+    for label, table in (("zero", dh), ("offset", dataclasses.replace(dh, rows=tuple(rows)))):
+        urdf = tmp_path / f"{label}.urdf"
+        urdf.write_text(dh_to_urdf(table, label))
+        out = tmp_path / f"{label}.json"
+        argv = ["analyze", str(urdf), "--samples", "1500", "--reach-samples", "3000"]
+        argv += ["--scale-free-samples", "1500", "--no-progress", "--store", str(tmp_path / label)]
+        assert main([*argv, "--json", str(out)]) == 0
+        results[label] = (json.loads(out.read_text()), capsys.readouterr().out)
+    zero, _ = results["zero"]
+    assert zero["measures"]["V_FT(K>0)"]["count"] == 0
+    offset, printed = results["offset"]
+    paper = offset["measures"]["V_FT(K>0)"]
+    assert paper["count"] > 100  # the paper's reading counts the offsets
+    assert offset["scale_free"]["count"] == 0
+    assert offset["scale_free"]["ci95_percent"][0] == 0.0
+    assert "warning: the paper's V_FT(K>0)" in printed
+    # independently: K of the offset arm is of order 1e-5 at random configurations
+    arm = load_arm(tmp_path / "offset.urdf")
+    ks = np.array([arm.k(q) for q in arm.random_configurations(20, np.random.default_rng(0))])
+    assert ks.max() < 1e-3 and np.median(ks) > 1e-6
