@@ -188,6 +188,10 @@ class RunStore:
         self.params = params
         self.make_parents = make_parents
         self.sha256 = params_sha256(params)
+        #: The folder was made or found by a write, and a manifest written or
+        #: read: from then on neither may go missing (:meth:`_check_still_there`).
+        self._has_folder = False
+        self._has_manifest = False
 
     @property
     def manifest_path(self) -> Path:
@@ -250,6 +254,7 @@ class RunStore:
                 f"({param_differences(manifest['params'], wanted)}); "
                 "use another --store folder or the same options"
             )
+        self._has_folder = self._has_manifest = True
         return manifest
 
     def write_manifest(self, extra: dict[str, Any]) -> dict[str, Any]:
@@ -263,6 +268,7 @@ class RunStore:
         manifest = {"format": FORMAT, "params": self.params, **extra}
         make_folder(self.folder, make_parents=self.make_parents)
         atomic_write_json(self.manifest_path, manifest)
+        self._has_folder = self._has_manifest = True
         return manifest
 
     def stored_reach(
@@ -335,19 +341,27 @@ class RunStore:
     def _check_still_there(self) -> None:
         """Refuse to write a chunk once the store's folder or manifest has gone.
 
-        The folder is made with the manifest (:meth:`write_manifest`); a chunk
-        written after the folder was removed would make a store without a
-        manifest, which no later run could use.
+        The first write makes the folder; once the folder was there, or a
+        manifest written or read, a later write that finds it gone is refused:
+        remaking the folder would make a store without a manifest, which no
+        later run could use.
 
         Raises:
-            StoreError: The manifest is no longer there.
+            StoreError: The folder or the manifest is no longer there.
+            OutputPathError: The folder cannot be made (its parent is missing).
         """
-        if not self.manifest_path.is_file():
+        gone = (self._has_folder and not self.folder.is_dir()) or (
+            self._has_manifest and not self.manifest_path.is_file()
+        )
+        if gone:
             raise StoreError(
                 f"the store {self.folder} lost its {MANIFEST} during the run (was the folder "
                 "removed?); the chunks of this run are not written without it: rerun the "
                 "command (with --resume to keep the chunks still there)"
             )
+        if not self._has_folder:  # the first write makes the folder (its parent must exist)
+            make_folder(self.folder, make_parents=self.make_parents)
+            self._has_folder = True
 
     def chunk_path(self, start: int) -> Path:
         """File of the chunk starting at sample ``start``."""

@@ -224,8 +224,8 @@ def test_cli_failure_json_and_bad_input(tmp_path, capsys) -> None:  # type: igno
     assert first == second
     capsys.readouterr()
     for bad, message in (
-        (["--joints", "9"], "out of range"),
-        (["--joints", "1,x"], "joint numbers"),
+        (["--joints", "9"], "must be an integer in 1..7"),
+        (["--joints", "1,x"], "item 'x' of the comma-separated list"),
         (["--angle", "400"], "cannot lock"),
         (["--angles", "0"], "positive"),
         (["--angles", "1000000000"], "between 1 and 3600"),

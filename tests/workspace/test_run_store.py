@@ -198,7 +198,8 @@ def test_stored_reach_is_read_back_exactly(tmp_path: Path) -> None:
 def test_stored_reach_is_checked(tmp_path: Path, changes: dict[str, Any], match: str) -> None:
     """Types, consistency with the parameters and with the arm (an edited r_max)."""
     store = RunStore(tmp_path, ARM_PARAMS)
-    store.write_manifest({"reach": reach_of(**changes)})
+    manifest = {"format": FORMAT, "params": ARM_PARAMS, "reach": reach_of(**changes)}
+    store.manifest_path.write_text(json.dumps(manifest))  # edited by hand (NaN: not by ftrobot)
     before = store.manifest_path.read_bytes()
     with pytest.raises(StoreError, match=match) as e:
         store.stored_reach(tool_at)
