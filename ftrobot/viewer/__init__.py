@@ -20,6 +20,7 @@ The package's modules, in the order they build on each other:
 * :mod:`~ftrobot.viewer.server`: the meshcat server subprocess and port choice;
 * :mod:`~ftrobot.viewer.browser`: headless-Chromium screenshots;
 * :mod:`~ftrobot.viewer.workspace`: workspace result files and their colours;
+* :mod:`~ftrobot.viewer.skeleton`: the kinematic skeleton drawn when meshes are missing;
 * :mod:`~ftrobot.viewer.scene`: visual geometry, placements, triad, camera framing;
 * :mod:`~ftrobot.viewer.billboards`: colour bar and label images facing the camera;
 * :mod:`~ftrobot.viewer.loop_animation`: a self-motion loop's frames coloured by

@@ -18,9 +18,9 @@ from ftrobot.arm.scale import characteristic_length
 from ftrobot.jacobian.matrix import FloatArray
 
 #: Colours (RGBA) of the links, the joint discs and the tool.
-LINK_RGBA = (0.55, 0.58, 0.62, 1.0)
+LINK_RGBA = (0.30, 0.50, 0.80, 1.0)
 JOINT_RGBA = (0.95, 0.55, 0.15, 1.0)
-TOOL_RGBA = (0.20, 0.45, 0.85, 1.0)
+TOOL_RGBA = (0.15, 0.70, 0.30, 1.0)
 
 
 def z_to(direction: FloatArray) -> FloatArray:
@@ -55,7 +55,7 @@ def skeleton_geometry(arm: ArmModel) -> pin.GeometryModel:
 
     model = arm.model
     length = characteristic_length(arm)
-    link_r, disc_r, disc_h = 0.015 * length, 0.04 * length, 0.03 * length
+    link_r, disc_r, disc_h = 0.025 * length, 0.06 * length, 0.04 * length
     geom = pin.GeometryModel()
     ends = [(j, model.jointPlacements[j].translation) for j in range(1, model.njoints)]
     tip = model.frames[arm.tip_id]
