@@ -25,6 +25,7 @@ nav:
   - Concepts: concepts.md
   - Architecture: architecture.md
   - Tutorial: tutorial.md
+  - Your own arm: own_arm.md
   - Command line: cli.md
   - Reproduction: reproduction.md
   - Benchmarks: benchmarks.md
