@@ -11,7 +11,8 @@ threshold mode) keeps them, on real designs::
         full 1345267,1432576 [--jacobian J.csv]
 
 Prints one line per design, with the CPU time of the new measurement and the
-stored one, and the count that differ; exits 1 if any do. A design is SAME
+stored one, and the count that differ; exits 1 if any do. Under a design
+that differs, one line per measure that moved (stored and new percent). A design is SAME
 when every cell is equal. A design stored on another platform (its ``cost``
 records the CPU, BLAS kernels and libraries,
 :func:`~ftrobot.sweep.measures.platform_fingerprint`; rows from before it did
@@ -113,6 +114,14 @@ def main() -> None:
                 f"on {where})"
             )
             print(line, flush=True)
+            if not same:  # the measures that moved, as percent where they have one
+                for key in sorted(set(new) & set(stored)):
+                    a, b = stored[key], new[key]
+                    if key != "cost" and without_cost({key: a}) != without_cost({key: b}):
+                        if isinstance(a, dict) and "percent" in a and "percent" in b:
+                            print(f"  {key}: {a['percent']:.2f}% stored, {b['percent']:.2f}% now")
+                        else:
+                            print(f"  {key}: differs")
     print(f"different: {different}")
     sys.exit(1 if different else 0)
 
