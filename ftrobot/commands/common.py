@@ -614,7 +614,6 @@ def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
     import numpy as np
 
     from ftrobot.arm.scale import K_S_MIN
-    from ftrobot.workspace.estimate import fault_tolerant_mask
 
     lo, hi = estimate.ci95_percent()
     lines = [
@@ -625,17 +624,37 @@ def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
     paper = result.report.measures.get("V_FT(K>0)")
     if paper is None or paper.count == 0:
         return lines
+    spread = 3 * float(np.hypot(paper.percent_stderr, estimate.percent_stderr))
+    parted = paper.percent - estimate.percent > spread and estimate.percent < 0.5 * paper.percent
+    warning = floor_warning(result, force=parted)
+    if warning:
+        lines.append(f"{warning}; the scale-free reading counts {estimate.percent:.2f} %")
+    return lines
+
+
+def floor_warning(result: Any, force: bool = False) -> str:
+    """A warning when the paper's ``V_FT(K>0)`` of ``result`` rests on K near its floor.
+
+    Near: the median K of the samples it counts (design-point IK, K above
+    ``k_floor``) is within :data:`FLOOR_FACTOR` of ``k_floor``. ``force``
+    warns whatever the median (the scale-free reading disagrees). ``""``: no warning.
+    """
+    import numpy as np
+
+    from ftrobot.workspace.estimate import fault_tolerant_mask
+
+    paper = result.report.measures.get("V_FT(K>0)")
+    if paper is None or paper.count == 0:
+        return ""
     floor = result.options.k_floor
     counted = fault_tolerant_mask(result.results, 0.0, "endpoint", floor)
     k = np.asarray(result.results.k_design, dtype=float)[counted]
     median = float(np.median(k)) if k.size else float("inf")
-    spread = 3 * float(np.hypot(paper.percent_stderr, estimate.percent_stderr))
-    parted = paper.percent - estimate.percent > spread and estimate.percent < 0.5 * paper.percent
-    if median < FLOOR_FACTOR * floor or parted:
-        lines.append(
-            f"warning: the paper's V_FT(K>0) = {paper.percent:.2f} % rests on small K (median "
-            f"{median:.2g}, K > 0 meaning K > {floor:g}); the scale-free reading counts "
-            f"{estimate.percent:.2f} %: K > 0 may count a sub-millimetre modelling detail, "
-            "such as a tiny offset between joint axes (docs/own_arm.md)"
-        )
-    return lines
+    if not (force or median < FLOOR_FACTOR * floor):
+        return ""
+    return (
+        f"warning: {result.robot}'s V_FT(K>0) = {paper.percent:.2f} % (the paper's reading) rests "
+        f"on small K (median {median:.2g}, K > 0 meaning K > {floor:g}): K > 0 may count a "
+        "sub-millimetre modelling detail, such as a tiny offset between joint axes "
+        "(docs/own_arm.md)"
+    )

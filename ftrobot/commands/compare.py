@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         announce,
         check_k_min,
         check_paths,
+        floor_warning,
         load_robots,
         progress_bar,
         robot_file,
@@ -153,6 +154,10 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
     # With --json - the JSON owns stdout; the human-readable text goes to stderr.
     print(result.table())
+    for profile in result.profiles:
+        warning = floor_warning(profile.analysis)
+        if warning:
+            print(warning)
     data = result.to_json()
     study = None
     if any(arm.name == "pa10" for arm in arms):

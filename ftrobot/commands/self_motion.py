@@ -120,6 +120,13 @@ def run(args: argparse.Namespace) -> int:
         )
     best = maximize_k(engine, loop.q, args.step, loop=loop)
     print(summary_table(loop, best.k))
+    from ftrobot.arm.scale import characteristic_length, scale_free_k
+
+    print(
+        f"scale-free K_s (lengths over L = {characteristic_length(arm):.4g} m, the chain's "
+        f"length): start {scale_free_k(arm, loop.q):.4g}, at the refined best "
+        f"{scale_free_k(arm, best.q):.4g}"
+    )
     if args.plot:
         from ftrobot.plots.self_motion import plot_self_motion
 

@@ -147,7 +147,7 @@ def test_sub_millimetre_offsets_are_not_a_fault_tolerant_workspace(
     assert paper["count"] > 100  # the paper's reading counts the offsets
     assert offset["scale_free"]["count"] == 0
     assert offset["scale_free"]["ci95_percent"][0] == 0.0
-    assert "warning: the paper's V_FT(K>0)" in printed
+    assert "warning: offset's V_FT(K>0)" in printed and "rests on small K" in printed
     # independently: K of the offset arm is of order 1e-5 at random configurations
     arm = load_arm(tmp_path / "offset.urdf")
     ks = np.array([arm.k(q) for q in arm.random_configurations(20, np.random.default_rng(0))])
