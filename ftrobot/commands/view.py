@@ -100,14 +100,23 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
     if text.strip().lower() == "design":
         return None
     try:
-        return number_list(
-            text, "--q", count=n, minimum=-MAX_ANGLE, maximum=MAX_ANGLE, what="joint angle"
-        )
+        values = number_list(text, "--q", minimum=-MAX_ANGLE, maximum=MAX_ANGLE, what="angle")
     except OptionValueError as e:
-        detail = e.requirement.removeprefix("must be ")
+        if "empty" in e.requirement:
+            raise
         raise OptionValueError(
-            "--q", text, f"must be 'design' or the {n} joint angles of {name} [rad] ({detail})"
+            "--q",
+            text,
+            f"must be 'design' or {n} comma-separated angles in radians, each finite "
+            f"and within ±{MAX_ANGLE:g}",
         ) from e
+    if len(values) != n:
+        raise OptionValueError(
+            "--q",
+            text,
+            f"needs {n} joint angles for {name} (comma separated, radians), not {len(values)}",
+        )
+    return values
 
 
 def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, Any]:

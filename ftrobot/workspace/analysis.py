@@ -44,8 +44,10 @@ from ftrobot.workspace.self_motion_volumes import (
 )
 from ftrobot.workspace.volumes import classify_samples, run_volumes
 
-#: Version of the numbers' recipe; stored with results to refuse mixing.
-ALGORITHM_VERSION = "3"
+#: Version of the numbers' recipe; stored with results to refuse mixing. 4: K's extremes
+#: along a self-motion loop are refined between the traced points (K max, k_best,
+#: V_FT_best no longer depend on the step), and K comes from an LQ factorisation.
+ALGORITHM_VERSION = "4"
 
 
 class VolumeRun(NamedTuple):
