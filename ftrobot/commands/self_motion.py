@@ -82,7 +82,8 @@ def summary_table(loop: Any, best_k: float) -> str:
         f"{state}, stop reason {loop.stop_reason}: length {loop.length:.4f} rad in "
         f"{loop.steps} steps ({loop.rejected_steps} rejected and retried shorter)",
         f"K (Eq. 3): start {loop.k_start:.4f}, least {k_min}",
-        f"           largest traced {loop.k_max:.4f}, refined on the loop {best_k:.4f}",
+        f"           largest {best_k:.4f} (refined between the traced points; "
+        f"{float(loop.k.max()):.4f} at a traced one)",
         f"size {loop.size:.4f} (sum of the joint ranges / ({n} x 2 pi))",
         "",
         "joint  range [rad]  q at least K [rad]  q at largest K [rad]",
