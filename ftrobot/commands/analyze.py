@@ -132,7 +132,6 @@ def run(args: argparse.Namespace) -> int:
     if args.store is not None:
         check_output_folder(args.store)  # the folder may be made here, its parent must exist
     (arm,) = load_robots([args.robot], args=args)
-    announce(arm, args.task)
     if arm.n < 7 and args.task == "pose":
         raise InvalidOptionError(
             f"{arm.name} has {arm.n} joints: a 6-D fault-tolerance measure needs at least 7 "
@@ -169,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
     if args.store is None:  # the default store: no output may be in it either
         check_paths(outputs, inputs, folders=folders, stores={"--store": store.folder})
     store.check(args.resume, arm.tool_position)
+    announce(arm, args.task)  # after every check: a refusal prints one line only
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
         compile_kernels(lambda: warm_up(arm, options, ik))
         with progress_bar(args.samples, "samples", disable=args.no_progress) as bar:

@@ -128,9 +128,13 @@ def run(args: argparse.Namespace) -> int:
     )
     options = with_k_min(base, args)
     arms = load_robots(args.robots, args=args, files_only=True)
+    check_k_min(args.k_min, arms, args.task)
+    from ftrobot.studies.profile import check_arm
+
+    for arm in arms:  # every arm checked before any is announced: a refusal is one line
+        check_arm(arm, args.task)
     for arm in arms:
         announce(arm, args.task)
-    check_k_min(args.k_min, arms, args.task)
     bars: list[Any] = []
 
     def on_robot(name: str) -> Any:

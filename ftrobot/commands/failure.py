@@ -199,7 +199,6 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(f"--restarts must be >= 0, got {args.restarts}")
     set_workers(args.workers)
     (arm,) = load_robots([args.robot], args=args)
-    announce(arm, "pose" if arm.n >= 7 else "position")
     loops = args.method in ("loops", "union")  # the pre-failure run traces its loops
     union = args.method == "union"
     both = args.failure_task == "both"
@@ -242,6 +241,7 @@ def run(args: argparse.Namespace) -> int:
     if args.store is not None:
         check_output_folder(args.store)  # the folder may be made here, its parent must exist
     check_store_method(args.store or default_folder, args.method)
+    announce(arm, "pose" if arm.n >= 7 else "position")  # after every check
     store = args.store
     by_ik = tasks if not loops or union else tuple(t for t in tasks if t == "position")
     total = args.samples * (len(grid) * bool(by_ik) + 1)

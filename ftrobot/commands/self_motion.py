@@ -107,11 +107,11 @@ def run(args: argparse.Namespace) -> int:
 
     urdf = robot_file(args.robot)
     (arm,) = load_robots([args.robot], args=args)
-    announce(arm, "pose")
     plots = {"--plot": (args.plot, [f"{arm.name}_self_motion.png"])}
     check_paths({"--json": args.json}, {"ROBOT": urdf}, folders=plots)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else values
+    announce(arm, "pose" if values is None else None)  # after every check
     engine = BatchEngine(arm)
     loop = trace_self_motion(engine, q, args.step)
     if loop.stop_reason == "singular_start":

@@ -163,7 +163,6 @@ def run(args: argparse.Namespace) -> int:
     check_paths(outputs, {"--workspace": args.workspace, "ROBOT": urdf})
     host = check_host(args.host)
     (arm,) = load_robots([args.robot], args=args)
-    announce(arm, args.task)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
@@ -177,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
                 f"workspace result {args.workspace} is for robot {workspace.robot!r}, "
                 f"not {arm.name!r}"
             )
+    announce(arm, args.task if values is None else None)  # after every check
     # SIGTERM unwinds like Ctrl-C does, so the server is stopped on the way out.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:

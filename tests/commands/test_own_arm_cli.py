@@ -1,7 +1,7 @@
 """Every ROBOT command on unedited URDFs nobody here wrote, with only ``--tip`` (issue 29).
 
-Baxter's left arm and PR2's left arm (two continuous joints, behind a
-prismatic torso lift) from example-robot-data, as installed. Each command
+Baxter's left arm, PR2's left arm (two continuous joints, behind a prismatic
+torso lift) and Panda's file from example-robot-data, as installed. Each command
 must print the chain it used; the numbers it reports are checked against
 Pinocchio's full model of the same file. Sample counts are tiny.
 """
@@ -24,6 +24,7 @@ ROBOTS = example_robot_data_share() / "robots"
 ARMS = {
     "baxter": (ROBOTS / "baxter_description" / "urdf" / "baxter.urdf", "left_gripper"),
     "pr2": (ROBOTS / "pr2_description" / "urdf" / "pr2.urdf", "l_gripper_tool_frame"),
+    "panda": (ROBOTS / "panda_description" / "urdf" / "panda.urdf", "panda_hand_tcp"),
 }
 TINY = ["--samples", "200", "--reach-samples", "2000", "--no-progress"]
 
@@ -55,7 +56,7 @@ def test_analyze_prints_the_chain_and_measures_from_the_base(
     assert main([*argv, "--store", str(tmp_path / "s"), "--json", str(out)]) == 0
     printed = capsys.readouterr().out
     assert arm.chain_line() in printed
-    assert "singular" in printed  # the middle of the ranges is singular for both arms
+    assert "singular" in printed  # the middle of the ranges is singular for all three
     data = json.loads(out.read_text())
     assert data["scale_free"]["samples"] == 200
     # R_max is a distance from the base frame's origin: at least the design point's (from
