@@ -509,3 +509,16 @@ def test_k_scales_with_the_jacobian_and_ignores_column_order() -> None:
         perm = rng.permutation(7)
         _k3, _w3, sig3 = k_sigmas(jac[:, perm])
         np.testing.assert_allclose(sig3, sig[perm], rtol=1e-12, atol=BOUND_C * EPS)
+
+
+def test_k_does_not_depend_on_the_buffers_history() -> None:
+    """One KBuffers reused over many Jacobians, in two orders: the same bits as fresh buffers."""
+    rng = np.random.default_rng(33)
+    jacs = [random_realizable_jacobian(rng, scale=0.3 + i / 20) for i in range(40)]
+    jacs[7][:, 4] = jacs[7][:, 2]  # K = 0 and a rank-deficient ^fJ among them
+    for rows in ROWS.values():
+        fresh = [k_sigmas(jac, rows)[2] for jac in jacs]
+        kb = new_k_buffers(7)
+        for i in [*range(40), *reversed(range(40))]:
+            k_measure(jacs[i], rows, kb)
+            np.testing.assert_array_equal(kb.sig, fresh[i])
