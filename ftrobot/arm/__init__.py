@@ -2,8 +2,12 @@
 
 Modules, in the order they build on each other:
 
+* :mod:`~ftrobot.arm.urdf_chain`: any URDF's chain: its tip, its base frame,
+  ``continuous`` joints as full-turn ones, mimic joints locked;
 * :mod:`~ftrobot.arm.model`: :class:`ArmModel` (a Pinocchio model reduced to
   the chain to a tip frame), FK, the tool-point Jacobian and K(q);
+* :mod:`~ftrobot.arm.scale`: K's scale: the arm's length, the scale-free K_s
+  and its threshold, a singular design point;
 * :mod:`~ftrobot.arm.ik`: the reference damped-least-squares IK on Pinocchio
   and :class:`IKOptions`, shared with the compiled engine;
 * :mod:`~ftrobot.arm.self_motion`: the motion the other joints keep when one

@@ -1,10 +1,12 @@
 """The Pinocchio model of a serial revolute arm, loaded from URDF.
 
-:class:`ArmModel` owns a Pinocchio ``Model`` reduced to the chain from the
-root to a tip frame (joints off that chain, such as gripper fingers, are
-locked at their neutral position), its ``Data``, the tip frame and the
-joint limits. It supplies FK as ``pin.SE3``, the 6 x n tool-point Jacobian
-``[v; w]`` in the base-aligned frame (``LOCAL_WORLD_ALIGNED``) and K(q).
+:class:`ArmModel` owns a Pinocchio ``Model`` reduced to the chain from a
+base frame to a tip frame (joints off that chain, such as gripper fingers,
+mimic joints and joints before the base, are locked at their neutral
+position; :mod:`ftrobot.arm.urdf_chain` decides which) and expressed in the
+base frame, its ``Data``, the tip frame and the joint limits. It supplies FK
+as ``pin.SE3``, the 6 x n tool-point Jacobian ``[v; w]`` in the base-aligned
+frame (``LOCAL_WORLD_ALIGNED``) and K(q).
 """
 
 from __future__ import annotations
@@ -24,6 +26,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from ftrobot.arm.urdf_chain import (
+    UrdfTree,
+    base_placement,
+    choose_tip,
+    full_turn_xml,
+    plan_chain,
+    rebase,
+)
 from ftrobot.design.urdf_export import read_design_q
 from ftrobot.exceptions import InvalidOptionError, URDFError
 from ftrobot.jacobian.fault_tolerance import FaultTolerance, fault_tolerance
@@ -33,13 +43,6 @@ from ftrobot.validate import MAX_ANGLE, identifier
 Task = Literal["pose", "position"]
 #: Every task, 6-D first: the full pose, then the 3-D positioning task (linear rows).
 TASKS: tuple[Task, ...] = ("pose", "position")
-_REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
-_UNBOUNDED = (
-    "JointModelRUBX",
-    "JointModelRUBY",
-    "JointModelRUBZ",
-    "JointModelRevoluteUnboundedUnaligned",
-)
 
 
 def task_rows(task: Task) -> slice:
@@ -522,15 +525,6 @@ def load_arm(
             the candidates and the frames there are).
         InvalidOptionError: A design point of the wrong length.
     """
-    from ftrobot.arm.urdf_chain import (
-        UrdfTree,
-        base_placement,
-        choose_tip,
-        full_turn_xml,
-        plan_chain,
-        rebase,
-    )
-
     path = Path(urdf)
     text = _check_urdf_file(path)
     root = ET.fromstring(text)
