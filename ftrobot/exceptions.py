@@ -84,9 +84,8 @@ class FrameNotFoundError(URDFError):
         hint = f"choose one with {option} FRAME"
         if self.candidates:
             chain = f" ({depth} joints)" if depth else ""
-            hint += (
-                f"; the leaves that end the longest revolute chain{chain}: "
-                + ", ".join(self.candidates[:20])
+            hint += f"; the leaves that end the longest revolute chain{chain}: " + ", ".join(
+                self.candidates[:20]
             )
         super().__init__(
             f"no frame named {frame!r} in the model: {hint}; available frames: {shown}{more}"

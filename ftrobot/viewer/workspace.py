@@ -140,8 +140,7 @@ def _survivors(
             else f"run ftrobot failure with joint {lock} in --joints"
         )
         raise InvalidOptionError(
-            f"{source} holds the design-angle failures of joints {joints}, not joint {lock}; "
-            + fix
+            f"{source} holds the design-angle failures of joints {joints}, not joint {lock}; " + fix
         )
     try:
         kept = np.array([lock in row for row in pts["survives_r"]], dtype=bool)
