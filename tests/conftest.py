@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import http.server
 import math
 import re
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -324,3 +328,30 @@ def as_format_2_store(path: Path) -> None:
     conn.execute("UPDATE meta SET value = '2' WHERE key = 'format'")
     conn.commit()
     conn.close()
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    """An HTTP server's handler that logs nothing (its log would be on stderr)."""
+
+    def log_message(self, format: str, *args: object) -> None:
+        pass
+
+
+class _QuietServer(http.server.HTTPServer):
+    """An HTTP server that does not print a client's hang-up (ftrobot reads a line and goes)."""
+
+    def handle_error(self, request: object, client_address: object) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def http_port(port: int = 0) -> Iterator[int]:
+    """A quiet HTTP server on 127.0.0.1 (``port`` 0: any free one), yielding its port."""
+    httpd = _QuietServer(("127.0.0.1", port), _QuietHandler)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield int(httpd.server_address[1])
+    finally:
+        httpd.shutdown()
+        httpd.server_close()

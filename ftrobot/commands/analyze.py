@@ -7,7 +7,7 @@ from typing import Any
 
 from ftrobot import validate
 
-from .common import SCALE_FREE_SAMPLES, add_options, add_robot_options, workers_arg
+from .common import SCALE_FREE_SAMPLES, add_options, add_robot_options
 
 
 def add_parser(sub: Any) -> None:
@@ -79,15 +79,7 @@ def add_parser(sub: Any) -> None:
         f"length (default {SCALE_FREE_SAMPLES}, at most --samples; 0: none)",
     )
     add_options(p, seed="base seed (default 0)")
-    p.add_argument(
-        "--workers", type=workers_arg, default=None, help="threads (default: every core)"
-    )
-    p.add_argument(
-        "--chunk",
-        type=validate.count_arg(maximum=validate.MAX_CHUNK),
-        default=16384,
-        help="samples per saved chunk",
-    )
+    add_options(p, workers="threads (default: every core)", chunk=True)
     add_options(p, store="folder for saved chunks (default results/runs/<robot>-<hash>)")
     add_options(
         p, resume=True, scheduler="run the chunks on this existing Dask scheduler (docs/cluster.md)"

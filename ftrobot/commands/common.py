@@ -52,6 +52,12 @@ SHARED_OPTIONS: dict[str, dict[str, Any]] = {
         "metavar": "tcp://HOST:PORT",
         "help": "run the work on this existing Dask scheduler (docs/cluster.md)",
     },
+    "workers": {"type": validate.count_arg(maximum=validate.MAX_WORKERS), "default": None},
+    "chunk": {
+        "type": validate.count_arg(maximum=validate.MAX_CHUNK),
+        "default": 16384,
+        "help": "samples per saved chunk (default 16384)",
+    },
     "json": {"default": None, "metavar": "OUT"},
     "plot": {"default": None, "metavar": "DIR"},
     "csv": {"default": None, "metavar": "OUT"},
@@ -68,7 +74,7 @@ STDOUT_OUTPUTS: tuple[str, ...] = ("json", "csv", "dh_csv", "out")
 STDOUT_OPTIONS: tuple[str, ...] = tuple("--" + name.replace("_", "-") for name in STDOUT_OUTPUTS)
 
 #: argparse type of ``--workers`` (threads or local worker processes).
-workers_arg = validate.count_arg(maximum=validate.MAX_WORKERS)
+workers_arg = SHARED_OPTIONS["workers"]["type"]
 
 
 def add_options(p: Any, **options: bool | str | tuple[Any, str]) -> None:

@@ -9,7 +9,7 @@ from typing import Any
 from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import add_options, add_robot_options, positive_int, workers_arg
+from .common import add_options, add_robot_options, positive_int
 
 #: The choices of ``--method``: :data:`ftrobot.workspace.failure_loops.METHODS` (a test
 #: says so), spelled here so that building the parser imports no kernel.
@@ -80,15 +80,7 @@ def add_parser(sub: Any) -> None:
         restarts=(10, "extra IK attempts after the design point (default 10)"),
         seed="base seed (default 0), as for analyze",
     )
-    p.add_argument(
-        "--workers", type=workers_arg, default=None, help="threads (default: every core)"
-    )
-    p.add_argument(
-        "--chunk",
-        type=validate.count_arg(maximum=validate.MAX_CHUNK),
-        default=16384,
-        help="samples per saved chunk",
-    )
+    add_options(p, workers="threads (default: every core)", chunk=True)
     add_options(p, store="folder for saved chunks (default results/failure/<robot>-<hash>)")
     add_options(
         p, resume=True, scheduler="run the chunks on this existing Dask scheduler (docs/cluster.md)"

@@ -8,7 +8,7 @@ from typing import Any
 from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
-from .common import add_options, positive_int, workers_arg
+from .common import add_options, positive_int
 
 #: The command's own store; its missing folder is made (any other store's folder must exist).
 DEFAULT_STORE = "results/sweep.sqlite"
@@ -161,9 +161,7 @@ def add_parser(sub: Any) -> None:
     )
     add_options(p, store=(DEFAULT_STORE, "SQLite result store (resumable)"))
     add_options(p, scheduler="existing Dask scheduler, tcp://HOST:PORT")
-    p.add_argument(
-        "--workers", type=workers_arg, default=None, help="local worker processes (every core)"
-    )
+    add_options(p, workers="local worker processes (every core)")
     p.add_argument(
         "--batch-size",
         type=validate.count_arg(maximum=MAX_BATCH),

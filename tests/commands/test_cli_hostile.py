@@ -8,7 +8,6 @@ gives a correct result (JSON that parses, a store that is used).
 from __future__ import annotations
 
 import contextlib
-import http.server
 import json
 import re
 import socket
@@ -27,7 +26,7 @@ from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore
 
-from conftest import REPO
+from conftest import REPO, http_port
 
 
 @pytest.fixture
@@ -221,32 +220,6 @@ def silent_port() -> Iterator[int]:
         for c in held:
             c.close()
         server.close()
-
-
-class Quiet(http.server.SimpleHTTPRequestHandler):
-    """An HTTP server's handler that logs nothing (its log would be on stderr)."""
-
-    def log_message(self, format: str, *args: object) -> None:
-        pass
-
-
-class QuietServer(http.server.HTTPServer):
-    """An HTTP server that does not print a client's hang-up (ftrobot reads a line and goes)."""
-
-    def handle_error(self, request: object, client_address: object) -> None:
-        pass
-
-
-@contextlib.contextmanager
-def http_port() -> Iterator[int]:
-    httpd = QuietServer(("127.0.0.1", 0), Quiet)
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield httpd.server_address[1]
-    finally:
-        httpd.shutdown()
-        httpd.server_close()
 
 
 @pytest.mark.parametrize("kind", ["silent", "http"])

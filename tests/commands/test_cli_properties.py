@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import hashlib
-import http.server
 import io
 import json
 import os
@@ -34,7 +33,6 @@ import socket
 import stat
 import subprocess
 import tempfile
-import threading
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -48,7 +46,7 @@ from hypothesis import strategies as st
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.cli import COMMANDS, get_argument_parser, main
 
-from conftest import REPO
+from conftest import REPO, http_port
 
 #: Values no option may accept (or that a valid option turns into a refusal).
 HOSTILE = ["-1", "0", "nan", "inf", "-inf", "1e99", "2.5", "2.5e0", "", " ", "x", "0x10"]
@@ -444,34 +442,16 @@ def check_outputs_of_a_run(argv: list[str], folder: Path, stdout: str, where: st
         assert stdout and all("," in line for line in stdout.strip().splitlines()), where
 
 
-class Quiet(http.server.SimpleHTTPRequestHandler):
-    """An HTTP server's handler that logs nothing (its log would be on stderr)."""
-
-    def log_message(self, format: str, *args: object) -> None:
-        pass
-
-
-class QuietServer(http.server.HTTPServer):
-    """An HTTP server that does not print a client's hang-up (ftrobot reads a line and goes)."""
-
-    def handle_error(self, request: object, client_address: object) -> None:
-        pass
-
-
 @contextlib.contextmanager
 def not_dask_servers() -> Iterator[None]:
     """A port that accepts and never answers, and an HTTP server (neither is a scheduler)."""
     silent = socket.socket()
     silent.bind(("127.0.0.1", SILENT_PORT))
     silent.listen(64)  # connections wait in the backlog, never answered
-    httpd = QuietServer(("127.0.0.1", HTTP_PORT), Quiet)
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
-    thread.start()
     try:
-        yield
+        with http_port(HTTP_PORT):
+            yield
     finally:
-        httpd.shutdown()
-        httpd.server_close()
         silent.close()
 
 
