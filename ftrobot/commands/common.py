@@ -73,8 +73,6 @@ STDOUT_OUTPUTS: tuple[str, ...] = ("json", "csv", "dh_csv", "out")
 #: The same as options: ``--json``, ``--csv``, ``--dh-csv``, ``--out``.
 STDOUT_OPTIONS: tuple[str, ...] = tuple("--" + name.replace("_", "-") for name in STDOUT_OUTPUTS)
 
-#: argparse type of ``--workers`` (threads or local worker processes).
-workers_arg = SHARED_OPTIONS["workers"]["type"]
 
 
 def add_options(p: Any, **options: bool | str | tuple[Any, str]) -> None:
