@@ -74,7 +74,6 @@ STDOUT_OUTPUTS: tuple[str, ...] = ("json", "csv", "dh_csv", "out")
 STDOUT_OPTIONS: tuple[str, ...] = tuple("--" + name.replace("_", "-") for name in STDOUT_OUTPUTS)
 
 
-
 def add_options(p: Any, **options: bool | str | tuple[Any, str]) -> None:
     """Add options of :data:`SHARED_OPTIONS` to the parser ``p``, in the order given.
 
