@@ -20,7 +20,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ftrobot import VolumeOptions, load_robot
-from ftrobot.workspace.failure import FailureOptions, failure_analysis
+from ftrobot.failure.grid import FailureOptions, failure_analysis
 
 
 def main() -> None:

@@ -5,8 +5,8 @@ seed 0 and the default grid (every joint, 12 angles plus the design angle):
 the pre-failure analysis once, then
 
 * the loop method: the self-motion stage (:func:`self_motion_volumes`) and
-  :func:`~ftrobot.workspace.failure_loops.loop_failure`;
-* the IK method: :func:`~ftrobot.workspace.failure.failure_analysis`, pose task only,
+  :func:`~ftrobot.failure.loops.loop_failure`;
+* the IK method: :func:`~ftrobot.failure.grid.failure_analysis`, pose task only,
   on the same pre-failure run;
 
 and prints, per lock, the retained 6-D fraction of both methods with their
@@ -31,10 +31,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ftrobot import VolumeOptions, load_robot
+from ftrobot.failure.grid import FailureOptions, failure_analysis
+from ftrobot.failure.loops import loop_failure
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import analyze
-from ftrobot.workspace.failure import FailureOptions, failure_analysis
-from ftrobot.workspace.failure_loops import loop_failure
 from ftrobot.workspace.self_motion_volumes import self_motion_volumes
 
 

@@ -44,6 +44,7 @@ from ftrobot.exceptions import (
     URDFError,
     ViewerError,
 )
+from ftrobot.failure.grid import FailureAnalysis, FailureOptions, failure_analysis
 from ftrobot.jacobian.fault_tolerance import (
     FaultTolerance,
     fault_tolerance,
@@ -80,7 +81,6 @@ from ftrobot.sweep.run import SweepParams, run_sweep
 from ftrobot.viewer import ArmViewer
 from ftrobot.workspace.analysis import Analysis, analyze
 from ftrobot.workspace.estimate import VolumeEstimate
-from ftrobot.workspace.failure import FailureAnalysis, FailureOptions, failure_analysis
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import ReachResult, max_reach
 

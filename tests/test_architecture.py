@@ -28,14 +28,15 @@ LAYERS: dict[str, int] = {
     "arm": 3,
     "kinematics": 4,
     "workspace": 5,
-    "studies": 6,
-    "sweep": 6,
-    "plots": 7,
-    "viewer": 7,
-    "commands": 8,
-    "cli": 8,
-    "regenerate": 8,
-    "__init__": 9,
+    "failure": 6,
+    "studies": 7,
+    "sweep": 7,
+    "plots": 8,
+    "viewer": 8,
+    "commands": 9,
+    "cli": 9,
+    "regenerate": 9,
+    "__init__": 10,
 }
 
 

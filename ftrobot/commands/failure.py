@@ -11,7 +11,7 @@ from ftrobot.exceptions import InvalidOptionError
 
 from .common import add_options, add_robot_options, positive_int
 
-#: The choices of ``--method``: :data:`ftrobot.workspace.failure_loops.METHODS` (a test
+#: The choices of ``--method``: :data:`ftrobot.failure.loops.METHODS` (a test
 #: says so), spelled here so that building the parser imports no kernel.
 METHOD_CHOICES = ("ik", "loops", "union")
 
@@ -107,7 +107,7 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
 
 
 #: The file in a ``ftrobot failure`` store that says which ``--method`` made it.
-METHOD_FILE = "method.json"  # ftrobot.workspace.failure.METHOD_FILE (a test says so)
+METHOD_FILE = "method.json"  # ftrobot.failure.grid.METHOD_FILE (a test says so)
 
 
 def check_store_method(store: Any, method: str) -> None:
@@ -123,7 +123,7 @@ def check_store_method(store: Any, method: str) -> None:
     from pathlib import Path
 
     from ftrobot.exceptions import StoreError
-    from ftrobot.workspace.failure import check_failure_store
+    from ftrobot.failure.grid import check_failure_store
 
     folder = Path(store)
     check_failure_store(folder)  # another command's store, or other files: refused
@@ -161,17 +161,17 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ftrobot.arm.ik import IKOptions
-    from ftrobot.files import check_output_folder
-    from ftrobot.sweep.cluster import scheduler_chunks
-    from ftrobot.workspace.analysis import analyze, run_params, warm_up
-    from ftrobot.workspace.failure import FailureOptions, failure_analysis
-    from ftrobot.workspace.failure_loops import (
+    from ftrobot.failure.grid import FailureOptions, failure_analysis
+    from ftrobot.failure.loops import (
         check_loop_arm,
         check_loops,
         loop_failure,
         with_position,
     )
-    from ftrobot.workspace.failure_union import union_failure
+    from ftrobot.failure.union import union_failure
+    from ftrobot.files import check_output_folder
+    from ftrobot.sweep.cluster import scheduler_chunks
+    from ftrobot.workspace.analysis import analyze, run_params, warm_up
     from ftrobot.workspace.options import VolumeOptions
     from ftrobot.workspace.run_store import params_digest
 

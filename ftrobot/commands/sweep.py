@@ -30,13 +30,13 @@ DEFAULT_ALPHA = 0.05
 
 
 def add_parser(sub: Any) -> None:
+    from ftrobot.failure.grid import DEFAULT_ANGLE_COUNT
     from ftrobot.sweep.run import (
         DEFAULT_ASCENT_STARTS,
         DEFAULT_BATCH,
         DEFAULT_REACH_SAMPLES,
         DEFAULT_ROUND,
     )
-    from ftrobot.workspace.failure import DEFAULT_ANGLE_COUNT
 
     p = sub.add_parser(
         "sweep",

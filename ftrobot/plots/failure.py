@@ -1,4 +1,4 @@
-"""Figures of a post-failure analysis (:mod:`ftrobot.workspace.failure`).
+"""Figures of a post-failure analysis (:mod:`ftrobot.failure.grid`).
 
 * :func:`plot_failure_map`: the retained fraction against the lock angle, one
   curve per failed joint with its 95% (Clopper-Pearson) band, one panel per task;
@@ -18,12 +18,12 @@ import numpy as np
 from ftrobot.plots.figure import pyplot, save
 
 if TYPE_CHECKING:
-    from ftrobot.workspace.failure import FailureAnalysis
+    from ftrobot.failure.grid import FailureAnalysis
 
 
 def plot_failure_map(result: FailureAnalysis, out_png: str | Path) -> Path:
     """Retained fraction against lock angle [deg] per joint, with 95% bands; both tasks."""
-    from ftrobot.workspace.failure import TASK_MEASURE
+    from ftrobot.failure.grid import TASK_MEASURE
 
     plt = pyplot()
     tasks = result.tasks
@@ -70,7 +70,7 @@ def plot_failure_slice(
     number of single-joint failures (each joint locked at its design-point
     angle) after which it is still reached; one panel per task.
     """
-    from ftrobot.workspace.failure import TASK_MEASURE
+    from ftrobot.failure.grid import TASK_MEASURE
     from ftrobot.workspace.sampling import workspace_samples
 
     pre = result.pre

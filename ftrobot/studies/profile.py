@@ -34,18 +34,18 @@ import numpy as np
 
 from ftrobot.arm.model import TASKS, ArmModel, Task
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.kinematics.engine import BatchEngine
-from ftrobot.studies.best_k import BestK, best_k
-from ftrobot.studies.k_histogram import KHistogram
-from ftrobot.workspace.analysis import Analysis, analyze
-from ftrobot.workspace.classify import POSE_ANY
-from ftrobot.workspace.failure import (
+from ftrobot.failure.grid import (
     TASK_KEY,
     TASK_MEASURE,
     FailureAnalysis,
     FailureOptions,
     failure_analysis,
 )
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.studies.best_k import BestK, best_k
+from ftrobot.studies.k_histogram import KHistogram
+from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.classify import POSE_ANY
 from ftrobot.workspace.options import VolumeOptions
 
 
@@ -187,7 +187,7 @@ class ProfileOptions:
         starts: Best random configurations refined by Nelder-Mead.
         maxiter: Nelder-Mead iterations per start.
         failure_angles: Lock angles per joint for the post-failure workspaces
-            (:func:`~ftrobot.workspace.failure.lock_angles`, plus the design angle);
+            (:func:`~ftrobot.failure.grid.lock_angles`, plus the design angle);
             0: none.
 
     Raises:

@@ -4,7 +4,7 @@
 ``ftrobot analyze`` and ``ftrobot failure`` of the design's URDF with the same
 samples, seed, restarts, reach samples and lock grid: :func:`full_measures`
 calls :func:`~ftrobot.workspace.analysis.analyze` and then
-:func:`~ftrobot.workspace.failure.failure_analysis` on the same samples, and
+:func:`~ftrobot.failure.grid.failure_analysis` on the same samples, and
 keeps
 
 * ``V_r``, ``V_6d`` and ``V_FT(K>t)`` per threshold (Eq. (11)-(13)), as
@@ -34,7 +34,7 @@ the screen's upper bounds need.
 ``self_motion``) the post-failure workspaces are those of ``ftrobot failure
 --method loops --task pose``: the 6-D task of every lock of the grid read off
 the pre-failure run's self-motion loops
-(:func:`~ftrobot.workspace.failure_loops.loop_failure`), with each joint's
+(:func:`~ftrobot.failure.loops.loop_failure`), with each joint's
 least retained fraction over its whole range of lock angles
 (``continuum_6d``), and no position task (its self-motion has no loops; the
 IK method gives it). The screen then counts **every** lock of the grid from
@@ -52,10 +52,10 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ftrobot.arm.model import ArmModel
+    from ftrobot.failure.grid import FailureAnalysis, FailureOptions
     from ftrobot.sweep.loop_cache import DesignLoops
     from ftrobot.sweep.run import SweepParams
     from ftrobot.workspace.analysis import Analysis
-    from ftrobot.workspace.failure import FailureAnalysis, FailureOptions
 
 #: Failure tasks and the key of each in the measures.
 TASK_KEYS = {"position": "r", "pose": "6d"}
@@ -151,8 +151,8 @@ def full_measures(
             latest screen-like stage's loops are reused, and removed once the
             measures are taken.
     """
+    from ftrobot.failure.grid import FailureOptions, failure_analysis
     from ftrobot.workspace.analysis import analyze
-    from ftrobot.workspace.failure import FailureOptions, failure_analysis
 
     assert params.samples is not None and params.failure_angles is not None
     t0, c0 = time.perf_counter(), time.process_time()
@@ -185,7 +185,7 @@ def loop_summary(arm: ArmModel, pre: Analysis, grid: FailureOptions) -> dict[str
     ``continuum_6d``: per joint, the least retained 6-D fraction over its whole
     range of lock angles and the angle (biased low: the least of many estimates).
     """
-    from ftrobot.workspace.failure_loops import CONTINUUM_CAVEAT, loop_failure
+    from ftrobot.failure.loops import CONTINUUM_CAVEAT, loop_failure
 
     loops = loop_failure(arm, pre, grid)
     out = failure_summary(loops.result)
@@ -206,7 +206,7 @@ def screen_angles(grid: Sequence[float], design_index: int, count: int) -> tuple
 
     Args:
         grid: The joint's full lock grid [rad], increasing
-            (:func:`ftrobot.workspace.failure.lock_angles`).
+            (:func:`ftrobot.failure.grid.lock_angles`).
         design_index: Position of the design angle in ``grid``.
         count: Grid angles to keep besides the design angle (>= 0).
     """
@@ -242,8 +242,8 @@ def screen_measures(
             earlier stage's samples are reused, and this stage's kept for the
             next.
     """
+    from ftrobot.failure.grid import FailureOptions, failure_analysis, lock_angles
     from ftrobot.workspace.analysis import analyze
-    from ftrobot.workspace.failure import FailureOptions, failure_analysis, lock_angles
 
     assert params.samples is not None and params.failure_angles is not None
     assert params.screen_samples is not None
@@ -261,7 +261,7 @@ def screen_measures(
         loops.keep(pre.self_motion.loops)
     retained: list[list[float | None]] = []
     if params.loops:  # every lock of the grid, from the loops of the screen's samples
-        from ftrobot.workspace.failure_loops import loop_failure
+        from ftrobot.failure.loops import loop_failure
 
         grid = FailureOptions(angle_count=params.failure_angles)
         retained = lock_counts(loop_failure(arm, pre, grid).result)

@@ -20,11 +20,9 @@ Modules, in pipeline order:
 * :mod:`~ftrobot.workspace.convergence`: the estimates against the sample count (Fig. 2);
 * :mod:`~ftrobot.workspace.self_motion_volumes`: the self-motion loop of every
   6-D-reached sample, V_FT_best and V_FT_loop;
-* :mod:`~ftrobot.workspace.failure`: post-failure workspaces, each lock by the locked arm's IK;
-* :mod:`~ftrobot.workspace.failure_loops`: the post-failure 6-D workspaces of every lock
-  angle at once from the self-motion loops' joint intervals;
-* :mod:`~ftrobot.workspace.failure_union`: the union of the two methods' retained
-  samples, the tightest lower bound of a post-failure 6-D workspace.
+
+Post-failure workspaces, which build on these, are the room above,
+:mod:`ftrobot.failure`.
 
 This layer imports :mod:`ftrobot.kinematics`, :mod:`ftrobot.arm` and below.
 

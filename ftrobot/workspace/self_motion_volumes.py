@@ -40,7 +40,7 @@ loop of the design-point solution.
 Each traced loop also leaves, per joint, the interval of values the joint
 takes on it (:attr:`LoopArrays.lo`, :attr:`LoopArrays.hi`, :func:`joint_intervals`):
 with joint ``f`` locked at ``theta`` the arm still reaches the pose when
-``theta`` lies in one of them (:mod:`ftrobot.workspace.failure_loops`).
+``theta`` lies in one of them (:mod:`ftrobot.failure.loops`).
 
 When a solution "lies on" a traced loop: its distance to some recorded point
 of that loop, with full-turn joints compared modulo 2 pi, is at most the

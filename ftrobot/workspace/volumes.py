@@ -132,7 +132,7 @@ def chunks_on(client: Any | None) -> Iterator[None]:
     """Run every volume chunk in the ``with`` block on a Dask ``client`` (``None``: here).
 
     This reaches the chunk loops of :func:`~ftrobot.workspace.analysis.analyze` and
-    :func:`~ftrobot.workspace.failure.failure_analysis` without a new argument
+    :func:`~ftrobot.failure.grid.failure_analysis` without a new argument
     through every caller.
     """
     token = _EXECUTOR.set(client)

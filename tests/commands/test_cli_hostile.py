@@ -385,7 +385,7 @@ def test_documented_limits_are_the_enforced_ones() -> None:
 
 def test_the_method_file_has_one_name() -> None:
     from ftrobot.commands import failure as command
-    from ftrobot.workspace import failure
+    from ftrobot.failure import grid as failure
 
     assert command.METHOD_FILE == failure.METHOD_FILE
 

@@ -16,8 +16,8 @@ import pytest
 
 from ftrobot import PAPER_JACOBIAN, load_robot
 from ftrobot.cli import main
+from ftrobot.failure.grid import lock_angles
 from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
-from ftrobot.workspace.failure import lock_angles
 
 SAMPLES, REACH, ANGLES = 300, 1000, 2
 

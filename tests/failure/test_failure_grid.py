@@ -11,13 +11,13 @@ import pytest
 from ftrobot import DHTable, InvalidOptionError, VolumeOptions, dh_to_urdf, load_arm
 from ftrobot.arm.model import ArmModel
 from ftrobot.cli import main
-from ftrobot.workspace.classify import POS_ANY
-from ftrobot.workspace.failure import (
+from ftrobot.failure.grid import (
     FailureOptions,
     Proportion,
     failure_analysis,
     lock_angles,
 )
+from ftrobot.workspace.classify import POS_ANY
 
 L1, L2, L3 = 1.0, 0.3, 0.2
 D1, D3, D5 = 0.317, 0.45, 0.48

@@ -1,7 +1,7 @@
 """The union of the two post-failure methods: per sample, retained by either.
 
-The IK method (:func:`~ftrobot.workspace.failure.failure_analysis`) and the
-loop method (:func:`~ftrobot.workspace.failure_loops.loop_failure`) both
+The IK method (:func:`~ftrobot.failure.grid.failure_analysis`) and the
+loop method (:func:`~ftrobot.failure.loops.loop_failure`) both
 count a pre-failure sample as retained by a lock only when they hold a
 configuration of the locked arm that reaches its pose (an FK-verified locked
 IK solution; a point of a traced self-motion loop with ``q_f = theta``). Each
@@ -27,13 +27,13 @@ from typing import Any
 import numpy as np
 
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.workspace.failure import (
+from ftrobot.failure.grid import (
     FailureAnalysis,
     LockedWorkspace,
     Proportion,
     _volume,
 )
-from ftrobot.workspace.failure_loops import LoopFailure
+from ftrobot.failure.loops import LoopFailure
 
 #: Printed and written with the continuum minima of a union.
 CONTINUUM_SCOPE = "the continuum minima cover the self-motion loops only, not the union"
@@ -203,8 +203,8 @@ def union_failure(loops: LoopFailure, ik: FailureAnalysis) -> UnionFailure:
     """The union, lock by lock, of the loop method's and the IK method's pose flags.
 
     Args:
-        loops: :func:`~ftrobot.workspace.failure_loops.loop_failure` of the run.
-        ik: :func:`~ftrobot.workspace.failure.failure_analysis` on the same grid
+        loops: :func:`~ftrobot.failure.loops.loop_failure` of the run.
+        ik: :func:`~ftrobot.failure.grid.failure_analysis` on the same grid
             with ``pre`` the analysis ``loops`` came from; its position task, if
             measured, is the union's.
 

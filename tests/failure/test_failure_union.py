@@ -1,4 +1,4 @@
-"""The union of the two post-failure methods (ftrobot.workspace.failure_union)."""
+"""The union of the two post-failure methods (ftrobot.failure.union)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ import pytest
 
 from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.failure.grid import FailureAnalysis, FailureOptions, failure_analysis
+from ftrobot.failure.loops import METHODS, LoopFailure, loop_failure
+from ftrobot.failure.union import UnionFailure, union_failure
 from ftrobot.workspace.analysis import Analysis, analyze
-from ftrobot.workspace.failure import FailureAnalysis, FailureOptions, failure_analysis
-from ftrobot.workspace.failure_loops import METHODS, LoopFailure, loop_failure
-from ftrobot.workspace.failure_union import UnionFailure, union_failure
 from ftrobot.workspace.options import VolumeOptions
 
 # The certificate of test_failure_loops: a configuration with q_f = theta exactly, built from

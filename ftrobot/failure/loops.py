@@ -15,7 +15,7 @@ of the intervals of joint ``f`` over the traced loops of sample ``s``,
 .. math:: A^{(f,\\theta)}_{loop} = \\{ s \\in A : \\theta \\in I_{s,f} \\},
           \\qquad \\rho^{(f,\\theta)} = \\frac{|A^{(f,\\theta)}_{loop}|}{|A|},
 
-the retained fraction of :mod:`ftrobot.workspace.failure` (a binomial
+the retained fraction of :mod:`ftrobot.failure.grid` (a binomial
 proportion of the same paired samples). Every configuration of a traced loop
 reaches ``x`` to the tracer's tolerances, so ``A_loop`` is a lower bound of the
 true post-failure set, as the IK method's is: the IK method misses locked
@@ -41,20 +41,20 @@ import numpy as np
 
 from ftrobot.arm.model import ArmModel
 from ftrobot.exceptions import InvalidOptionError
-from ftrobot.workspace.analysis import Analysis
-from ftrobot.workspace.classify import POSE_ANY
-from ftrobot.workspace.failure import (
+from ftrobot.failure.grid import (
     FailureAnalysis,
     FailureOptions,
     LockedWorkspace,
     Proportion,
     _volume,
 )
+from ftrobot.workspace.analysis import Analysis
+from ftrobot.workspace.classify import POSE_ANY
 
 TWO_PI = 2.0 * math.pi
 
 #: The methods of ``ftrobot failure --method``: the locked arm's IK per lock, the loops,
-#: or their union (:mod:`ftrobot.workspace.failure_union`).
+#: or their union (:mod:`ftrobot.failure.union`).
 METHODS = ("ik", "loops", "union")
 
 #: Printed and written with every continuum minimum.
@@ -230,7 +230,7 @@ class LoopFailure:
             the pose task from the loops, the position task (if measured) by the
             locked arm's IK (:func:`with_position`).
         methods: Task -> ``"loops"`` or ``"ik"`` (``"union"``: both,
-            :func:`~ftrobot.workspace.failure_union.union_failure`): which method gave it.
+            :func:`~ftrobot.failure.union.union_failure`): which method gave it.
         continuum: Per failed joint, the least retained 6-D fraction over its range.
         seconds: Wall time [s] of the self-motion stage plus the counting.
     """

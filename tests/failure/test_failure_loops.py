@@ -1,4 +1,4 @@
-"""Post-failure 6-D workspaces from the self-motion loops (ftrobot.workspace.failure_loops)."""
+"""Post-failure 6-D workspaces from the self-motion loops (ftrobot.failure.loops)."""
 
 from __future__ import annotations
 
@@ -12,13 +12,8 @@ import pytest
 
 from ftrobot.arm.model import ArmModel
 from ftrobot.arm.robots import load_robot
-from ftrobot.kinematics import k_kernel
-from ftrobot.kinematics import trace_kernel as tk
-from ftrobot.kinematics.engine import BatchEngine
-from ftrobot.workspace.analysis import Analysis, analyze
-from ftrobot.workspace.classify import POSE_ANY
-from ftrobot.workspace.failure import FailureOptions, failure_analysis
-from ftrobot.workspace.failure_loops import (
+from ftrobot.failure.grid import FailureOptions, failure_analysis
+from ftrobot.failure.loops import (
     JointPieces,
     LoopFailure,
     continuum_minimum,
@@ -26,6 +21,11 @@ from ftrobot.workspace.failure_loops import (
     loop_failure,
     merge_pieces,
 )
+from ftrobot.kinematics import k_kernel
+from ftrobot.kinematics import trace_kernel as tk
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.classify import POSE_ANY
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.self_motion_volumes import VOLUME_TRACE, on_loop, pose_solutions
 
