@@ -142,6 +142,32 @@ def lock_angles(
     return tuple(angles), angles.index(design)
 
 
+def lock_angles_with_design(
+    arm: ArmModel, joint: int, count: int
+) -> tuple[tuple[float, ...], int]:
+    """``count`` lock angles of ``joint`` [rad], its design angle among them, and its index.
+
+    The grid of :func:`lock_angles` with ``count - 1`` angles plus the design
+    angle; when the design angle is on that grid (so only ``count - 1`` angles),
+    the grid of ``count`` angles if the design angle is on it too, else the
+    ``count - 1`` angles (the one case with fewer than ``count``). The two-failure
+    run's grid (``ftrobot failure --failures 2``: 7 angles a joint by default).
+
+    Raises:
+        InvalidOptionError: ``joint`` out of range or ``count < 1``.
+    """
+    if count < 1:
+        raise InvalidOptionError(f"the number of lock angles must be >= 1, got {count}")
+    if count == 1:
+        j = arm.check_joint(joint)
+        return (float(arm.design_q[j - 1]),), 0
+    angles, design = lock_angles(arm, joint, count - 1)
+    if len(angles) == count:
+        return angles, design
+    wider, at = lock_angles(arm, joint, count)
+    return (wider, at) if len(wider) == count else (angles, design)
+
+
 def _same_angle(a: float, b: float, wraps: bool) -> bool:
     d = abs(a - b)
     if wraps:
@@ -179,6 +205,9 @@ class FailureOptions:
         angles: The same explicit lock angles for every joint [rad] (``None``: the default grid).
         tasks: ``"position"`` (V_r) and/or ``"pose"`` (V_6d).
         prefilter: Ask the locked arm only about samples the unlocked arm reached.
+        count_design: ``angle_count`` includes the design angle
+            (:func:`lock_angles_with_design`, the two-failure grid) instead of
+            being the grid's count plus the design angle (:func:`lock_angles`).
     """
 
     joints: tuple[int, ...] | None = None
@@ -186,6 +215,7 @@ class FailureOptions:
     angles: tuple[float, ...] | None = None
     tasks: tuple[Task, ...] = FAILURE_TASKS
     prefilter: bool = True
+    count_design: bool = False
 
     def __post_init__(self) -> None:
         if not 1 <= self.angle_count <= MAX_ANGLE_COUNT:
@@ -217,7 +247,8 @@ class FailureOptions:
         for joint in joints:
             j = arm.check_joint(joint)
             if self.angles is None:
-                angles, design = lock_angles(arm, j, self.angle_count)
+                grid_of = lock_angles_with_design if self.count_design else lock_angles
+                angles, design = grid_of(arm, j, self.angle_count)
                 flags = [k == design for k in range(len(angles))]
             else:
                 angles = tuple(float(a) for a in self.angles)
@@ -482,14 +513,15 @@ def is_failure_store_entry(path: Path) -> bool:
     """Whether ``path`` (an entry of a folder) belongs in a failure store.
 
     Its method file, the pre-failure run ``pre/``, one ``lock*`` folder per
-    lock, and the temporary files of interrupted writes.
+    lock, one ``pair*`` folder per pair of locks (``--failures 2``,
+    :mod:`ftrobot.failure.pairs`), and the temporary files of interrupted writes.
     """
     name = path.name
     if name.startswith(".") and name.endswith(".tmp"):
         return True
     if name == METHOD_FILE:
         return not path.is_dir()
-    return path.is_dir() and (name == "pre" or name.startswith("lock"))
+    return path.is_dir() and (name == "pre" or name.startswith(("lock", "pair")))
 
 
 def check_failure_store(folder: str | Path) -> None:
