@@ -42,13 +42,28 @@ def add_parser(sub: Any) -> None:
         metavar="J1,J2,...",
         help="failed joints, 1-based, comma separated (default: every joint)",
     )
+    p.add_argument(
+        "--failures",
+        type=validate.count_arg(minimum=1, maximum=2),
+        default=1,
+        metavar="{1,2}",
+        help="locked joints at once: 1 (default) or 2 (every pair of joints, 3-D task only)",
+    )
+    p.add_argument(
+        "--pairs",
+        default=None,
+        metavar="F-G,...",
+        help="with --failures 2: these pairs of joints only, 1-based (default: every pair of "
+        "--joints)",
+    )
     angles = p.add_mutually_exclusive_group()
     angles.add_argument(
         "--angles",
         type=positive_int,
         default=None,
         metavar="N",
-        help="lock angles per joint, evenly over its range, plus its design angle (default 12)",
+        help="lock angles per joint, evenly over its range, plus its design angle (default 12); "
+        "with --failures 2, N angles a joint with the design angle among them (default 7)",
     )
     angles.add_argument(
         "--angle",
@@ -104,6 +119,41 @@ def parse_joints(text: str | None, n: int) -> tuple[int, ...] | None:
     if text is None:
         return None
     return validate.joint_list(text, "--joints", n)
+
+
+def parse_pairs(text: str | None, n: int) -> tuple[tuple[int, int], ...] | None:
+    """``--pairs 4-6,2-4`` -> ``((4, 6), (2, 4))``; ``None`` stays ``None`` (every pair).
+
+    Raises:
+        OptionValueError: Empty, an item not two joints ``F-G`` in ``1..n``, a pair
+            with the same joint twice, or a pair given twice.
+    """
+    from ftrobot.exceptions import OptionValueError
+
+    if text is None:
+        return None
+
+    def item(part: str) -> tuple[int, int]:
+        ends = part.split("-")
+        if len(ends) != 2:
+            raise OptionValueError(
+                "--pairs", text, f"must be pairs of joints F-G (like 4-6,2-4); got {part!r}"
+            )
+        f, g = (validate.joint(x.strip(), n, "--pairs") for x in ends)
+        if f == g:
+            raise OptionValueError(
+                "--pairs", text, f"pair {part!r} locks joint {f} twice; a pair is two joints"
+            )
+        return (f, g)
+
+    pairs = tuple(validate.csv_list(text, "--pairs", item, what="pair of joints"))
+    keys = [tuple(sorted(p)) for p in pairs]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if twice:
+        raise OptionValueError(
+            "--pairs", text, f"lists the pair {twice[0][0]}-{twice[0][1]} twice; give it once"
+        )
+    return pairs
 
 
 #: The file in a ``ftrobot failure`` store that says which ``--method`` made it.
@@ -202,14 +252,43 @@ def run(args: argparse.Namespace) -> int:
                 f"--method {args.method} gives the pose task (V_6d); with --task position "
                 "use --method ik"
             )
-    failure = FailureOptions(
-        joints=parse_joints(args.joints, arm.n),
-        angle_count=args.angles if args.angles is not None else 12,
-        angles=None if args.angle is None else tuple(math.radians(a) for a in args.angle),
-        tasks=tasks,
-    )
+    two = args.failures == 2
+    pair_opts = None
+    if two:
+        from ftrobot.failure.pairs import DEFAULT_PAIR_ANGLE_COUNT, PairOptions, pair_count
+
+        if args.method != "ik":
+            raise InvalidOptionError(
+                f"--failures 2 runs the locked arms' IK; --method {args.method} is for one failure"
+            )
+        if "position" not in tasks:
+            raise InvalidOptionError(
+                "--failures 2 is the 3-D positioning task (two locks leave 5 joints for the 6 "
+                "pose coordinates); give --task position or both"
+            )
+        if args.pairs is not None and args.joints is not None:
+            raise InvalidOptionError("give --pairs or --joints, not both")
+        pair_opts = PairOptions(
+            joints=parse_joints(args.joints, arm.n),
+            pairs=parse_pairs(args.pairs, arm.n),
+            angle_count=args.angles if args.angles is not None else DEFAULT_PAIR_ANGLE_COUNT,
+            angles=None if args.angle is None else tuple(math.radians(a) for a in args.angle),
+            single_tasks=tasks,
+        )
+        failure = pair_opts.single(arm)
+    else:
+        if args.pairs is not None:
+            raise InvalidOptionError("--pairs needs --failures 2")
+        failure = FailureOptions(
+            joints=parse_joints(args.joints, arm.n),
+            angle_count=args.angles if args.angles is not None else 12,
+            angles=None if args.angle is None else tuple(math.radians(a) for a in args.angle),
+            tasks=tasks,
+        )
     grid = failure.grid(arm)  # bad joints and angles fail here, before any work
     plots = [f"{arm.name}_failure_map.png", f"{arm.name}_failure_slice.png"]
+    if two:
+        plots.append(f"{arm.name}_pair_map.png")
     inputs = {"ROBOT": robot_file(args.robot), "--store": args.store}
     options = VolumeOptions(
         samples=args.samples,
@@ -237,6 +316,8 @@ def run(args: argparse.Namespace) -> int:
     store = args.store
     by_ik = tasks if not loops or union else tuple(t for t in tasks if t == "position")
     total = args.samples * (len(grid) * bool(by_ik) + 1)
+    if pair_opts is not None:
+        total += args.samples * pair_count(arm, pair_opts)
     with scheduler_chunks(args.scheduler):  # an unreachable scheduler fails here, in 5 s
         if store is None:  # made once the scheduler answered: a refused run writes nothing
             from ftrobot.files import make_folder
@@ -268,7 +349,30 @@ def run(args: argparse.Namespace) -> int:
                 )
                 check_loops(arm, pre)
             position = None
-            if by_ik:
+            pairs_result = None
+            if pair_opts is not None:
+                from ftrobot.failure.pairs import two_failure_analysis
+
+                def on_pair(first: Any, second: Any) -> None:
+                    bar.set_description(
+                        f"joints {first.joint}, {second.joint} at "
+                        f"{math.degrees(first.angle):.1f}, {math.degrees(second.angle):.1f} deg"
+                    )
+
+                pairs_result = two_failure_analysis(
+                    arm,
+                    options,
+                    pair_opts,
+                    reach_samples=args.reach_samples,
+                    ik=ik,
+                    store=store,
+                    resume=args.resume,
+                    progress=bar.update,
+                    on_lock=on_lock,
+                    on_pair=on_pair,
+                )
+                position = pairs_result.single
+            elif by_ik:
                 position = failure_analysis(
                     arm,
                     options,
@@ -294,6 +398,10 @@ def run(args: argparse.Namespace) -> int:
         result = loop_result.result
         table = loop_result.table()
         data = loop_result.to_json() if args.json else {}
+    elif pairs_result is not None:
+        result = pairs_result.single
+        table = pairs_result.table()
+        data = {**pairs_result.to_json(), "methods": {t: "ik" for t in tasks}} if args.json else {}
     else:
         assert position is not None
         result = position
@@ -311,5 +419,9 @@ def run(args: argparse.Namespace) -> int:
             plot_failure_map(result, f"{args.plot}/{arm.name}_failure_map.png"),
             plot_failure_slice(result, f"{args.plot}/{arm.name}_failure_slice.png"),
         ]
+        if pairs_result is not None:
+            from ftrobot.plots.failure import plot_pair_map
+
+            paths.append(plot_pair_map(pairs_result, f"{args.plot}/{arm.name}_pair_map.png"))
         print("wrote " + ", ".join(str(p) for p in paths))
     return 0

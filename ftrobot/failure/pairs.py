@@ -61,7 +61,7 @@ from ftrobot.workspace.analysis import Analysis, run_params, stored_volumes
 from ftrobot.workspace.classify import ASK_POSITION
 from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.options import VolumeOptions
-from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
+from ftrobot.workspace.reach import WristReach
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, params_digest
 
@@ -478,9 +478,8 @@ def _pair_results(
     }
     run_store = RunStore(pair_folder(store, first, second), params) if store is not None else None
     manifest = run_store.read_manifest() if run_store is not None else None
-    wrist = None
-    if options.wrist_test:
-        wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), options.seed)
+    # Only positions are asked, and the wrist test cuts pose IK only: no wrist reach needed.
+    wrist = WristReach(math.inf, math.inf) if options.wrist_test else None
     return stored_volumes(
         engine,
         pre.r_max,

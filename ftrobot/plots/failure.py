@@ -4,7 +4,10 @@
   curve per failed joint with its 95% (Clopper-Pearson) band, one panel per task;
 * :func:`plot_failure_slice`: a slab through the base of the sampled
   workspace, each pre-failure reachable point coloured by how many
-  single-joint failures at their design angles it survives.
+  single-joint failures at their design angles it survives;
+* :func:`plot_pair_map`: the ``n x n`` map of the least retained fraction per
+  pair of locked joints (``ftrobot failure --failures 2``), and
+  :func:`plot_pair_maps` several arms' maps side by side.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from ftrobot.plots.figure import pyplot, save
 
 if TYPE_CHECKING:
     from ftrobot.failure.grid import FailureAnalysis
+    from ftrobot.failure.pairs import TwoFailureAnalysis
 
 
 def plot_failure_map(result: FailureAnalysis, out_png: str | Path) -> Path:
@@ -112,4 +116,59 @@ def plot_failure_slice(
         bar = fig.colorbar(sc, ax=ax, ticks=range(design + 1), shrink=0.8)
         bar.set_label(f"design-angle failures survived (of {design})")
     fig.suptitle(f"{pre.robot}: |z| <= {slab / 2:.3g} m through the base")
+    return save(fig, out_png)
+
+
+def plot_pair_map(result: TwoFailureAnalysis, out_png: str | Path) -> Path:
+    """The least retained fraction of the positions per pair of locked joints, ``n x n``."""
+    return plot_pair_maps([result], out_png)
+
+
+def plot_pair_maps(results: list[TwoFailureAnalysis], out_png: str | Path) -> Path:
+    """One ``n x n`` map per arm, side by side: cell ``(f, g)`` is pair ``{f, g}``'s least
+    retained fraction over its angle pairs (symmetric; blank: the diagonal and pairs not run),
+    the worst pair framed."""
+    from ftrobot.failure.pairs import least_matrix
+
+    plt = pyplot()
+    fig, axes = plt.subplots(
+        1,
+        len(results),
+        figsize=(5.4 * len(results) + 0.8, 4.8),
+        squeeze=False,
+        constrained_layout=True,
+    )
+    image = None
+    for ax, result in zip(axes[0], results, strict=True):
+        least = least_matrix(result)
+        n = least.shape[0]
+        image = ax.imshow(np.ma.masked_invalid(least), vmin=0.0, vmax=1.0, cmap="viridis")
+        for f in range(n):
+            for g in range(n):
+                v = least[f, g]
+                if math.isfinite(v):
+                    color = "w" if v < 0.5 else "k"
+                    ax.text(g, f, f"{v:.2f}", ha="center", va="center", fontsize=7, color=color)
+        wf, wg = result.worst_pair()
+        for r, c in ((wf - 1, wg - 1), (wg - 1, wf - 1)):
+            ax.add_patch(plt.Rectangle((c - 0.5, r - 0.5), 1, 1, fill=False, ec="r", lw=2))
+        ticks = list(range(n))
+        ax.set_xticks(ticks, [str(j + 1) for j in ticks])
+        ax.set_yticks(ticks, [str(j + 1) for j in ticks])
+        ax.set_xlabel("locked joint g")
+        ax.set_ylabel("locked joint f")
+        vol, _ = result.guaranteed_two()
+        ax.set_title(
+            f"{result.pre.robot}: worst pair {wf}-{wg}; guaranteed "
+            f"{vol.percent:.1f} ± {vol.percent_stderr:.1f} %",
+            fontsize=10,
+        )
+    if image is not None:
+        bar = fig.colorbar(image, ax=list(axes[0]), shrink=0.85)
+        bar.set_label("least retained fraction of the positions (over the angle pairs)")
+    first = results[0]
+    fig.suptitle(
+        f"Two locked joints, 3-D task ({first.pre.options.samples:,} samples, "
+        f"{first.options.angle_count} angles a joint)"
+    )
     return save(fig, out_png)
