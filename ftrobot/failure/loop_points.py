@@ -50,12 +50,12 @@ from ftrobot.workspace.self_motion_volumes import (
     on_loop,
 )
 
-#: The compile options of this module's kernels. Written as a mapping so that
+#: numba's on-disk cache for this module's kernels. Passed as a name so that
 #: this file is not one of the sources the kernel stamp hashes
 #: (:mod:`ftrobot.kinematics.kernel_cache` looks for the literal option): an edit
 #: here recompiles only these kernels, not every engineer's; their own stamp
 #: (:func:`stamp_kernels` at the end) still ties them to the kernels they call.
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_CACHE = True
 
 #: Configurations kept per loop by default.
 DEFAULT_POINTS = 256
@@ -123,7 +123,7 @@ def _slots(sample: np.ndarray) -> np.ndarray:
     return np.arange(sample.size) - starts
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=_CACHE, nogil=True, error_model="numpy")
 def _keep_points(pts, recorded, lower, wraps, out_q, out_count):
     """Copy ``out_q.shape[0]`` of the first ``recorded`` rows of ``pts.q``, evenly spread."""
     m = out_q.shape[0]
@@ -148,7 +148,7 @@ def _keep_points(pts, recorded, lower, wraps, out_q, out_count):
     out_count[0] = kept
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=_CACHE, nogil=True, error_model="numpy")
 def _point_task(t, samples, plan, flags, params, lo, hi, q, count, recorded, stop):
     """The samples of task ``t``: solutions, loops, intervals and kept points."""
     first, last = task_bounds(t, flags.shape[0])
@@ -194,7 +194,7 @@ def _point_task(t, samples, plan, flags, params, lo, hi, q, count, recorded, sto
             loops += 1
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(parallel=True, cache=_CACHE, nogil=True, error_model="numpy")
 def point_samples(
     samples,
     chain,
