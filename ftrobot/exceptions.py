@@ -157,3 +157,31 @@ class OutputPathError(FtrobotError, ValueError):
     def __init__(self, path: object, message: str) -> None:
         self.path = path
         super().__init__(message)
+
+
+class UnreachableWaypointError(FtrobotError, ValueError):
+    """A waypoint of a task path that the arm does not reach (``ftrobot plan``).
+
+    Attributes:
+        index: The waypoint's index after resampling (0-based).
+        waypoint: Its coordinates, ``x, y, z [m]`` and ``qw, qx, qy, qz`` for a pose.
+    """
+
+    def __init__(self, index: int, waypoint: Sequence[float], message: str) -> None:
+        self.index = index
+        self.waypoint = list(waypoint)
+        super().__init__(message)
+
+
+class InfeasiblePathError(FtrobotError, ValueError):
+    """No motion follows a task path within the step bound (``ftrobot plan``).
+
+    Attributes:
+        step: The step bound [rad].
+        waypoint: The first waypoint no candidate motion reaches within it.
+    """
+
+    def __init__(self, step: float, waypoint: int, message: str) -> None:
+        self.step = step
+        self.waypoint = waypoint
+        super().__init__(message)
