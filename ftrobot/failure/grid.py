@@ -142,30 +142,38 @@ def lock_angles(
     return tuple(angles), angles.index(design)
 
 
-def lock_angles_with_design(
-    arm: ArmModel, joint: int, count: int
-) -> tuple[tuple[float, ...], int]:
+def lock_angles_with_design(arm: ArmModel, joint: int, count: int) -> tuple[tuple[float, ...], int]:
     """``count`` lock angles of ``joint`` [rad], its design angle among them, and its index.
 
-    The grid of :func:`lock_angles` with ``count - 1`` angles plus the design
-    angle; when the design angle is on that grid (so only ``count - 1`` angles),
-    the grid of ``count`` angles if the design angle is on it too, else the
-    ``count - 1`` angles (the one case with fewer than ``count``). The two-failure
-    run's grid (``ftrobot failure --failures 2``: 7 angles a joint by default).
+    The two-failure run's grid (``ftrobot failure --failures 2``: 7 angles a
+    joint by default). A full-turn joint: ``count`` angles ``2 pi / count``
+    apart starting from the design angle, each brought into ``[lower, lower +
+    2 pi)``. A limited joint: the grid of :func:`lock_angles` with ``count - 1``
+    angles plus the design angle; when the design angle is on that grid, the
+    grid of ``count`` angles if the design angle is on it too, else the
+    ``count - 1`` angles (the one case with fewer than ``count``). Increasing order.
 
     Raises:
         InvalidOptionError: ``joint`` out of range or ``count < 1``.
     """
+    j = arm.check_joint(joint)
     if count < 1:
         raise InvalidOptionError(f"the number of lock angles must be >= 1, got {count}")
+    design = float(arm.design_q[j - 1])
+    if arm.wraps[j - 1]:
+        lo = float(arm.lower[j - 1])
+        grid = [design] + [
+            lo + (design + 2 * math.pi * k / count - lo) % (2 * math.pi) for k in range(1, count)
+        ]
+        angles = sorted(grid)
+        return tuple(angles), angles.index(design)
     if count == 1:
-        j = arm.check_joint(joint)
-        return (float(arm.design_q[j - 1]),), 0
-    angles, design = lock_angles(arm, joint, count - 1)
-    if len(angles) == count:
-        return angles, design
-    wider, at = lock_angles(arm, joint, count)
-    return (wider, at) if len(wider) == count else (angles, design)
+        return (design,), 0
+    narrow, at = lock_angles(arm, j, count - 1)
+    if len(narrow) == count:
+        return narrow, at
+    wider, at_wider = lock_angles(arm, j, count)
+    return (wider, at_wider) if len(wider) == count else (narrow, at)
 
 
 def _same_angle(a: float, b: float, wraps: bool) -> bool:
