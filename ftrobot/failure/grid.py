@@ -49,7 +49,7 @@ from ftrobot.workspace.analysis import Analysis, analyze, run_params, stored_vol
 from ftrobot.workspace.classify import ASK_POSE, ASK_POSITION, POS_ANY, POSE_ANY
 from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.options import VolumeOptions
-from ftrobot.workspace.reach import wrist_reach, wrist_reach_samples
+from ftrobot.workspace.reach import WristReach, wrist_reach, wrist_reach_samples
 from ftrobot.workspace.results import SampleResults
 from ftrobot.workspace.run_store import RunStore, check_holds_only, params_digest
 
@@ -571,7 +571,11 @@ def _locked_results(
     manifest = run_store.read_manifest() if run_store is not None else None
     wrist = None
     if options.wrist_test:
-        wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), options.seed)
+        if asks is not None and not np.any(asks & ASK_POSE):
+            # no pose asked: the wrist test cuts pose IK only, so its reach is not needed
+            wrist = WristReach(math.inf, math.inf)
+        else:
+            wrist = wrist_reach(engine, wrist_reach_samples(reach_samples), options.seed)
     return stored_volumes(
         engine,
         pre.r_max,
