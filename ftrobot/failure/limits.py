@@ -1,0 +1,538 @@
+"""Artificial joint limits that maximise the failure-tolerant workspace (``ftrobot limits``).
+
+Definitions (``docs/limits.md``): a box ``B = prod_f [a_f, b_f]`` inside the
+physical limits (:mod:`ftrobot.failure.box`); the pre-failure workspace
+``W(B)``, what the arm reaches with ``q`` in ``B``; ``x`` survives the lock
+``(f, theta)`` when the arm with joint ``f`` locked at ``theta`` reaches ``x``
+with its other joints anywhere in their physical ranges; and
+
+.. math:: FTW(B) = \\{x \\in W(B) : x \\text{ survives } (f, \\theta)\\;
+          \\forall f, \\; \\forall \\theta \\in [a_f, b_f]\\}.
+
+With ``B`` the physical limits, ``FTW(B)`` is the guaranteed workspace of
+``ftrobot failure``. Each task has its own evaluator: the 6-D task from the
+traced self-motion loops, on the continuum of lock angles
+(:mod:`ftrobot.failure.pose_ftw`); the 3-D task from the locked arm's IK on a
+lock grid and a box-clamped position IK (:mod:`ftrobot.failure.position_ftw`).
+
+The study (:func:`limits_study`), per task:
+
+1. prepare the evaluator on ``N`` samples of the search seed;
+2. search (:mod:`ftrobot.failure.box_search`) from several starts for the
+   box that maximises ``|FTW(B)|`` on those samples;
+3. measure ``W`` and ``FTW`` of the physical limits, of the best box, of every
+   start's box and of the trade-off boxes on ``N`` **fresh samples** of
+   another seed (the validation seed), which the search never saw: the best
+   of many boxes on one sample set is biased up on that set, not on another.
+
+Every measure is Eq. (11) (position) or Eq. (12) (pose) as a
+:class:`~ftrobot.workspace.estimate.VolumeEstimate`, in % of the ``R_max``
+sphere with its binomial error and Clopper-Pearson interval.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from ftrobot.arm.ik import IKOptions
+from ftrobot.arm.model import ArmModel
+from ftrobot.exceptions import InvalidOptionError
+from ftrobot.failure.box import JointBox, physical_box
+from ftrobot.failure.box_search import (
+    SearchResult,
+    SideLattice,
+    search,
+    start_boxes,
+    uniform_lattice,
+)
+from ftrobot.failure.grid import FailureOptions, failure_analysis
+from ftrobot.failure.loop_points import DEFAULT_POINTS, trace_loop_points
+from ftrobot.failure.pose_ftw import PoseFTW, pose_volume
+from ftrobot.failure.position_ftw import PositionFTW, position_volume
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.workspace.analysis import Analysis, analyze
+from ftrobot.workspace.estimate import VolumeEstimate
+from ftrobot.workspace.options import VolumeOptions
+
+#: The tasks of ``ftrobot limits --task``.
+LIMIT_TASKS = ("position", "pose")
+#: The objectives of ``--objective``.
+OBJECTIVES = ("volume", "region")
+#: Lattice of the 6-D search: a side moves by multiples of this [rad].
+DEFAULT_RESOLUTION = math.radians(2.0)
+#: Step sizes (lattice steps) of the 6-D search, then of the 3-D search on the lock grid.
+POSE_STEPS = (32, 16, 8, 4, 2, 1)
+POSITION_STEPS = (4, 2, 1)
+#: Scales of the trade-off curve: 0..1 shrinks the best box about its centre to a point,
+#: 1..2 grows it to the physical limits (:func:`tradeoff_box`).
+DEFAULT_SCALES = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0)
+
+
+class Evaluator(Protocol):
+    """What the search and the study ask of a task's evaluator."""
+
+    samples: int
+
+    def ftw_count(self, box: JointBox) -> int:
+        """``|FTW(B)|``."""
+
+    def count_box(self, box: JointBox, with_w: bool = True) -> Any:
+        """``W(B)`` and ``FTW(B)`` per sample."""
+
+
+@dataclass(frozen=True)
+class LimitsOptions:
+    """Options of :func:`limits_study`.
+
+    Attributes:
+        tasks: ``"position"`` and/or ``"pose"``.
+        samples: Samples ``N`` per sample set (search and validation alike).
+        seed: Seed of the search's samples.
+        validation_seed: Seed of the fresh samples (``None``: ``seed + 1``).
+        restarts: Extra IK attempts per sample (as ``analyze --restarts``).
+        starts: Starts of the search.
+        angle_count: Lock angles per joint of the 3-D grid (:func:`.grid.lock_angles`).
+        resolution: Lattice of the 6-D search [rad].
+        points: Configurations kept per traced loop (:mod:`ftrobot.failure.loop_points`).
+        reach_samples: Random joint vectors for R_max.
+        scales: Scales of the trade-off curve.
+        max_evaluations: Most distinct boxes one start evaluates.
+    """
+
+    tasks: tuple[str, ...] = LIMIT_TASKS
+    samples: int = 20_000
+    seed: int = 0
+    validation_seed: int | None = None
+    restarts: int = 10
+    starts: int = 4
+    angle_count: int = 12
+    resolution: float = DEFAULT_RESOLUTION
+    points: int = DEFAULT_POINTS
+    reach_samples: int = 1_000_000
+    scales: tuple[float, ...] = DEFAULT_SCALES
+    max_evaluations: int = 5000
+
+    def __post_init__(self) -> None:
+        if not self.tasks or any(t not in LIMIT_TASKS for t in self.tasks):
+            raise InvalidOptionError(
+                f"limit tasks are 'position' and/or 'pose', got {list(self.tasks)}"
+            )
+        if self.samples < 1 or self.starts < 1 or self.restarts < 0:
+            raise InvalidOptionError("samples and starts must be >= 1, restarts >= 0")
+        if not 2 <= self.angle_count <= 360:
+            raise InvalidOptionError(
+                f"lock angles per joint must be between 2 and 360, got {self.angle_count}"
+            )
+        if not (math.isfinite(self.resolution) and 0 < self.resolution <= math.pi / 2):
+            raise InvalidOptionError("the search resolution must be in (0, 90] deg")
+        if self.validation_seed is not None and self.validation_seed == self.seed:
+            raise InvalidOptionError(
+                "the validation seed must differ from the search seed (fresh samples)"
+            )
+
+    @property
+    def fresh_seed(self) -> int:
+        """The validation seed."""
+        return self.seed + 1 if self.validation_seed is None else self.validation_seed
+
+
+def pre_analysis(
+    arm: ArmModel, options: LimitsOptions, seed: int, ik: IKOptions | None = None
+) -> Analysis:
+    """The pre-failure run of one sample set (both tasks' flags; 6-D task K)."""
+    opts = VolumeOptions(
+        samples=options.samples,
+        seed=seed,
+        restarts=options.restarts,
+        task="pose" if arm.n >= 7 else "position",
+    )
+    return analyze(arm, opts, reach_samples=options.reach_samples, ik=ik)
+
+
+@dataclass
+class Prepared:
+    """A task's evaluator on one sample set, with the lattice the search moves on.
+
+    Attributes:
+        task: ``"position"`` or ``"pose"``.
+        pre: The pre-failure run.
+        evaluator: :class:`PoseFTW` or :class:`PositionFTW`.
+        lattice: The sides' lattice.
+        seconds: Wall time of the preparation [s].
+    """
+
+    task: str
+    pre: Analysis
+    evaluator: Any
+    lattice: SideLattice
+    seconds: float
+
+    def volume(self, name: str, mask: np.ndarray) -> VolumeEstimate:
+        """Eq. (11) or (12) of ``mask`` on this sample set."""
+        fn = pose_volume if self.task == "pose" else position_volume
+        return fn(name, mask, self.pre.r_max, self.pre.options.radius_factor)
+
+    def measure(self, box: JointBox) -> Measured:
+        """``W(B)`` and ``FTW(B)`` of ``box`` on this sample set."""
+        got = self.evaluator.count_box(box)
+        w, ftw = (got.w, got.ftw) if self.task == "pose" else got
+        return Measured(self.volume("W", w), self.volume("FTW", ftw))
+
+
+def prepare(
+    arm: ArmModel,
+    task: str,
+    pre: Analysis,
+    options: LimitsOptions,
+    ik: IKOptions | None = None,
+) -> Prepared:
+    """The evaluator of ``task`` on ``pre``'s samples.
+
+    Raises:
+        InvalidOptionError: The 6-D task of an arm without 7 joints.
+    """
+    t0 = time.perf_counter()
+    phys = physical_box(arm)
+    if task == "pose":
+        if arm.n != 7:
+            raise InvalidOptionError(
+                f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}"
+            )
+        engine = BatchEngine(arm, ik)
+        points = trace_loop_points(engine, pre.r_max, pre.options, pre.results, options.points)
+        evaluator: Any = PoseFTW(arm, points)
+        lattice = uniform_lattice(phys, options.resolution)
+    else:
+        grid = failure_analysis(
+            arm,
+            pre=pre,
+            failure=FailureOptions(tasks=("position",), angle_count=options.angle_count),
+            reach_samples=options.reach_samples,
+            ik=ik,
+        )
+        evaluator = PositionFTW(arm, pre, grid, ik)
+        lattice = SideLattice(phys, [evaluator.grid_of(j) for j in range(1, arm.n + 1)])
+    return Prepared(task, pre, evaluator, lattice, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class Measured:
+    """``W(B)`` and ``FTW(B)`` of one box on one sample set (% of the R_max sphere)."""
+
+    w: VolumeEstimate
+    ftw: VolumeEstimate
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"W": M, "FTW": M}``, each a measure object as in ``analyze --json``."""
+        return {"W": self.w.to_dict(), "FTW": self.ftw.to_dict()}
+
+
+def tradeoff_box(best: JointBox, physical: JointBox, scale: float) -> JointBox:
+    """The trade-off box at ``scale``: ``0..1`` the best box shrunk to its centre, ``1..2`` grown.
+
+    Growing moves a limited joint's sides linearly to its physical limits and
+    widens a full-turn joint's arc about its centre to the whole circle, so
+    every box of the curve holds the one before it.
+    """
+    if scale <= 1.0:
+        return best.scaled(max(scale, 0.0))
+    t = min(scale - 1.0, 1.0)
+    c = best.centre
+    half = 0.5 * best.width
+    grown_half = half + t * (math.pi - half)
+    lo = np.where(best.wraps, c - grown_half, best.lower + t * (physical.lower - best.lower))
+    hi = np.where(best.wraps, c + grown_half, best.upper + t * (physical.upper - best.upper))
+    if t >= 1.0:
+        return physical
+    return best.with_sides(lo, hi).normalised()
+
+
+@dataclass(frozen=True)
+class TaskLimits:
+    """The study of one task.
+
+    Attributes:
+        task: ``"position"`` or ``"pose"``.
+        box: The best box ``B*`` of the search.
+        physical: ``W`` and ``FTW`` of the physical limits (validation samples).
+        optimised: ``W`` and ``FTW`` of ``B*`` (validation samples).
+        search_counts: ``|FTW|`` on the search's samples: physical, optimised.
+        starts: Each start's result and its box's ``FTW`` on the validation samples.
+        tradeoff: ``(scale, box, W and FTW)`` on the validation samples.
+        binding: Per side of ``B*``: the change of ``|FTW|`` on the search's samples
+            when it moves one lattice step out and in, and what binds it.
+        agree: Every start's ``FTW`` is within two standard errors of the best one's.
+        seconds: Wall time per stage [s].
+    """
+
+    task: str
+    box: JointBox
+    physical: Measured
+    optimised: Measured
+    search_counts: tuple[int, int]
+    starts: tuple[tuple[SearchResult, VolumeEstimate], ...]
+    tradeoff: tuple[tuple[float, JointBox, Measured], ...]
+    binding: tuple[dict[str, Any], ...]
+    agree: bool
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The task object ``T`` of the JSON (``docs/limits.md``)."""
+        return {
+            "box": self.box.sides(),
+            "physical": self.physical.to_dict(),
+            "optimised": self.optimised.to_dict(),
+            "search_ftw_count": {
+                "physical": self.search_counts[0],
+                "optimised": self.search_counts[1],
+            },
+            "starts": [
+                {
+                    "FTW": ftw.to_dict(),
+                    "box": r.box.sides(),
+                    "start_box": r.start.sides(),
+                    "search_ftw_count": r.count,
+                    "evaluations": r.evaluations,
+                }
+                for r, ftw in self.starts
+            ],
+            "starts_agree": self.agree,
+            "tradeoff": [
+                {"scale": s, "box": b.sides(), **m.to_dict()} for s, b, m in self.tradeoff
+            ],
+            "binding": list(self.binding),
+            "seconds": dict(self.seconds),
+        }
+
+    def lines(self) -> list[str]:
+        """The task's part of the printed report."""
+        p, o = self.physical, self.optimised
+        gain = o.ftw.percent / p.ftw.percent if p.ftw.percent > 0 else math.inf
+        out = [
+            f"{self.task} task (volumes in % of the R_max sphere ± s.e. [95%], fresh samples):",
+            f"  B* [deg]: {self.box.line()}",
+            f"  physical limits: W {_m(p.w)}, FTW {_m(p.ftw)}",
+            f"  optimised B*:    W {_m(o.w)}, FTW {_m(o.ftw)}  ({gain:.2f} x the physical FTW)",
+            "  starts (FTW, fresh samples): "
+            + ", ".join(f"{f.percent:.2f} ± {f.percent_stderr:.2f}" for _, f in self.starts)
+            + (" (agree within 2 s.e.)" if self.agree else " (do not agree)"),
+            "  binding sides (FTW change on the search samples, one step out / in):",
+        ]
+        for b in self.binding:
+            out.append(
+                f"    joint {b['joint']} {b['side']}: {b['out']:+d} / {b['in']:+d} ({b['binds']})"
+            )
+        out.append("  trade-off (scale: W, FTW):")
+        for s, _, m in self.tradeoff:
+            out.append(f"    {s:4.2f}: {_m(m.w)}, {_m(m.ftw)}")
+        return out
+
+
+def _m(e: VolumeEstimate) -> str:
+    lo, hi = e.ci95_percent()
+    return f"{e.percent:.2f} ± {e.percent_stderr:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+def binding_sides(prep: Prepared, state: Any, count: int) -> tuple[dict[str, Any], ...]:
+    """Per side of the best box: ``|FTW|`` change one lattice step out and one step in.
+
+    A side whose outward move loses samples is held by the locks (its range
+    would lock at an angle some poses cannot survive); one whose inward move
+    loses samples is held by the pre-failure reach (poses whose loops leave
+    the box there).
+    """
+    out = []
+    lat = prep.lattice
+    for f in range(lat.n):
+        for side, name, sign in ((0, "lower", -1), (1, "upper", 1)):
+            deltas = []
+            for d in (sign, -sign):
+                cand = lat.move(state, f, side, d)
+                v = prep.evaluator.ftw_count(lat.box(cand)) if cand is not None else count
+                deltas.append(v - count)
+            binds = {
+                (True, True): "locks and reach",
+                (True, False): "locks",
+                (False, True): "reach",
+                (False, False): "neither",
+            }[(deltas[0] < 0, deltas[1] < 0)]
+            out.append(
+                {"joint": f + 1, "side": name, "out": deltas[0], "in": deltas[1], "binds": binds}
+            )
+    return tuple(out)
+
+
+def study_task(
+    arm: ArmModel,
+    search_set: Prepared,
+    fresh: Prepared,
+    options: LimitsOptions,
+    objective: Callable[[Prepared, JointBox], int] | None = None,
+) -> TaskLimits:
+    """Search on ``search_set``, measure on ``fresh`` (module docstring)."""
+    t0 = time.perf_counter()
+    lat = search_set.lattice
+    steps = POSE_STEPS if search_set.task == "pose" else POSITION_STEPS
+
+    def value(box: JointBox) -> int:
+        if objective is not None:
+            return objective(search_set, box)
+        return int(search_set.evaluator.ftw_count(box))
+
+    starts = [lat.full(), *start_boxes(lat, arm.design_q, options.starts - 1, options.seed)]
+    results = search(value, lat, starts[: options.starts], steps, options.max_evaluations)
+    best = results[0]
+    t1 = time.perf_counter()
+    phys = physical_box(arm)
+    physical = fresh.measure(phys)
+    optimised = fresh.measure(best.box)
+    per_start = []
+    for r in results:
+        m = optimised if r is best else fresh.measure(r.box)
+        per_start.append((r, m.ftw))
+    b = optimised.ftw
+    agree = all(
+        abs(f.percent - b.percent) <= 2.0 * math.hypot(f.percent_stderr, b.percent_stderr)
+        for _, f in per_start
+    )
+    tradeoff = []
+    for s in options.scales:
+        box = tradeoff_box(best.box, phys, s)
+        if fresh.task == "position":
+            box = fresh.lattice.box(fresh.lattice.outward(box))
+        tradeoff.append((float(s), box, fresh.measure(box)))
+    t2 = time.perf_counter()
+    state = lat.nearest(best.box)
+    binding = binding_sides(search_set, state, best.count)
+    return TaskLimits(
+        search_set.task,
+        best.box,
+        physical,
+        optimised,
+        (value(phys), best.count),
+        tuple(per_start),
+        tuple(tradeoff),
+        binding,
+        agree,
+        {
+            "prepare_search": search_set.seconds,
+            "prepare_fresh": fresh.seconds,
+            "search": t1 - t0,
+            "measure": t2 - t1,
+        },
+    )
+
+
+@dataclass(frozen=True)
+class LimitsStudy:
+    """Result of :func:`limits_study`: the stable JSON of ``ftrobot limits --json``."""
+
+    robot: str
+    options: LimitsOptions
+    tasks: dict[str, TaskLimits | None]
+    seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"robot", "samples", "seed", "validation_seed", "tasks", ...}`` (docs/limits.md)."""
+        return {
+            "robot": self.robot,
+            "samples": self.options.samples,
+            "seed": self.options.seed,
+            "validation_seed": self.options.fresh_seed,
+            "restarts": self.options.restarts,
+            "search_starts": self.options.starts,
+            "angle_count": self.options.angle_count,
+            "resolution_rad": self.options.resolution,
+            "loop_points": self.options.points,
+            "tasks": {t: (r.to_json() if r is not None else None) for t, r in self.tasks.items()},
+            "seconds": self.seconds,
+        }
+
+    def table(self) -> str:
+        """The printed report."""
+        o = self.options
+        lines = [
+            f"Artificial joint limits of {self.robot}: search on {o.samples:,} samples (seed "
+            f"{o.seed}), measured on {o.samples:,} fresh samples (seed {o.fresh_seed}); "
+            f"{o.starts} starts, {o.restarts} IK restarts"
+        ]
+        for r in self.tasks.values():
+            if r is not None:
+                lines += r.lines()
+        return "\n".join(lines)
+
+
+def limits_study(
+    arm: ArmModel,
+    options: LimitsOptions | None = None,
+    *,
+    ik: IKOptions | None = None,
+    on_stage: Callable[[str], None] | None = None,
+) -> LimitsStudy:
+    """The artificial-limit study of ``arm`` in each task of ``options`` (module docstring).
+
+    Raises:
+        InvalidOptionError: Bad options, or the 6-D task of an arm without 7 joints.
+    """
+    opts = options or LimitsOptions()
+    if "pose" in opts.tasks and arm.n != 7:
+        raise InvalidOptionError(
+            f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}; "
+            "use --task position"
+        )
+    t0 = time.perf_counter()
+
+    def stage(text: str) -> None:
+        if on_stage is not None:
+            on_stage(text)
+
+    stage(f"pre-failure runs (seeds {opts.seed} and {opts.fresh_seed})")
+    pre_search = pre_analysis(arm, opts, opts.seed, ik)
+    pre_fresh = pre_analysis(arm, opts, opts.fresh_seed, ik)
+    out: dict[str, TaskLimits | None] = {t: None for t in LIMIT_TASKS}
+    for task in LIMIT_TASKS:
+        if task not in opts.tasks:
+            continue
+        stage(f"{task}: preparing both sample sets")
+        s = prepare(arm, task, pre_search, opts, ik)
+        f = prepare(arm, task, pre_fresh, opts, ik)
+        stage(f"{task}: search from {opts.starts} starts, then the fresh samples")
+        out[task] = study_task(arm, s, f, opts)
+    return LimitsStudy(arm.name, opts, out, time.perf_counter() - t0)
+
+
+def scales_of(text: Sequence[float]) -> tuple[float, ...]:
+    """Checked trade-off scales (each in ``[0, 2]``).
+
+    Raises:
+        InvalidOptionError: A scale outside ``[0, 2]``.
+    """
+    out = tuple(float(s) for s in text)
+    if not out or any(not (0.0 <= s <= 2.0) for s in out):
+        raise InvalidOptionError(f"trade-off scales must lie in [0, 2], got {list(out)}")
+    return out
+
+
+__all__ = [
+    "DEFAULT_RESOLUTION",
+    "LIMIT_TASKS",
+    "OBJECTIVES",
+    "LimitsOptions",
+    "LimitsStudy",
+    "Measured",
+    "Prepared",
+    "TaskLimits",
+    "binding_sides",
+    "limits_study",
+    "pre_analysis",
+    "prepare",
+    "scales_of",
+    "study_task",
+    "tradeoff_box",
+]
