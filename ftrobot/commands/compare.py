@@ -14,6 +14,8 @@ DEFAULT_TOOL_OFFSETS = "0,0.25,0.5,0.75,1"
 
 #: Largest ``--failure-angles``: one lock angle per degree of a full turn.
 MAX_FAILURE_ANGLES = 360
+#: Largest ``--pair-angles`` (a pair of joints then has 36 x 36 angle pairs).
+MAX_PAIR_ANGLES = 36
 
 
 def add_parser(sub: Any) -> None:
@@ -26,7 +28,9 @@ def add_parser(sub: Any) -> None:
             "configuration (also with lengths scaled so that R_max = 1) and the critical "
             "joint; after a locked-joint failure (same samples, every joint at --failure-angles "
             "angles): the worst joint, the least retained fraction of the workspace and the "
-            "guaranteed workspace; K at its best configuration on the design point's "
+            "guaranteed workspace; with --pair-angles N, after two locked joints (3-D task, "
+            "every pair of joints at N angles each): the worst pair and the workspace "
+            "guaranteed after any two failures; K at its best configuration on the design point's "
             "self-motion loop (7-joint arms), and with --self-motion V_FT_best and V_FT_loop. "
             "With pa10 among the robots, also the tool-offset trend."
         ),
@@ -66,6 +70,14 @@ def add_parser(sub: Any) -> None:
         "(default 4; 0: no post-failure columns)",
     )
     p.add_argument(
+        "--pair-angles",
+        type=validate.count_arg(minimum=0, maximum=MAX_PAIR_ANGLES),
+        default=0,
+        metavar="N",
+        help="lock angles per joint, the design angle among them, for the two-failure rows "
+        "(3-D task; every pair of joints at N x N angle pairs; default 0: none)",
+    )
+    p.add_argument(
         "--self-motion",
         action="store_true",
         help="also trace the self-motion loops of every 6-D-reached sample of the 7-joint "
@@ -88,6 +100,7 @@ PLOTS = (
     "compare_volumes.png",
     "compare_critical_joints.png",
     "compare_tool_offset.png",
+    "compare_pair_maps.png",
 )
 
 
@@ -150,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
             reach_samples=args.reach_samples,
             joint_samples=args.joint_samples,
             failure_angles=args.failure_angles,
+            pair_angles=args.pair_angles,
             on_robot=on_robot,
             on_checked=lambda: _compile(arms, options),
         )
@@ -186,6 +200,12 @@ def run(args: argparse.Namespace) -> int:
             from ftrobot.plots.tool_offset import plot_tool_offset
 
             paths.append(plot_tool_offset(study, Path(args.plot) / PLOTS[3]))
+        if result.pairs:
+            from pathlib import Path
+
+            from ftrobot.plots.failure import plot_pair_maps
+
+            paths.append(plot_pair_maps(list(result.pairs), Path(args.plot) / PLOTS[4]))
         print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 

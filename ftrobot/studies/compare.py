@@ -23,6 +23,7 @@ from typing import Any
 
 from ftrobot.arm.model import TASKS, ArmModel
 from ftrobot.exceptions import InvalidOptionError
+from ftrobot.failure.pairs import PairOptions, TwoFailureAnalysis, two_failure_analysis
 from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
 from ftrobot.studies.profile import ProfileOptions, RobotProfile, check_arm, run_profile
 from ftrobot.workspace.estimate import VolumeEstimate
@@ -135,11 +136,13 @@ class Comparison:
         profiles: One per arm.
         loops: The design point's self-motion loop of each arm (empty: not computed).
         self_motion: ``V_FT_best`` and ``V_FT_loop`` were asked for.
+        pairs: Each arm's two-failure analysis on the same samples (empty: not computed).
     """
 
     profiles: tuple[RobotProfile, ...]
     loops: tuple[DesignLoop, ...] = ()
     self_motion: bool = False
+    pairs: tuple[TwoFailureAnalysis, ...] = ()
 
     def rows(self) -> list[tuple[str, list[str]]]:
         """The table's rows: a label and one cell per robot."""
@@ -181,6 +184,8 @@ class Comparison:
             rows.append((label, cells))
         if any(p.failure is not None for p in profs):
             rows += _failure_rows(profs)
+        if self.pairs:
+            rows += _pair_rows(self.pairs)
         return rows
 
     def _self_motion_rows(self) -> list[tuple[str, list[str]]]:
@@ -233,7 +238,42 @@ class Comparison:
             obj["design_loop"] = d.to_json()
             if self.self_motion and not d.applies:
                 obj["self_motion"] = {"n/a": d.reason}
+        for obj, two in zip(out, self.pairs, strict=False):
+            obj["two_failures"] = two_failure_summary(two)
         return out
+
+
+def two_failure_summary(result: TwoFailureAnalysis) -> dict[str, Any]:
+    """The two-failure keys of ``ftrobot compare --json`` (3-D task): the worst pair, its
+    least retained fraction, and the workspace guaranteed after any two failures of the grid."""
+    volume, share = result.guaranteed_two()
+    return {
+        "angles_per_joint": result.options.angle_count,
+        "pairs_of_locks": len(result.pairs),
+        "worst_pair": list(result.worst_pair()),
+        "least_retained_r": result.least_retained().retained.to_dict(),
+        "least_retained_angles_rad": [lk.angle for lk in result.least_retained().locks],
+        "guaranteed_two_V_r": volume.to_dict(),
+        "guaranteed_two_retained_r": share.to_dict(),
+    }
+
+
+def _pair_rows(pairs: Sequence[TwoFailureAnalysis]) -> list[tuple[str, list[str]]]:
+    """Worst pair, its least retained fraction and the workspace kept after any two failures."""
+    worst, least, kept = [], [], []
+    for two in pairs:
+        f, g = two.worst_pair()
+        low = two.least_retained().retained
+        lo, hi = low.ci95()
+        volume, _ = two.guaranteed_two()
+        worst.append(f"{f}-{g}")
+        least.append(f"{low.fraction:.3f} [{lo:.3f},{hi:.3f}]")
+        kept.append(_cell(*percent_interval(volume)))
+    return [
+        ("worst failed pair 3-D", worst),
+        ("least retained, 2 failures", least),
+        ("guaranteed V_r, 2 fail. [%]", kept),
+    ]
 
 
 def _failure_rows(profs: Sequence[RobotProfile]) -> list[tuple[str, list[str]]]:
@@ -281,7 +321,10 @@ def compare(
             (the CLI compiles the kernels there).
         **kwargs: The fields of :class:`~ftrobot.studies.profile.ProfileOptions`
             (``reach_samples``, ``joint_samples``, ``starts``, ``maxiter``), as
-            :func:`~ftrobot.studies.profile.profile` takes them.
+            :func:`~ftrobot.studies.profile.profile` takes them, and ``pair_angles``:
+            lock angles per joint of the two-failure analysis in the 3-D task
+            (:class:`~ftrobot.failure.pairs.PairOptions`, the design angle among
+            them; default 0: none), on each arm's own samples.
 
     With ``options.self_motion`` the 7-joint arms also get ``V_FT_best`` and
     ``V_FT_loop``; every other arm runs without them (its cells say "n/a").
@@ -299,15 +342,38 @@ def compare(
         raise InvalidOptionError(f"robot {repeated[0]!r} is given more than once")
     for arm in arms:
         check_arm(arm, opts.task)
+    pair_angles = int(kwargs.pop("pair_angles", 0))
+    if pair_angles < 0:
+        raise InvalidOptionError(f"pair_angles must be >= 0 (0: none), got {pair_angles}")
     counts = ProfileOptions(**kwargs)
+    pair_opts = PairOptions(angle_count=pair_angles) if pair_angles else None
+    if pair_opts is not None:
+        for arm in arms:
+            pair_opts.single(arm).grid(arm)  # too few joints, bad grids: refused before any work
     if on_checked is not None:
         on_checked()
     out = []
     loops = []
+    pairs = []
     for arm in arms:
         progress = on_robot(arm.name) if on_robot is not None else None
         reason = no_loop_reason(arm, opts.task)
         arm_opts = replace(opts, self_motion=False) if reason else opts
-        out.append(run_profile(arm, arm_opts, counts, progress))
+        prof = run_profile(arm, arm_opts, counts, progress)
+        out.append(prof)
         loops.append(design_loop(arm, opts.task))
-    return Comparison(tuple(out), tuple(loops), opts.self_motion)
+        if pair_opts is not None:
+            from ftrobot.failure.grid import failure_analysis
+
+            single = failure_analysis(
+                arm,
+                failure=pair_opts.single(arm),
+                reach_samples=counts.reach_samples,
+                pre=prof.analysis,
+            )
+            pairs.append(
+                two_failure_analysis(
+                    arm, pairs=pair_opts, reach_samples=counts.reach_samples, single=single
+                )
+            )
+    return Comparison(tuple(out), tuple(loops), opts.self_motion, tuple(pairs))

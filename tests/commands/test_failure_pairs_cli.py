@@ -104,3 +104,27 @@ def test_bad_two_failure_input_is_one_line_and_writes_nothing(  # type: ignore[n
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_compare_two_failure_rows_agree_with_the_failure_command(  # type: ignore[no-untyped-def]
+    tmp_path: Path, capsys
+) -> None:
+    """compare --pair-angles N: the worst pair and the workspace kept after any two failures are
+    those of ``failure --failures 2 --angles N`` on the same samples; the pair maps are drawn."""
+    small = ["--samples", "200", "--reach-samples", "10000", "--no-progress"]
+    cmp_json, fail_json = tmp_path / "c.json", tmp_path / "f.json"
+    argv = ["compare", "robot1", *small, "--joint-samples", "50", "--failure-angles", "0"]
+    argv += ["--pair-angles", "1", "--json", str(cmp_json), "--plot", str(tmp_path / "p")]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "worst failed pair 3-D" in text and "guaranteed V_r, 2 fail. [%]" in text
+    argv = ["failure", "robot1", *small, "--failures", "2", "--angles", "1", "--task", "position"]
+    assert main([*argv, "--store", str(tmp_path / "s"), "--json", str(fail_json)]) == 0
+    two = json.loads(cmp_json.read_text())[0]["two_failures"]
+    fail = json.loads(fail_json.read_text())
+    assert two["pairs_of_locks"] == len(fail["pairs"]) == 21
+    assert two["worst_pair"] == fail["worst_pair"]
+    assert two["guaranteed_two_retained_r"] == fail["guaranteed_two"]["retained_r"]
+    least = min(p["retained_r"]["fraction"] for p in fail["pairs"])
+    assert two["least_retained_r"]["fraction"] == least
+    assert (tmp_path / "p" / "compare_pair_maps.png").stat().st_size > 1000
