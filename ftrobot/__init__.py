@@ -45,6 +45,7 @@ from ftrobot.exceptions import (
     ViewerError,
 )
 from ftrobot.failure.grid import FailureAnalysis, FailureOptions, failure_analysis
+from ftrobot.failure.pairs import PairOptions, TwoFailureAnalysis, two_failure_analysis
 from ftrobot.jacobian.fault_tolerance import (
     FaultTolerance,
     fault_tolerance,
@@ -113,6 +114,7 @@ __all__ = [
     "NotRealizableError",
     "OptionValueError",
     "OutputPathError",
+    "PairOptions",
     "ReachResult",
     "Realizability",
     "SchedulerError",
@@ -121,6 +123,7 @@ __all__ = [
     "SweepParams",
     "Synthesis",
     "ToolOffsetStudy",
+    "TwoFailureAnalysis",
     "URDFError",
     "UnknownRobotError",
     "ViewerError",
@@ -163,5 +166,6 @@ __all__ = [
     "synthesize",
     "tool_offset_study",
     "trace_self_motion",
+    "two_failure_analysis",
     "write_urdf",
 ]
