@@ -44,6 +44,7 @@ COMMANDS: dict[str, str] = {
     "self-motion": "self_motion",
     "optimize-jacobian": "optimize_jacobian",
     "compile": "compile",
+    "plan": "plan",
 }
 
 

@@ -1,7 +1,8 @@
 """The two baselines a plan is compared with: what a controller does without planning.
 
 * :func:`tracking`: damped-least-squares tracking from the design point. The
-  first waypoint is solved by the IK from the design point, each later one by
+  first waypoint is solved by the IK from the design point (from random
+  starts when that fails: :func:`start_configuration`), each later one by
   minimum-norm Newton corrections from the last configuration (the compiled
   :func:`~ftrobot.planning.locked_kernel.follow` with no joint locked): the
   motion a standard resolved-rate controller makes.
@@ -51,15 +52,28 @@ class Motion:
 
 
 def start_configuration(
-    engine: BatchEngine, path: TaskPath, follow: FollowOptions
+    engine: BatchEngine, path: TaskPath, follow: FollowOptions, restarts: int = 16
 ) -> FloatArray | None:
-    """The IK solution of the first waypoint from the design point (``None``: not found)."""
+    """The IK solution of the first waypoint from the design point (``None``: not found).
+
+    When the IK from the design point does not converge, the first
+    converging start of ``restarts`` uniform random ones (seed 0), as a user
+    would place the arm at the start of the path some other way.
+    """
     arm = engine.arm
-    res = engine.ik(path.positions[:1], path.rotations[:1], arm.design_q[None, :], path.task)
-    if not bool(res.success[0]):
-        return None
+    starts = np.vstack(
+        [arm.design_q[None, :], arm.random_configurations(restarts, np.random.default_rng(0))]
+    )
+    count = len(starts)
+    res = engine.ik(
+        np.broadcast_to(path.positions[0], (count, 3)),
+        np.broadcast_to(path.rotations[0], (count, 3, 3)),
+        starts,
+        path.task,
+    )
     q, ok = project_onto(engine, path, res.q, 0, follow)
-    return q[0] if bool(ok[0]) else None
+    good = np.flatnonzero(ok & res.success)
+    return q[good[0]] if good.size else None
 
 
 def tracking(engine: BatchEngine, path: TaskPath, follow: FollowOptions) -> Motion:
