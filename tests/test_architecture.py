@@ -29,6 +29,7 @@ LAYERS: dict[str, int] = {
     "kinematics": 4,
     "workspace": 5,
     "failure": 6,
+    "planning": 6,
     "studies": 7,
     "sweep": 7,
     "plots": 8,
