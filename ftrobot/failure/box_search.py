@@ -171,8 +171,13 @@ def pattern_search(
     start: State,
     steps: Sequence[int],
     max_evaluations: int = 5000,
+    symmetric: bool = False,
 ) -> tuple[State, int, int]:
-    """The compass search of the module docstring from ``start``; (state, count, evaluations)."""
+    """The compass search of the module docstring from ``start``; (state, count, evaluations).
+
+    ``symmetric``: move both sides of a joint together, one out and one in
+    reversed (the box's centre stays where the start has it: ``--centre design``).
+    """
     cache: dict[State, int] = {}
 
     def value(s: State) -> int:
@@ -187,9 +192,11 @@ def pattern_search(
         while len(cache) < max_evaluations:
             moved = False
             for f in range(lattice.n):
-                for side in (0, 1):
+                for side in (0,) if symmetric else (0, 1):
                     for d in (step, -step):
                         cand = lattice.move(state, f, side, d)
+                        if symmetric and cand is not None:
+                            cand = lattice.move(cand, f, 1, -d)
                         if cand is None:
                             continue
                         v = value(cand)
@@ -200,6 +207,43 @@ def pattern_search(
             if not moved:
                 break
     return state, best, len(cache)
+
+
+def centred_state(lattice: SideLattice, centre: np.ndarray, half: Sequence[int]) -> State:
+    """Sides ``half[f]`` lattice steps either side of the lattice angle nearest ``centre[f]``.
+
+    The half widths are cut so that the box stays in the physical limits (a
+    full-turn joint: at most half a turn).
+    """
+    out = []
+    for f, g in enumerate(lattice.grids):
+        c = float(centre[f])
+        if lattice.wraps[f]:
+            i0 = int(np.argmin(np.abs(np.angle(np.exp(1j * (g - c))))))
+            k = min(int(half[f]), len(g) // 2)
+            i, j = i0 - k, i0 + k
+            if i < 0:
+                i, j = i + len(g), j + len(g)
+        else:
+            i0 = int(np.argmin(np.abs(g - c)))
+            k = min(int(half[f]), i0, len(g) - 1 - i0)
+            i, j = i0 - k, i0 + k
+        out.append((i, j))
+    return tuple(out)
+
+
+def centred_starts(lattice: SideLattice, centre: np.ndarray, count: int, seed: int) -> list[State]:
+    """``count`` starts centred at ``centre``: the widest box, then random half widths.
+
+    A random half width is uniform between 10% and 50% of the joint's lattice.
+    """
+    widest = [len(g) for g in lattice.grids]
+    starts = [centred_state(lattice, centre, widest)]
+    rng = np.random.default_rng([seed, 28])
+    while len(starts) < count:
+        half = [int(rng.uniform(0.1, 0.5) * len(g)) for g in lattice.grids]
+        starts.append(centred_state(lattice, centre, half))
+    return starts[:count]
 
 
 def start_boxes(lattice: SideLattice, design_q: np.ndarray, count: int, seed: int) -> list[State]:
@@ -233,11 +277,14 @@ def search(
     starts: Sequence[State],
     steps: Sequence[int],
     max_evaluations: int = 5000,
+    symmetric: bool = False,
 ) -> list[SearchResult]:
     """:func:`pattern_search` from every start, best first (ties: wider box first)."""
     out = []
     for s in starts:
-        state, count, evals = pattern_search(objective, lattice, s, steps, max_evaluations)
+        state, count, evals = pattern_search(
+            objective, lattice, s, steps, max_evaluations, symmetric
+        )
         out.append(SearchResult(lattice.box(s), lattice.box(state), count, evals))
     return sorted(out, key=lambda r: (-r.count, -float(np.sum(r.box.width))))
 
@@ -246,6 +293,8 @@ __all__ = [
     "SearchResult",
     "SideLattice",
     "State",
+    "centred_starts",
+    "centred_state",
     "pattern_search",
     "search",
     "start_boxes",

@@ -47,6 +47,7 @@ from ftrobot.failure.box import JointBox, physical_box
 from ftrobot.failure.box_search import (
     SearchResult,
     SideLattice,
+    centred_starts,
     search,
     start_boxes,
     uniform_lattice,
@@ -62,6 +63,8 @@ from ftrobot.workspace.options import VolumeOptions
 
 #: The tasks of ``ftrobot limits --task``.
 LIMIT_TASKS = ("position", "pose")
+#: Where the box's centre may lie (``--centre``).
+CENTRES = ("free", "design")
 #: The objectives of ``--objective``.
 OBJECTIVES = ("volume", "region")
 #: Lattice of the 6-D search: a side moves by multiples of this [rad].
@@ -103,6 +106,9 @@ class LimitsOptions:
         reach_samples: Random joint vectors for R_max.
         scales: Scales of the trade-off curve.
         max_evaluations: Most distinct boxes one start evaluates.
+        centre: ``"free"`` (each side moves on its own) or ``"design"`` (every
+            box centred at the design point; the search moves both sides of a
+            joint together).
     """
 
     tasks: tuple[str, ...] = LIMIT_TASKS
@@ -117,8 +123,11 @@ class LimitsOptions:
     reach_samples: int = 1_000_000
     scales: tuple[float, ...] = DEFAULT_SCALES
     max_evaluations: int = 5000
+    centre: str = "free"
 
     def __post_init__(self) -> None:
+        if self.centre not in CENTRES:
+            raise InvalidOptionError(f"--centre is 'design' or 'free', got {self.centre!r}")
         if not self.tasks or any(t not in LIMIT_TASKS for t in self.tasks):
             raise InvalidOptionError(
                 f"limit tasks are 'position' and/or 'pose', got {list(self.tasks)}"
@@ -385,8 +394,14 @@ def study_task(
             return objective(search_set, box)
         return int(search_set.evaluator.ftw_count(box))
 
-    starts = [lat.full(), *start_boxes(lat, arm.design_q, options.starts - 1, options.seed)]
-    results = search(value, lat, starts[: options.starts], steps, options.max_evaluations)
+    symmetric = options.centre == "design"
+    if symmetric:
+        starts = centred_starts(lat, arm.design_q, options.starts, options.seed)
+    else:
+        starts = [lat.full(), *start_boxes(lat, arm.design_q, options.starts - 1, options.seed)]
+    results = search(
+        value, lat, starts[: options.starts], steps, options.max_evaluations, symmetric
+    )
     best = results[0]
     t1 = time.perf_counter()
     phys = physical_box(arm)
@@ -520,6 +535,7 @@ def scales_of(text: Sequence[float]) -> tuple[float, ...]:
 
 
 __all__ = [
+    "CENTRES",
     "DEFAULT_RESOLUTION",
     "LIMIT_TASKS",
     "OBJECTIVES",
