@@ -39,6 +39,7 @@ COMMANDS: dict[str, str] = {
     "sweep": "sweep",
     "compare": "compare",
     "failure": "failure",
+    "limits": "limits",
     "tool-offset": "tool_offset",
     "view": "view",
     "self-motion": "self_motion",

@@ -1,0 +1,194 @@
+"""``ftrobot limits``: artificial joint limits that maximise the failure-tolerant workspace."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from ftrobot import validate
+from ftrobot.exceptions import InvalidOptionError
+
+from .common import add_options, add_robot_options
+
+#: ``--task`` choices.
+TASK_CHOICES = ("position", "pose", "both")
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "limits",
+        help="artificial joint limits that maximise the failure-tolerant workspace",
+        description=(
+            "Search a box of artificial joint limits B (per joint [a_f, b_f] inside the physical "
+            "limits, any arc for a full-turn joint) that maximises the failure-tolerant "
+            "workspace FTW(B): what the arm reaches with q in B before a failure and still "
+            "reaches after joint f locks at any angle of [a_f, b_f], its other joints in their "
+            "physical ranges. 6-D task from the self-motion loops (every lock angle of the "
+            "box), 3-D task from the locked arm's IK on a lock grid. The search runs on one "
+            "sample set; W and FTW of the physical limits, of the best box, of each start's "
+            "box and of the trade-off boxes are measured on fresh samples of another seed "
+            "(docs/limits.md)."
+        ),
+    )
+    p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
+    add_robot_options(p)
+    p.add_argument(
+        "--task",
+        dest="limits_task",
+        choices=TASK_CHOICES,
+        default="both",
+        help="FTW in positions (3-D), poses (6-D, 7-joint arms) or both (default)",
+    )
+    add_options(
+        p,
+        samples=(20_000, "workspace samples N per sample set (default 20000)"),
+        reach_samples=(1_000_000, "random joint vectors for R_max (default 1000000)"),
+        restarts=(10, "extra IK attempts after the design point (default 10), as for analyze"),
+        seed="seed of the search's samples (default 0)",
+    )
+    p.add_argument(
+        "--validation-seed",
+        type=validate.seed_arg(),
+        default=None,
+        metavar="S",
+        help="seed of the fresh samples every number is measured on (default: --seed + 1)",
+    )
+    p.add_argument(
+        "--starts",
+        type=validate.count_arg(minimum=1, maximum=64),
+        default=4,
+        metavar="R",
+        help="starts of the search (default 4): the physical limits, a box about the design "
+        "point, then random boxes",
+    )
+    p.add_argument(
+        "--objective",
+        choices=("volume",),
+        default="volume",
+        help="maximise the FTW volume (the only objective so far; a region objective is "
+        "planned, docs/limits.md)",
+    )
+    p.add_argument(
+        "--centre",
+        choices=("free", "design"),
+        default="free",
+        help="free: each side moves on its own (default); design: every box centred at the "
+        "design point",
+    )
+    p.add_argument(
+        "--angles",
+        type=validate.count_arg(minimum=2, maximum=360),
+        default=12,
+        metavar="N",
+        help="lock angles per joint of the 3-D task's grid, plus the design angle (default 12)",
+    )
+    p.add_argument(
+        "--resolution",
+        type=float,
+        default=2.0,
+        metavar="DEG",
+        help="the 6-D search moves a side by multiples of this (default 2 deg)",
+    )
+    p.add_argument(
+        "--loop-points",
+        type=validate.count_arg(minimum=2, maximum=100_000),
+        default=256,
+        metavar="M",
+        help="configurations kept per traced loop for the box test (default 256)",
+    )
+    p.add_argument(
+        "--urdf",
+        default=None,
+        metavar="OUT.urdf",
+        help="write the arm with the best box as its joint limits (the 6-D task's box when it "
+        "ran, else the 3-D one), with a comment that they are artificial pre-failure limits",
+    )
+    add_options(p, workers="threads (default: every core)")
+    add_options(
+        p,
+        json="write results as JSON (docs/limits.md)",
+        plot="write the trade-off curve (PNG) here",
+        no_progress="no stage lines",
+    )
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from ftrobot.failure.limits import LimitsOptions, limits_study
+    from ftrobot.failure.limits_urdf import limits_urdf
+
+    from .common import (
+        announce,
+        check_paths,
+        load_robots,
+        robot_file,
+        set_workers,
+        write_json,
+        wrote,
+    )
+
+    if not (math.isfinite(args.resolution) and 0.1 <= args.resolution <= 90.0):
+        raise InvalidOptionError(
+            f"--resolution must be between 0.1 and 90 deg, got {args.resolution}"
+        )
+    set_workers(args.workers)
+    (arm,) = load_robots([args.robot], args=args)
+    tasks = ("position", "pose") if args.limits_task == "both" else (args.limits_task,)
+    if "pose" in tasks and arm.n != 7:
+        raise InvalidOptionError(
+            f"the 6-D task traces self-motion loops and needs 7 joints; {arm.name} has "
+            f"{arm.n}: use --task position"
+        )
+    options = LimitsOptions(
+        tasks=tasks,
+        samples=args.samples,
+        seed=args.seed,
+        validation_seed=args.validation_seed,
+        restarts=args.restarts,
+        starts=args.starts,
+        angle_count=args.angles,
+        resolution=math.radians(args.resolution),
+        points=args.loop_points,
+        reach_samples=args.reach_samples,
+        centre=args.centre,
+    )
+    plots = [f"{arm.name}_limits_tradeoff.png"]
+    check_paths(
+        {"--json": args.json, "--urdf": args.urdf},
+        {"ROBOT": robot_file(args.robot)},
+        folders={"--plot": (args.plot, plots)},
+    )
+    announce(arm, "pose" if arm.n >= 7 else "position")
+
+    def stage(text: str) -> None:
+        if not args.no_progress:
+            print(f"limits: {text}", file=sys.stderr, flush=True)
+
+    study = limits_study(arm, options, on_stage=stage)
+    print(study.table())
+    if args.json:
+        write_json(args.json, study.to_json())
+        wrote(args.json)
+    if args.urdf:
+        from ftrobot.files import atomic_write_text
+
+        task = "pose" if study.tasks.get("pose") is not None else "position"
+        result = study.tasks[task]
+        assert result is not None
+        what = (
+            f"the {task} task's best box of `ftrobot limits {arm.name}`, seed {options.seed}, "
+            f"{options.samples} samples"
+        )
+        atomic_write_text(args.urdf, limits_urdf(arm, result.box, what))
+        wrote(args.urdf)
+    if args.plot:
+        from ftrobot.plots.limits import plot_tradeoff
+
+        wrote(plot_tradeoff(study, f"{args.plot}/{arm.name}_limits_tradeoff.png"))
+    return 0
+
+
+__all__ = ["TASK_CHOICES", "add_parser", "run"]
