@@ -201,12 +201,15 @@ def _min_norm_step(m, f, inv_len, bufs):
 def correct(q, f, m, tp, tr, chain, prm, bufs):
     """Newton corrections of ``q`` (in place) onto the waypoint ``(tp, tr)``.
 
-    Returns ``COMPLETED`` (on the waypoint to the tolerances), ``SINGULAR`` or
+    Returns ``COMPLETED`` (on the waypoint to the tolerances), ``SINGULAR``,
+    ``STEP_BOUND`` (not converged after a step was cut to the bound: the
+    waypoint is farther than the bound lets the joints move) or
     ``NOT_CONVERGED``. Joint ``f`` (``-1``: none) does not move.
     """
     inv_len = prm[P_INV_LEN]
     bound = prm[P_STEP]
     ratio = 1.0
+    capped = False
     n = q.shape[0]
     for _ in range(int(prm[P_MAX_NEWTON]) + 1):
         fk_jac(q, chain, bufs.r, bufs.p, bufs.jac)
@@ -219,10 +222,13 @@ def correct(q, f, m, tp, tr, chain, prm, bufs):
         big = 0.0
         for i in range(n):
             big = max(big, abs(bufs.dq[i]))
-        scale = bound / big if big > bound else 1.0
+        scale = 1.0
+        if big > bound:
+            scale = bound / big
+            capped = True
         for i in range(n):
             q[i] += scale * bufs.dq[i]
-    return NOT_CONVERGED
+    return STEP_BOUND if capped else NOT_CONVERGED
 
 
 @nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)

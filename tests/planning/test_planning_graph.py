@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -18,7 +19,7 @@ def _random_graph(
     # few K levels and few costs: many ties, the hard part of the tie-breaks
     ks = [rng.integers(0, k_levels, size=s) / k_levels for s in sizes]
     edges = []
-    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+    for a, b in itertools.pairwise(sizes):
         mask = rng.random((a, b)) < density
         cost = rng.integers(1, 4, size=(a, b)) * 0.125
         dst, src = np.nonzero(mask.T)

@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import random_rotation
 from ftrobot.exceptions import FileFormatError, InvalidOptionError
 from ftrobot.planning.path import (
     circle_path,
@@ -21,6 +20,8 @@ from ftrobot.planning.path import (
     resample,
     rotation_of,
 )
+
+from conftest import random_rotation
 
 
 def test_quaternion_round_trip() -> None:
@@ -83,7 +84,9 @@ def test_resampling_keeps_waypoints_and_respects_the_spacing(
     metres: float, degrees: float, seed: int
 ) -> None:
     rng = np.random.default_rng(seed)
-    path = make_path("pose", rng.normal(size=(3, 3)) * 0.3, [random_rotation(rng) for _ in range(3)])
+    path = make_path(
+        "pose", rng.normal(size=(3, 3)) * 0.3, [random_rotation(rng) for _ in range(3)]
+    )
     out = resample(path, metres, degrees)
     dp, angles = out.segment_sizes()
     assert dp.max() <= metres * (1 + 1e-9)

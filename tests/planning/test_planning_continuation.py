@@ -1,0 +1,114 @@
+"""The compiled locked-arm continuation against Pinocchio (ftrobot.planning.continuation)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ftrobot.arm.model import ArmModel
+from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.kinematics.self_motion import trace_self_motion
+from ftrobot.planning import locked_kernel as lk
+from ftrobot.planning.continuation import FollowOptions, follow_path, survival_table
+from ftrobot.planning.path import TaskPath, line_path, resample
+from ftrobot.planning.verify import fine_continuation, joint_steps, waypoint_errors
+
+
+@pytest.fixture(scope="module")
+def engine(robot1: ArmModel) -> BatchEngine:
+    return BatchEngine(robot1)
+
+
+def _line(arm: ArmModel, task: str, delta: tuple[float, float, float], metres: float) -> TaskPath:
+    tool = arm.forward_kinematics(arm.design_q)
+    start = tool.translation
+    return resample(
+        line_path(task, start, start + np.array(delta), tool.rotation),  # type: ignore[arg-type]
+        metres,
+        2.0,
+    )
+
+
+@pytest.mark.parametrize("task", ["pose", "position"])
+def test_locked_continuation_is_on_the_path_by_pinocchio(
+    robot1: ArmModel, engine: BatchEngine, task: str
+) -> None:
+    path = _line(robot1, task, (0.25, -0.1, 0.15), 0.025)
+    options = FollowOptions(step=0.2)
+    completed = 0
+    for joint in range(1, 8):
+        res = follow_path(engine, path, robot1.design_q, 0, options, joint=joint)
+        reached = res.q
+        assert reached.shape[0] == (len(path) if res.completed else res.stopped_at)
+        # the locked joint never moves, the others stay within the bound
+        assert np.all(reached[:, joint - 1] == robot1.design_q[joint - 1])
+        assert joint_steps(robot1, reached).max(initial=0.0) <= options.step
+        pos, angle = waypoint_errors(robot1, path, reached)
+        assert pos <= 1e-9 and angle <= 1e-9
+        # the same motion on the locked arm of Pinocchio's reduced model
+        locked = robot1.locked(joint, float(robot1.design_q[joint - 1]))
+        pos, angle = waypoint_errors(locked, path, np.delete(reached, joint - 1, axis=1))
+        assert pos <= 1e-9 and angle <= 1e-9
+        fine, stopped = fine_continuation(robot1, path, robot1.design_q, 0, joint, options.step)
+        if res.completed:
+            completed += 1
+            assert fine and stopped is None
+        elif task == "pose":  # one branch in 6-D: the fine continuation stops too
+            assert not fine
+    assert completed >= 4  # a path near the design point: most locks finish it
+
+
+def test_survival_table_equals_one_continuation_at_a_time(
+    robot1: ArmModel, engine: BatchEngine
+) -> None:
+    path = _line(robot1, "pose", (0.0, 0.3, -0.2), 0.03)
+    loop = trace_self_motion(engine, robot1.design_q, 0.3)
+    qs = loop.points[:: max(1, len(loop.points) // 12)]
+    options = FollowOptions(step=0.15)
+    status, stopped = survival_table(engine, path, qs, np.zeros(len(qs), int), options)
+    for c, q in enumerate(qs):
+        for f in range(7):
+            res = follow_path(engine, path, q, 0, options, joint=f + 1)
+            assert lk.REASONS[status[c, f]] == res.reason
+            assert (stopped[c, f] == -1) == res.completed
+            if not res.completed:
+                assert stopped[c, f] == res.stopped_at
+    assert 0 < (status == lk.COMPLETED).sum() < status.size  # both outcomes occur
+
+
+def test_a_step_bound_too_small_stops_at_the_first_step(
+    robot1: ArmModel, engine: BatchEngine
+) -> None:
+    path = _line(robot1, "pose", (0.2, 0.0, 0.0), 0.02)
+    tight = FollowOptions(step=1e-4)
+    res = follow_path(engine, path, robot1.design_q, 0, tight, joint=3)
+    assert not res.completed and res.stopped_at == 1 and res.reason == "step_bound"
+    fine, stopped = fine_continuation(robot1, path, robot1.design_q, 0, 3, tight.step)
+    assert not fine and stopped == 1
+
+
+def test_a_path_out_of_reach_stops_the_locked_arm_before_the_edge(
+    robot1: ArmModel, engine: BatchEngine
+) -> None:
+    tool = robot1.forward_kinematics(robot1.design_q)
+    start = tool.translation
+    outward = start / np.linalg.norm(start)
+    reach = 20.0  # farther than the sum of robot1's link lengths
+    assert (
+        float(
+            np.sum(
+                [np.linalg.norm(robot1.model.jointPlacements[i].translation) for i in range(1, 8)]
+            )
+        )
+        + 3.0
+        < reach
+    )
+    path = resample(line_path("position", start, outward * reach), 0.25, 2.0)
+    beyond = int(np.argmax(np.linalg.norm(path.positions, axis=1) > 15.0))
+    res = follow_path(engine, path, robot1.design_q, 0, FollowOptions(step=0.5), joint=2)
+    assert not res.completed
+    assert res.stopped_at is not None and res.stopped_at <= beyond
+    assert res.reason in ("step_bound", "singular", "not_converged")
+    assert math.isfinite(float(res.q.sum()))
