@@ -533,7 +533,7 @@ def two_failure_analysis(
     ik_opts = ik or IKOptions()
     pair_list = pair_opts.pair_list(arm)
     single_opts = pair_opts.single(arm)
-    single_opts.grid(arm)  # bad angles fail here, before any work
+    grid = [lock for lock, _ in single_opts.grid(arm)]  # bad angles fail here, before any work
     folder = Path(store) if store is not None else None
     if single is None:
         single = failure_analysis(
@@ -547,8 +547,10 @@ def two_failure_analysis(
             progress=progress,
             on_lock=on_lock,
         )
-    elif single.options.joints != single_opts.joints or "position" not in single.tasks:
-        raise InvalidOptionError("the one-failure run is not on the grid of these pairs")
+    elif [lk.lock for lk in single.locks] != grid or "position" not in single.tasks:
+        raise InvalidOptionError(
+            "the one-failure run given is not on the grid of these pairs, or has no position task"
+        )
     if folder is not None:
         make_folder(folder)
     pre = single.pre

@@ -127,6 +127,8 @@ def test_two_locks_reach_no_more_than_each_single_lock(robot1: ArmModel) -> None
     )
     for a, b in zip(free.pairs, kept.pairs, strict=True):
         np.testing.assert_array_equal(a.reached, b.reached)
+    with pytest.raises(InvalidOptionError, match="not on the grid"):
+        two_failure_analysis(robot1, options, PairOptions(pairs=((2, 4),)), single=free.single)
     vol, frac = kept.guaranteed_two()
     mask = np.logical_and.reduce([p.reached for p in kept.pairs])
     assert frac.count == int(mask.sum()) == vol.count
