@@ -31,7 +31,11 @@ def add_parser(sub: Any) -> None:
             "run instead (7-joint arms), with each joint's least retained fraction over its "
             "whole range. With --method union a sample counts as retained when either method "
             "retains it (both run; the tightest lower bound of the two), with what each "
-            "method contributes per lock."
+            "method contributes per lock. With --failures 2, every pair of joints locked at "
+            "every pair of angles of their grids (default 7 angles a joint, the design angle "
+            "among them) in the 3-D task: per pair the least / mean / largest retained fraction "
+            "and the worst angle pair, the worst pair, and the workspace guaranteed after any "
+            "two failures of the grid."
         ),
     )
     p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
