@@ -34,6 +34,7 @@ nav:
   - Comparing arms: compare.md
   - PA-10-like arm: pa10.md
   - After a failure: failure.md
+  - Artificial limits: limits.md
   - Self-motion: self_motion.md
   - Design search: design_search.md
   - Design search runs: design_search_runs.md
