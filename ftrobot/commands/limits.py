@@ -64,10 +64,16 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--objective",
-        choices=("volume",),
+        choices=("volume", "region"),
         default="volume",
-        help="maximise the FTW volume (the only objective so far; a region objective is "
-        "planned, docs/limits.md)",
+        help="maximise the FTW volume (default) or the share of the --region points in FTW(B)",
+    )
+    p.add_argument(
+        "--region",
+        default=None,
+        metavar="FILE",
+        help="with --objective region: a CSV of positions x,y,z or poses x,y,z,qw,qx,qy,qz [m] "
+        "in the base frame that must be failure tolerant (docs/limits.md)",
     )
     p.add_argument(
         "--centre",
@@ -134,6 +140,11 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(
             f"--resolution must be between 0.1 and 90 deg, got {args.resolution}"
         )
+    from ftrobot.failure.region import read_region
+
+    if (args.objective == "region") != (args.region is not None):
+        raise InvalidOptionError("--objective region needs --region FILE, and --region needs it")
+    region = read_region(args.region) if args.region is not None else None
     set_workers(args.workers)
     (arm,) = load_robots([args.robot], args=args)
     tasks = ("position", "pose") if args.limits_task == "both" else (args.limits_task,)
@@ -154,11 +165,13 @@ def run(args: argparse.Namespace) -> int:
         points=args.loop_points,
         reach_samples=args.reach_samples,
         centre=args.centre,
+        objective=args.objective,
+        region=region,
     )
     plots = [f"{arm.name}_limits_tradeoff.png"]
     check_paths(
         {"--json": args.json, "--urdf": args.urdf},
-        {"ROBOT": robot_file(args.robot)},
+        {"ROBOT": robot_file(args.robot), "--region": args.region},
         folders={"--plot": (args.plot, plots)},
     )
     announce(arm, "pose" if arm.n >= 7 else "position")

@@ -56,6 +56,12 @@ from ftrobot.failure.grid import FailureOptions, failure_analysis
 from ftrobot.failure.loop_points import DEFAULT_POINTS, trace_loop_points
 from ftrobot.failure.pose_ftw import PoseFTW, pose_volume
 from ftrobot.failure.position_ftw import PositionFTW, position_volume
+from ftrobot.failure.region import (
+    Region,
+    check_region,
+    region_pose_ftw,
+    region_position_ftw,
+)
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import Analysis, analyze
 from ftrobot.workspace.estimate import VolumeEstimate
@@ -109,6 +115,10 @@ class LimitsOptions:
         centre: ``"free"`` (each side moves on its own) or ``"design"`` (every
             box centred at the design point; the search moves both sides of a
             joint together).
+        objective: ``"volume"`` (the FTW volume on the search's samples) or
+            ``"region"`` (the share of :attr:`region`'s points in FTW(B),
+            :mod:`ftrobot.failure.region`).
+        region: The region of the ``"region"`` objective.
     """
 
     tasks: tuple[str, ...] = LIMIT_TASKS
@@ -124,8 +134,14 @@ class LimitsOptions:
     scales: tuple[float, ...] = DEFAULT_SCALES
     max_evaluations: int = 5000
     centre: str = "free"
+    objective: str = "volume"
+    region: Region | None = None
 
     def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise InvalidOptionError(f"--objective is 'volume' or 'region', got {self.objective!r}")
+        if (self.objective == "region") != (self.region is not None):
+            raise InvalidOptionError("--objective region needs --region FILE, and only it")
         if self.centre not in CENTRES:
             raise InvalidOptionError(f"--centre is 'design' or 'free', got {self.centre!r}")
         if not self.tasks or any(t not in LIMIT_TASKS for t in self.tasks):
@@ -290,6 +306,7 @@ class TaskLimits:
     binding: tuple[dict[str, Any], ...]
     agree: bool
     seconds: dict[str, float] = field(default_factory=dict)
+    region: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The task object ``T`` of the JSON (``docs/limits.md``)."""
@@ -306,7 +323,7 @@ class TaskLimits:
                     "FTW": ftw.to_dict(),
                     "box": r.box.sides(),
                     "start_box": r.start.sides(),
-                    "search_ftw_count": r.count,
+                    "search_objective": r.count,
                     "evaluations": r.evaluations,
                 }
                 for r, ftw in self.starts
@@ -316,6 +333,7 @@ class TaskLimits:
                 {"scale": s, "box": b.sides(), **m.to_dict()} for s, b, m in self.tradeoff
             ],
             "binding": list(self.binding),
+            "region": self.region,
             "seconds": dict(self.seconds),
         }
 
@@ -336,6 +354,13 @@ class TaskLimits:
         for b in self.binding:
             out.append(
                 f"    joint {b['joint']} {b['side']}: {b['out']:+d} / {b['in']:+d} ({b['binds']})"
+            )
+        if self.region is not None:
+            r = self.region
+            out.append(
+                f"  region {r['file']}: {r['optimised']} of {r['points']} points in FTW(B*) "
+                f"({'all' if r['complete'] else 'not all'}), {r['physical']} with the physical "
+                f"limits, {r['reached']} reachable before any failure"
             )
         out.append("  trade-off (scale: W, FTW):")
         for s, _, m in self.tradeoff:
@@ -382,16 +407,25 @@ def study_task(
     search_set: Prepared,
     fresh: Prepared,
     options: LimitsOptions,
-    objective: Callable[[Prepared, JointBox], int] | None = None,
+    region: Any = None,
 ) -> TaskLimits:
-    """Search on ``search_set``, measure on ``fresh`` (module docstring)."""
+    """Search on ``search_set``, measure on ``fresh`` (module docstring).
+
+    ``region``: the task's evaluator of the region's points
+    (:mod:`ftrobot.failure.region`); the search then maximises the region's
+    points in FTW(B) instead of the volume.
+    """
     t0 = time.perf_counter()
     lat = search_set.lattice
     steps = POSE_STEPS if search_set.task == "pose" else POSITION_STEPS
 
+    # A region's count is flat over most boxes (0 until every condition holds at a
+    # point): its ties break on how many conditions hold over the points (below 1).
+    big = (arm.n + 2) * (region.samples if region is not None else 0) + 1
+
     def value(box: JointBox) -> int:
-        if objective is not None:
-            return objective(search_set, box)
+        if region is not None:
+            return int(region.ftw_count(box)) * big + region.partial_score(box)
         return int(search_set.evaluator.ftw_count(box))
 
     symmetric = options.centre == "design"
@@ -424,13 +458,26 @@ def study_task(
         tradeoff.append((float(s), box, fresh.measure(box)))
     t2 = time.perf_counter()
     state = lat.nearest(best.box)
-    binding = binding_sides(search_set, state, best.count)
+    binding = binding_sides(search_set, state, search_set.evaluator.ftw_count(best.box))
+    region_out = None
+    if region is not None and options.region is not None:
+        region_out = {
+            "file": str(options.region.path),
+            "points": options.region.size,
+            "reached": int(np.count_nonzero(_before(region))),
+            "physical": int(region.ftw_count(phys)),
+            "optimised": int(region.ftw_count(best.box)),
+            "complete": bool(region.ftw_count(best.box) == options.region.size),
+        }
     return TaskLimits(
         search_set.task,
         best.box,
         physical,
         optimised,
-        (value(phys), best.count),
+        (
+            int(search_set.evaluator.ftw_count(phys)),
+            int(search_set.evaluator.ftw_count(best.box)),
+        ),
         tuple(per_start),
         tuple(tradeoff),
         binding,
@@ -441,7 +488,15 @@ def study_task(
             "search": t1 - t0,
             "measure": t2 - t1,
         },
+        region_out,
     )
+
+
+def _before(evaluator: Any) -> np.ndarray:
+    """The region's points reached before any failure (the physical limits' W)."""
+    if isinstance(evaluator, PoseFTW):
+        return evaluator.count_box(physical_box(evaluator.arm)).w
+    return np.asarray(evaluator.before, bool)
 
 
 @dataclass(frozen=True)
@@ -509,6 +564,9 @@ def limits_study(
 
     stage(f"pre-failure runs (seeds {opts.seed} and {opts.fresh_seed})")
     pre_search = pre_analysis(arm, opts, opts.seed, ik)
+    if opts.region is not None:
+        for task in opts.tasks:  # before any other work
+            check_region(opts.region, pre_search.r_max, task)
     pre_fresh = pre_analysis(arm, opts, opts.fresh_seed, ik)
     out: dict[str, TaskLimits | None] = {t: None for t in LIMIT_TASKS}
     for task in LIMIT_TASKS:
@@ -517,8 +575,19 @@ def limits_study(
         stage(f"{task}: preparing both sample sets")
         s = prepare(arm, task, pre_search, opts, ik)
         f = prepare(arm, task, pre_fresh, opts, ik)
+        region: Any = None
+        if opts.region is not None:
+            stage(f"{task}: the region's {opts.region.size} points")
+            if task == "pose":
+                region = region_pose_ftw(
+                    arm, opts.region, opts.restarts, opts.seed, opts.points, ik
+                )
+            else:
+                region = region_position_ftw(
+                    arm, opts.region, opts.restarts, opts.seed, opts.angle_count, ik
+                )
         stage(f"{task}: search from {opts.starts} starts, then the fresh samples")
-        out[task] = study_task(arm, s, f, opts)
+        out[task] = study_task(arm, s, f, opts, region)
     return LimitsStudy(arm.name, opts, out, time.perf_counter() - t0)
 
 

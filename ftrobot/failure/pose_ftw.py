@@ -105,22 +105,35 @@ class PoseFTW:
 
     def covered(self, box: JointBox) -> np.ndarray:
         """Per traced sample: ``[a_f, b_f] in I_{x,f}`` for every joint (the continuum)."""
+        return self.covered_joints(box) == self.arm.n
+
+    def covered_joints(self, box: JointBox) -> np.ndarray:
+        """Per traced sample: the number of joints ``f`` with ``[a_f, b_f] in I_{x,f}``."""
+        total = np.zeros(self.index.size, np.int64)
+        for f, (lo, hi) in enumerate(self.pieces):
+            total += self._cover(box, f, lo, hi)
+        return total
+
+    def partial_score(self, box: JointBox) -> int:
+        """Over the samples: joints covered plus 1 if reached in ``B`` (a region's tie-break)."""
+        return int(self.covered_joints(box).sum() + self.reached(box).sum())
+
+    def _cover(self, box: JointBox, f: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Per traced sample: joint ``f``'s side is covered by its merged pieces."""
         ok = np.ones(self.index.size, bool)
         with np.errstate(invalid="ignore"):
-            for f, (lo, hi) in enumerate(self.pieces):
-                a, b = float(box.lower[f]), float(box.upper[f])
-                if not self.wraps[f]:
-                    ok &= np.any((lo <= a) & (hi >= b), axis=1)
-                    continue
-                d0 = float(self.domain_lower[f])
-                d1 = d0 + TWO_PI
-                if b - a >= TWO_PI:
-                    ok &= np.any((lo <= d0) & (hi >= d1), axis=1)
-                elif b <= d1:
-                    ok &= np.any((lo <= a) & (hi >= b), axis=1)
-                else:  # the arc passes the seam: [a, d1] and [d0, b - 2 pi]
-                    ok &= np.any((lo <= a) & (hi >= d1), axis=1)
-                    ok &= np.any((lo <= d0) & (hi >= b - TWO_PI), axis=1)
+            a, b = float(box.lower[f]), float(box.upper[f])
+            if not self.wraps[f]:
+                return np.any((lo <= a) & (hi >= b), axis=1)
+            d0 = float(self.domain_lower[f])
+            d1 = d0 + TWO_PI
+            if b - a >= TWO_PI:
+                ok &= np.any((lo <= d0) & (hi >= d1), axis=1)
+            elif b <= d1:
+                ok &= np.any((lo <= a) & (hi >= b), axis=1)
+            else:  # the arc passes the seam: [a, d1] and [d0, b - 2 pi]
+                ok &= np.any((lo <= a) & (hi >= d1), axis=1)
+                ok &= np.any((lo <= d0) & (hi >= b - TWO_PI), axis=1)
         return ok
 
     def reached(self, box: JointBox, among: np.ndarray | None = None) -> np.ndarray:

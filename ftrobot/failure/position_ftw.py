@@ -129,7 +129,44 @@ class PositionFTW:
         )
         self.positions = block.positions
         self.restarts = block.restarts
+        self.restart_ik = opts.restart_ik
         self.length_scale = BatchEngine(arm, self.ik).length_scale
+
+    @classmethod
+    def of_points(
+        cls,
+        arm: ArmModel,
+        before: np.ndarray,
+        angles: list[np.ndarray],
+        reach: list[np.ndarray],
+        positions: np.ndarray,
+        restarts: np.ndarray,
+        ik: IKOptions,
+        restart_ik: IKOptions,
+    ) -> PositionFTW:
+        """The evaluator of given points (a region): reach before, per joint its grid and reach.
+
+        Args:
+            arm: The arm before any failure.
+            before: Per point, reached before any failure.
+            angles: Per joint, its sorted lock angles [rad].
+            reach: Per joint, ``angles x points``: reached after that lock.
+            positions: ``points x 3`` [m].
+            restarts: ``points x R x n`` restart configurations in the physical ranges [rad].
+            ik: IK options of the design-point attempt; ``restart_ik`` of the others.
+        """
+        self = cls.__new__(cls)
+        self.arm = arm
+        self.ik = ik
+        self.before = np.asarray(before, bool)
+        self.samples = len(self.before)
+        self.angles = angles
+        self.reach = reach
+        self.positions = positions
+        self.restarts = restarts
+        self.restart_ik = restart_ik
+        self.length_scale = BatchEngine(arm, ik).length_scale
+        return self
 
     def grid_of(self, joint: int) -> np.ndarray:
         """The sorted lock angles of ``joint`` (1-based) [rad]."""
@@ -153,6 +190,16 @@ class PositionFTW:
                 ok &= np.all(rows, axis=0)
         return ok
 
+    def partial_score(self, box: JointBox) -> int:
+        """Over the samples reached before: joints whose grid locks in ``B`` they survive, plus 1
+        if reached in ``B`` (a region's tie-break)."""
+        total = 0
+        for f in range(self.arm.n):
+            rows = self.reach[f][self.inside(box, f)]
+            ok = np.all(rows, axis=0) if rows.size else np.ones(self.samples, bool)
+            total += int(np.count_nonzero(ok & self.before))
+        return total + int(np.count_nonzero(self.reached(box)))
+
     def reached(self, box: JointBox, among: np.ndarray | None = None) -> np.ndarray:
         """Per sample: the position IK finds a configuration in the box (module docstring).
 
@@ -165,7 +212,7 @@ class PositionFTW:
             return out
         arm = box_arm(self.arm, box)
         design = BatchEngine(arm, self.ik, self.length_scale)
-        restart = BatchEngine(arm, self.pre.options.restart_ik, self.length_scale)
+        restart = BatchEngine(arm, self.restart_ik, self.length_scale)
         todo = idx
         res = design.ik(self.positions[todo], q0=arm.design_q, mode="position")
         out[todo[res.success]] = True

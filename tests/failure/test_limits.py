@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -284,3 +285,56 @@ def test_lattice_moves_stay_valid(robot1: ArmModel) -> None:
             box = lat.box(state)
             make_box(arm, box.lower, box.upper)  # inside the physical limits
             assert np.all(box.width >= -1e-12)
+
+
+def test_region_files_are_read_and_checked(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from ftrobot.exceptions import FileFormatError
+    from ftrobot.failure.region import check_region, read_region
+
+    good = tmp_path / "r.csv"
+    good.write_text("x,y,z,qw,qx,qy,qz\n# a comment\n\n1,0,0,2,0,0,0\n0,1,0.5,0,0,0,1\n")
+    region = read_region(good)
+    assert region.size == 2 and region.rotations is not None
+    assert np.allclose(region.rotations[0], np.eye(3))  # the quaternion is normalised
+    check_region(region, 2.0, "pose")
+    with pytest.raises(InvalidOptionError, match="beyond R_max"):
+        check_region(region, 1.0, "position")
+    positions = tmp_path / "p.csv"
+    positions.write_text("0.1,0.2,0.3\n")
+    with pytest.raises(InvalidOptionError, match="needs poses"):
+        check_region(read_region(positions), 2.0, "pose")
+    for text, message in (
+        ("# nothing\n", "no points"),
+        ("1,2\n", "2 columns"),
+        ("1,2,3\n1,2,3,1,0,0,0\n", "not both"),
+        ("1,2,3,0,0,0,0\n", "quaternion is zero"),
+        ("1,2,nan\n", "not finite"),
+        ("1,2,3\nx,y,z\n", "not numbers"),
+    ):
+        bad = tmp_path / "bad.csv"
+        bad.write_text(text)
+        with pytest.raises(FileFormatError, match=message):
+            read_region(bad)
+    with pytest.raises(FileFormatError, match="cannot read"):
+        read_region(tmp_path / "missing.csv")
+
+
+def test_region_of_ftw_samples_is_failure_tolerant(
+    robot1: ArmModel, pre1: Analysis, pose1: PoseFTW, best_box: JointBox
+) -> None:
+    """The poses of FTW(B) samples, as a region, are in its FTW(B) (their loops traced again)."""
+    from ftrobot.failure.region import Region, region_pose_ftw
+    from ftrobot.workspace.sampling import workspace_samples
+
+    got = pose1.count_box(best_box)
+    idx = np.flatnonzero(got.ftw)[:10]
+    opts = pre1.options
+    block = workspace_samples(
+        opts.seed, 0, opts.samples, opts.radius_factor * pre1.r_max, robot1.lower, robot1.upper, 0
+    )
+    region = Region(Path("ftw.csv"), block.positions[idx], block.rotations[idx])
+    ftw = region_pose_ftw(robot1, region, restarts=4, seed=0, points=256)
+    # the region's attempts share the design-point start and IK with the run's but not
+    # the restarts, so they may land on other loops in general; at these seeds they
+    # find every pose's FTW loops again (a check of the region's plumbing)
+    assert ftw.ftw_count(best_box) == idx.size
