@@ -128,3 +128,44 @@ def test_an_output_may_not_overwrite_the_robot(tmp_path: Path) -> None:
     code, _, stderr = run_cli(["limits", str(urdf), *SMALL, "--urdf", str(urdf)])
     assert code == 2 and len(stderr.strip().splitlines()) == 1
     assert urdf.read_text() == robot_urdf_path("robot1").read_text()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "holds no points"),
+        ("1,2\n", "columns"),
+        ("100,0,0,1,0,0,0\n", "beyond R_max"),
+        ("1,1,1\n", "needs poses"),
+    ],
+)
+def test_bad_region_files_are_one_line_and_write_nothing(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    region = tmp_path / "region.csv"
+    region.write_text(text)
+    out = tmp_path / "r.json"
+    code, _, stderr = run_cli(
+        [
+            "limits",
+            "robot1",
+            *SMALL,
+            "--objective",
+            "region",
+            "--region",
+            str(region),
+            "--json",
+            str(out),
+        ]
+    )
+    assert code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0]
+    assert not out.exists()
+
+
+def test_region_needs_the_region_objective(tmp_path: Path) -> None:
+    region = tmp_path / "region.csv"
+    region.write_text("1,1,1\n")
+    code, _, stderr = run_cli(["limits", "robot1", *SMALL, "--region", str(region)])
+    assert code == 2 and "--objective region" in stderr
