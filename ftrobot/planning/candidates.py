@@ -32,6 +32,9 @@ from ftrobot.planning.near_kernel import nearest_distance
 from ftrobot.planning.path import TaskPath
 
 TWO_PI = 2.0 * math.pi
+#: Least arc length between candidates [rad]: a loop of Robot 1 is about 30 rad long,
+#: so this keeps a waypoint below about 10,000 candidates whatever the step bound.
+MIN_SPACING = 0.01
 
 
 @dataclass(frozen=True)
@@ -41,7 +44,8 @@ class CandidateOptions:
     Attributes:
         spacing: Arc length between candidates along a loop [rad]
             (``None``: half the step bound, so that a motion along the loop
-            always finds a next candidate within the bound).
+            always finds a next candidate within the bound; never below
+            :data:`MIN_SPACING`).
         random_starts: Random IK starts at the first waypoint.
         later_starts: Random IK starts at each later waypoint.
         max_loops: Most loops traced per waypoint.
@@ -66,8 +70,8 @@ class CandidateOptions:
                 raise InvalidOptionError(f"candidate option {name} is out of range")
 
     def arc(self, step: float) -> float:
-        """The spacing for a step bound ``step`` [rad]."""
-        return self.spacing if self.spacing is not None else step / 2
+        """The spacing for a step bound ``step`` [rad], at least :data:`MIN_SPACING`."""
+        return max(self.spacing if self.spacing is not None else step / 2, MIN_SPACING)
 
 
 @dataclass(frozen=True)
