@@ -17,14 +17,18 @@ so there are no loops to trace. Two approximations take their place:
   asked); the optimiser only moves a side between grid angles, so its ends
   are asked. :mod:`ftrobot.failure.limits` measures the error by doubling
   the grid;
-* **pre-failure reach in B.** ``x`` is in ``W(B)`` when the position IK finds
-  a configuration in ``B``: the arm with ``B`` as its limits (the IK clamps
-  to them), started as the classification starts (the design point, pulled
-  into ``B``, then the sample's restart configurations mapped affinely from
-  the physical ranges onto ``B``), with the classification's IK options.
-  Among samples the unlocked arm reached. An IK miss is **pessimistic**; for
-  ``B`` the physical limits the attempts are the classification's own, so
-  ``W(B)`` is its ``V_r`` sample set (tested).
+* **pre-failure reach in B.** ``x`` is in ``W(B)`` when a configuration in
+  ``B`` reaching it is known: one the IK of an earlier box found for it (the
+  search moves one side at a time, so most stay inside), else the position IK
+  of the arm with ``B`` as its limits (the IK clamps to them), started as the
+  classification starts (the design point, pulled into ``B``, then the
+  sample's restart configurations mapped affinely from the physical ranges
+  onto ``B``), with the classification's IK options. Among samples the
+  unlocked arm reached. An IK miss is **pessimistic** (the remembered
+  configurations make it less so, and make ``W`` depend a little on the boxes
+  asked before, never beyond what a converged IK showed); for ``B`` the
+  physical limits the attempts are the classification's own, so ``W(B)`` is
+  its ``V_r`` sample set (tested).
 
 .. math:: FTW(B) = W(B) \\cap \\bigcap_f S_f(B), \\qquad
           V \\approx \\frac{|FTW(B)|}{N} \\frac{4}{3}\\pi R^3 \\quad \\text{(Eq. (11))}.
@@ -131,6 +135,7 @@ class PositionFTW:
         self.restarts = block.restarts
         self.restart_ik = opts.restart_ik
         self.length_scale = BatchEngine(arm, self.ik).length_scale
+        self.found: np.ndarray | None = None
 
     @classmethod
     def of_points(
@@ -166,6 +171,7 @@ class PositionFTW:
         self.restarts = restarts
         self.restart_ik = restart_ik
         self.length_scale = BatchEngine(arm, ik).length_scale
+        self.found = None
         return self
 
     def grid_of(self, joint: int) -> np.ndarray:
@@ -210,12 +216,19 @@ class PositionFTW:
         idx = np.flatnonzero(ask)
         if idx.size == 0:
             return out
+        found = self._found()
+        known = idx[~np.isnan(found[idx, 0])]
+        if known.size:  # a configuration an earlier box's IK found, inside this box
+            out[known[box.contains(found[known], tol=1e-9)]] = True
+        todo = idx[~out[idx]]
+        if todo.size == 0:
+            return out
         arm = box_arm(self.arm, box)
         design = BatchEngine(arm, self.ik, self.length_scale)
         restart = BatchEngine(arm, self.restart_ik, self.length_scale)
-        todo = idx
         res = design.ik(self.positions[todo], q0=arm.design_q, mode="position")
         out[todo[res.success]] = True
+        found[todo[res.success]] = res.q[res.success]
         todo = todo[~res.success]
         for k in range(self.restarts.shape[1]):
             if todo.size == 0:
@@ -223,8 +236,15 @@ class PositionFTW:
             starts = map_into_box(box, self.restarts[todo, k])
             res = restart.ik(self.positions[todo], q0=starts, mode="position")
             out[todo[res.success]] = True
+            found[todo[res.success]] = res.q[res.success]
             todo = todo[~res.success]
         return out
+
+    def _found(self) -> np.ndarray:
+        """Per sample, the last configuration the box IK found (NaN: none yet), made once."""
+        if self.found is None:
+            self.found = np.full((self.samples, self.arm.n), np.nan)
+        return self.found
 
     def count_box(self, box: JointBox, with_w: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """``W(B)`` (``with_w`` False: only where the grid survives) and ``FTW(B)``, per sample."""

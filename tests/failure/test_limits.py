@@ -175,6 +175,12 @@ def test_physical_box_is_the_grid_guaranteed_position_workspace(
     assert np.all(w[w2]) and np.all(w2[got2])
     assert np.all(ftw.survives(box)[got])
     assert ftw.ftw_count(box) == int(got2.sum())
+    # every sample counted in W(B) has a known configuration in B that reaches it
+    assert ftw.found is not None
+    q = ftw.found[w2]
+    assert np.all(box.contains(q, tol=1e-9))
+    err = np.linalg.norm(BatchEngine(robot1).positions(q) - ftw.positions[w2], axis=1)
+    assert np.all(err <= 1e-6 * robot1.length_scale * 1.01)
 
 
 def test_a_wrist_joint_that_does_not_move_the_tool_point_does_not_matter() -> None:
