@@ -344,3 +344,17 @@ def test_region_of_ftw_samples_is_failure_tolerant(
     # the restarts, so they may land on other loops in general; at these seeds they
     # find every pose's FTW loops again (a check of the region's plumbing)
     assert ftw.ftw_count(best_box) == idx.size
+
+
+def test_design_centred_search_keeps_the_centre(robot1: ArmModel, pose1: PoseFTW) -> None:
+    from ftrobot.failure.box_search import centred_starts
+
+    lat = uniform_lattice(physical_box(robot1), math.radians(6.0))
+    for start in centred_starts(lat, robot1.design_q, 2, 0):
+        state, count, _ = pattern_search(pose1.ftw_count, lat, start, (8, 4), symmetric=True)
+        assert count == pose1.ftw_count(lat.box(state))
+        mid = [i + j for i, j in state]
+        assert mid == [i + j for i, j in start]  # both sides moved together
+        box = lat.box(state)
+        d = np.angle(np.exp(1j * (box.centre - robot1.design_q)))
+        assert np.all(np.abs(d) <= math.radians(3.0) + 1e-9)  # within half a lattice step
