@@ -44,10 +44,10 @@ def paths_of(arm, task: str) -> list[tuple[str, object, str]]:  # type: ignore[n
     for label, q in starts.items():
         tool = arm.forward_kinematics(q)
         p = np.round(tool.translation, 3)
-        quat = quaternion_of(tool.rotation)
-        quat = np.round(quat, 6) / np.linalg.norm(np.round(quat, 6))
-        rot = rotation_of(quat)
-        orient = f" --orientation {_fmt(quat)}" if task == "pose" else ""
+        printed = _fmt(quaternion_of(tool.rotation))  # the command's --orientation
+        quat = np.array([float(v) for v in printed.split(",")])
+        rot = rotation_of(quat / np.linalg.norm(quat))
+        orient = f" --orientation {printed}" if task == "pose" else ""
         end = np.round(p + 0.5 * DIRECTION, 3)
         out.append(
             (f"line@{label}", line_path(task, p, end, rot), f"--line {_fmt([*p, *end])}{orient}")

@@ -125,6 +125,7 @@ def _path(args: argparse.Namespace, arm: Any) -> Any:
     import numpy as np
 
     from ftrobot.planning.path import (
+        UNIT_TOL,
         circle_path,
         line_path,
         quaternion_of,
@@ -138,7 +139,7 @@ def _path(args: argparse.Namespace, arm: Any) -> Any:
     if args.orientation is not None:
         quat = np.array(validate.number_list(args.orientation, "--orientation", count=4))
         norm = float(np.linalg.norm(quat))
-        if abs(norm - 1.0) > 1e-6:
+        if abs(norm - 1.0) > UNIT_TOL:
             raise OptionValueError(
                 "--orientation",
                 args.orientation,

@@ -32,8 +32,9 @@ PathTask = Literal["pose", "position"]
 DEFAULT_SPACING: tuple[float, float] = (0.01, 2.0)
 #: Most waypoints a resampled path may have (a guard against a spacing far too fine).
 MAX_WAYPOINTS = 20_000
-#: A quaternion is unit when its norm is within this of 1.
-UNIT_TOL = 1e-6
+#: A quaternion is unit when its norm is within this of 1 (it is then normalised):
+#: six decimals a component are enough.
+UNIT_TOL = 1e-5
 
 
 @dataclass(frozen=True)
