@@ -117,3 +117,21 @@ def test_steps_and_json(plan: Plan, path: TaskPath, robot1: ArmModel) -> None:
         assert p["failure_tolerant"] == (p["survival_rate"] == 1.0 and p["completed"])
         assert len(p["q"]) == len(p["k"]) == len(result.q)
     assert joint_steps(robot1, plan.results["planned"].q).max() <= plan.step
+
+
+def test_a_position_path_passes_the_checks(robot1: ArmModel) -> None:
+    """3-D: the candidates sample the 4-D self-motion; survived failures are still proven."""
+    tool = robot1.forward_kinematics(Q_START)
+    d = DIRECTION / np.linalg.norm(DIRECTION)
+    path = resample(line_path("position", tool.translation, tool.translation + 0.2 * d), 0.03, 5)
+    plan = plan_path(robot1, path)
+    planned = plan.results["planned"]
+    assert planned.completed and len(planned.q) == len(path)
+    for name, result in plan.results.items():
+        assert planned.survived >= result.survived
+        survived = [(f.joint, f.waypoint) for f in result.failures if f.survived]
+        check = check_result(robot1, path, name, result.q, survived, plan.step, substeps=2)
+        assert check.ok(plan.step), (name, check)
+    # K is the 3-D task's
+    k = np.array([robot1.k(q, "position") for q in planned.q])
+    np.testing.assert_allclose(planned.k, k, rtol=1e-9, atol=1e-12)
