@@ -135,3 +135,25 @@ def test_a_position_path_passes_the_checks(robot1: ArmModel) -> None:
     # K is the 3-D task's
     k = np.array([robot1.k(q, "position") for q in planned.q])
     np.testing.assert_allclose(planned.k, k, rtol=1e-9, atol=1e-12)
+
+
+def test_the_checks_catch_a_wrong_plan(robot1: ArmModel, path: TaskPath, plan: Plan) -> None:
+    """The Pinocchio checks fail on a motion off the path, too fast, or a false survival."""
+    result = plan.results["planned"]
+    survived = [(f.joint, f.waypoint) for f in result.failures if f.survived]
+    off = result.q.copy()
+    off[3, 2] += 1e-7
+    check = check_result(robot1, path, "off", off, [], plan.step)
+    assert check.position_error > 1e-9 and not check.ok(plan.step)
+    # the same configurations with half the step bound: some step is too large
+    assert not check_result(robot1, path, "fast", result.q, [], 0.5 * check.largest_step).ok(
+        0.5 * check.largest_step
+    )
+    # a failure of tracking that its locked arm does not survive, claimed as survived
+    lost = next(f for f in plan.results["tracking"].failures if not f.survived)
+    tracked = plan.results["tracking"].q
+    claimed = check_result(
+        robot1, path, "tracking", tracked, [(lost.joint, lost.waypoint)], plan.step
+    )
+    assert claimed.unconfirmed == ((lost.joint, lost.waypoint),)
+    assert survived  # and the plan's own claims were confirmed in the first test
