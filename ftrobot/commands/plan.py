@@ -209,8 +209,8 @@ def run(args: argparse.Namespace) -> int:
     plan = plan_path(arm, path, options)
     seconds = sum(plan.seconds.values())
     print(
-        f"candidates: {sum(plan.candidates)} on {len(path)} waypoints, {plan.scored} scored "
-        f"(the others never needed), {seconds:.1f} s"
+        f"candidates: {sum(plan.candidates)} on {len(path)} waypoints, {plan.scored} of them "
+        f"scored (the lazy scoring needs no more), {seconds:.1f} s"
     )
     print(table(plan))
     data = plan.to_json()
