@@ -36,6 +36,7 @@ nav:
   - After a failure: failure.md
   - Artificial limits: limits.md
   - Self-motion: self_motion.md
+  - Path planning: planning.md
   - Design search: design_search.md
   - Design search runs: design_search_runs.md
   - Reliability: reliability.md
