@@ -5,14 +5,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from ftrobot.arm.model import ArmModel
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.self_motion import trace_self_motion
 from ftrobot.planning import locked_kernel as lk
-from ftrobot.planning.continuation import FollowOptions, follow_path, survival_table
-from ftrobot.planning.path import TaskPath, line_path, resample
+from ftrobot.planning.continuation import (
+    FollowOptions,
+    follow_path,
+    project_onto,
+    survival_table,
+)
+from ftrobot.planning.path import TaskPath, line_path, make_path, resample
 from ftrobot.planning.verify import fine_continuation, joint_steps, waypoint_errors
 
 
@@ -112,3 +118,46 @@ def test_a_path_out_of_reach_stops_the_locked_arm_before_the_edge(
     assert res.stopped_at is not None and res.stopped_at <= beyond
     assert res.reason in ("step_bound", "singular", "not_converged")
     assert math.isfinite(float(res.q.sum()))
+
+
+def test_at_a_singular_point_of_the_locked_arm_the_continuation_stops(
+    robot1: ArmModel, engine: BatchEngine
+) -> None:
+    """Lock a joint where the locked arm is singular (a det(^f J) sign change on the loop).
+
+    Along the smallest singular direction of the locked Jacobian the locked arm
+    cannot move to first order one way (a fold: no solution nearby) and meets
+    two branches the other way: the kernel stops as singular both ways rather
+    than choose, and Pinocchio's fine continuation fails one way too.
+    """
+    loop = trace_self_motion(engine, robot1.design_q, 0.05)
+    flips = np.flatnonzero(np.any(np.diff(loop.det_signs, axis=0) != 0, axis=1))
+    i = int(flips[0])
+    f = int(np.flatnonzero(loop.det_signs[i] != loop.det_signs[i + 1])[0])
+    tool = robot1.forward_kinematics(loop.points[i])
+    here = make_path("pose", [tool.translation], [tool.rotation])
+
+    def det(q: np.ndarray) -> float:
+        return float(np.linalg.det(np.delete(robot1.jacobian(q), f, axis=1)))
+
+    a, b = loop.points[i].copy(), loop.points[i + 1].copy()
+    for _ in range(40):  # bisect on the loop to the sign change
+        mid, ok = project_onto(engine, here, (0.5 * (a + b))[None, :], 0, FollowOptions())
+        assert ok[0]
+        a, b = (mid[0], b) if np.sign(det(mid[0])) == np.sign(det(a)) else (a, mid[0])
+    q = a
+    jac = np.delete(robot1.jacobian(q), f, axis=1)
+    jac[:3] /= robot1.length_scale
+    u, s, _ = np.linalg.svd(jac)
+    assert s[-1] / s[0] < 1e-8  # singular
+    outcomes = []
+    for sign in (1.0, -1.0):
+        direction = sign * u[:, -1]
+        t = np.linspace(0.0, 1.0, 6)[:, None]
+        positions = tool.translation + 0.05 * t * direction[:3] * robot1.length_scale
+        rotations = [pin.exp3(0.05 * float(x) * direction[3:]) @ tool.rotation for x in t.ravel()]
+        path = make_path("pose", positions, rotations)
+        res = follow_path(engine, path, q, 0, FollowOptions(), joint=f + 1)
+        assert not res.completed and res.stopped_at == 1 and res.reason == "singular"
+        outcomes.append(fine_continuation(robot1, path, q, 0, f + 1, 0.2)[0])
+    assert not all(outcomes)
