@@ -19,7 +19,8 @@ so there are no loops to trace. Two approximations take their place:
   the grid;
 * **pre-failure reach in B.** ``x`` is in ``W(B)`` when a configuration in
   ``B`` reaching it is known: one the IK of an earlier box found for it (the
-  search moves one side at a time, so most stay inside), else the position IK
+  search moves one side at a time, so most stay inside; the last ``MEMORY`` of
+  them per sample), else the position IK
   of the arm with ``B`` as its limits (the IK clamps to them), started as the
   classification starts (the design point, pulled into ``B``, then the
   sample's restart configurations mapped affinely from the physical ranges
@@ -55,6 +56,8 @@ from ftrobot.workspace.classify import POS_ANY
 from ftrobot.workspace.estimate import VolumeEstimate
 from ftrobot.workspace.sampling import workspace_samples
 
+#: Configurations the box IK found that each sample remembers (the newest replace the oldest).
+MEMORY = 8
 #: Slack [rad] when a grid angle is asked whether it lies in a side.
 ANGLE_SLACK = 1e-9
 
@@ -217,9 +220,9 @@ class PositionFTW:
         if idx.size == 0:
             return out
         found = self._found()
-        known = idx[~np.isnan(found[idx, 0])]
-        if known.size:  # a configuration an earlier box's IK found, inside this box
-            out[known[box.contains(found[known], tol=1e-9)]] = True
+        # a configuration an earlier box's IK found (NaN rows: none), inside this box
+        inside = box.contains(found[idx], tol=1e-9)  # idx x MEMORY
+        out[idx[np.any(inside, axis=1)]] = True
         todo = idx[~out[idx]]
         if todo.size == 0:
             return out
@@ -228,7 +231,7 @@ class PositionFTW:
         restart = BatchEngine(arm, self.restart_ik, self.length_scale)
         res = design.ik(self.positions[todo], q0=arm.design_q, mode="position")
         out[todo[res.success]] = True
-        found[todo[res.success]] = res.q[res.success]
+        self._remember(todo[res.success], res.q[res.success])
         todo = todo[~res.success]
         for k in range(self.restarts.shape[1]):
             if todo.size == 0:
@@ -236,14 +239,22 @@ class PositionFTW:
             starts = map_into_box(box, self.restarts[todo, k])
             res = restart.ik(self.positions[todo], q0=starts, mode="position")
             out[todo[res.success]] = True
-            found[todo[res.success]] = res.q[res.success]
+            self._remember(todo[res.success], res.q[res.success])
             todo = todo[~res.success]
         return out
 
+    def _remember(self, rows: np.ndarray, q: np.ndarray) -> None:
+        """Keep ``q`` as the newest of the last :data:`MEMORY` configurations of each row."""
+        found = self._found()
+        slot = self._slot[rows]
+        found[rows, slot] = q
+        self._slot[rows] = (slot + 1) % MEMORY
+
     def _found(self) -> np.ndarray:
-        """Per sample, the last configuration the box IK found (NaN: none yet), made once."""
+        """Per sample, the last :data:`MEMORY` configurations the box IK found (NaN: none)."""
         if self.found is None:
-            self.found = np.full((self.samples, self.arm.n), np.nan)
+            self.found = np.full((self.samples, MEMORY, self.arm.n), np.nan)
+            self._slot = np.zeros(self.samples, np.int64)
         return self.found
 
     def count_box(self, box: JointBox, with_w: bool = True) -> tuple[np.ndarray, np.ndarray]:

@@ -177,9 +177,11 @@ def test_physical_box_is_the_grid_guaranteed_position_workspace(
     assert ftw.ftw_count(box) == int(got2.sum())
     # every sample counted in W(B) has a known configuration in B that reaches it
     assert ftw.found is not None
-    q = ftw.found[w2]
-    assert np.all(box.contains(q, tol=1e-9))
-    err = np.linalg.norm(BatchEngine(robot1).positions(q) - ftw.positions[w2], axis=1)
+    held = box.contains(ftw.found, tol=1e-9)  # samples x memory
+    assert np.all(np.any(held, axis=1)[w2])
+    rows, slots = np.nonzero(held & w2[:, None])
+    q = ftw.found[rows, slots]
+    err = np.linalg.norm(BatchEngine(robot1).positions(q) - ftw.positions[rows], axis=1)
     assert np.all(err <= 1e-6 * robot1.length_scale * 1.01)
 
 
