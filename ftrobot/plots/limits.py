@@ -35,6 +35,7 @@ def plot_tradeoff(study: LimitsStudy, out_png: str | Path) -> Path:
             ax.fill_between(x, band[:, 0], band[:, 1], color=color, alpha=0.2, lw=0)
         ax.axvline(1.0, color="k", lw=0.8, ls=":")
         ax.set_yscale("symlog", linthresh=0.1)
+        ax.set_ylim(bottom=0.0)
         ax.set_xlabel("box scale (0: centre of B*, 1: B*, 2: physical limits)")
         ax.set_ylabel("% of the R_max sphere (fresh samples)")
         ax.set_title(f"{'3-D positions' if task == 'position' else '6-D poses'}")
