@@ -31,6 +31,7 @@ from ftrobot.exceptions import (
     FileFormatError,
     FrameNotFoundError,
     FtrobotError,
+    InfeasiblePathError,
     InvalidDHError,
     InvalidJacobianError,
     InvalidOptionError,
@@ -41,6 +42,7 @@ from ftrobot.exceptions import (
     SchedulerError,
     StoreError,
     UnknownRobotError,
+    UnreachableWaypointError,
     URDFError,
     ViewerError,
 )
@@ -76,6 +78,8 @@ from ftrobot.jacobian.realizability import (
 )
 from ftrobot.kinematics.engine import BatchEngine, BatchIKResult
 from ftrobot.kinematics.self_motion import SelfMotionLoop, maximize_k, trace_self_motion
+from ftrobot.planning.path import TaskPath, read_path_csv, resample
+from ftrobot.planning.plan import Plan, PlanOptions, PlanResult, plan_path
 from ftrobot.studies.compare import Comparison, compare
 from ftrobot.studies.tool_offset import ToolOffsetStudy, tool_offset_study
 from ftrobot.sweep.run import SweepParams, run_sweep
@@ -105,6 +109,7 @@ __all__ = [
     "FtrobotError",
     "IKOptions",
     "IKResult",
+    "InfeasiblePathError",
     "InvalidDHError",
     "InvalidJacobianError",
     "InvalidOptionError",
@@ -115,6 +120,9 @@ __all__ = [
     "OptionValueError",
     "OutputPathError",
     "PairOptions",
+    "Plan",
+    "PlanOptions",
+    "PlanResult",
     "ReachResult",
     "Realizability",
     "SchedulerError",
@@ -122,10 +130,12 @@ __all__ = [
     "StoreError",
     "SweepParams",
     "Synthesis",
+    "TaskPath",
     "ToolOffsetStudy",
     "TwoFailureAnalysis",
     "URDFError",
     "UnknownRobotError",
+    "UnreachableWaypointError",
     "ViewerError",
     "VolumeEstimate",
     "VolumeOptions",
@@ -157,9 +167,12 @@ __all__ = [
     "pa10_dh",
     "parse_order",
     "permute_columns",
+    "plan_path",
     "post_failure_sigmas",
     "project_realizable",
+    "read_path_csv",
     "realizability",
+    "resample",
     "run_sweep",
     "solve_ik",
     "stacked_fault_tolerance",
