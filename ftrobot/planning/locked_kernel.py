@@ -110,6 +110,7 @@ class FollowBuffers(NamedTuple):
     dq: np.ndarray
     prev: np.ndarray
     velocity: np.ndarray
+    frozen: np.ndarray
 
 
 @nb.njit(nogil=True, error_model="numpy", **_DISK)
@@ -125,6 +126,7 @@ def new_buffers(n):
         np.empty(n),
         np.empty(n),
         np.zeros(n),
+        np.zeros(n, dtype=np.bool_),
     )
 
 
@@ -142,12 +144,12 @@ def _error(m, tp, tr, bufs, inv_len):
 
 
 @nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
-def _min_norm_step(m, f, inv_len, bufs):
-    """``dq = J_w^T (J_w J_w^T)^{-1} e`` over the joints but ``f``; returns the pivot ratio.
+def _min_norm_step(m, inv_len, bufs):
+    """``dq = J_w^T (J_w J_w^T)^{-1} e`` over the joints not ``bufs.frozen``; the pivot ratio.
 
     A ratio of 0 means the Cholesky factorisation broke down (singular).
     """
-    jac, a, y, dq, e = bufs.jac, bufs.a, bufs.y, bufs.dq, bufs.e
+    jac, a, y, dq, e, frozen = bufs.jac, bufs.a, bufs.y, bufs.dq, bufs.e, bufs.frozen
     n = jac.shape[1]
     for r in range(m):
         wr = inv_len if r < 3 else 1.0
@@ -155,7 +157,7 @@ def _min_norm_step(m, f, inv_len, bufs):
             wc = inv_len if c < 3 else 1.0
             s = 0.0
             for i in range(n):
-                if i != f:
+                if not frozen[i]:
                     s += jac[r, i] * jac[c, i]
             a[r, c] = s * wr * wc
     big = 0.0
@@ -190,7 +192,7 @@ def _min_norm_step(m, f, inv_len, bufs):
         y[i] = t / a[i, i]
     for i in range(n):
         s = 0.0
-        if i != f:
+        if not frozen[i]:
             for r in range(m):
                 s += jac[r, i] * y[r] * (inv_len if r < 3 else 1.0)
         dq[i] = s
@@ -204,19 +206,45 @@ def correct(q, f, m, tp, tr, chain, prm, bufs):
     Returns ``COMPLETED`` (on the waypoint to the tolerances), ``SINGULAR``,
     ``STEP_BOUND`` (not converged after a step was cut to the bound: the
     waypoint is farther than the bound lets the joints move) or
-    ``NOT_CONVERGED``. Joint ``f`` (``-1``: none) does not move.
+    ``NOT_CONVERGED``. Joint ``f`` (``-1``: none) does not move. When the
+    moving joints are redundant for the task (the arm without a lock, or a
+    locked arm in the 3-D task) a joint at its limit that a step would push
+    further is held there for that step (an active set) and each corrected
+    configuration is clamped into the limits, as a controller does; a square
+    system (a locked arm in 6-D) is not clamped: its one solution outside the
+    limits is reported by :func:`settle`.
     """
     inv_len = prm[P_INV_LEN]
     bound = prm[P_STEP]
     ratio = 1.0
     capped = False
     n = q.shape[0]
+    redundant = n - (1 if f >= 0 else 0) > m
     for _ in range(int(prm[P_MAX_NEWTON]) + 1):
         fk_jac(q, chain, bufs.r, bufs.p, bufs.jac)
         pos, angle = _error(m, tp, tr, bufs, inv_len)
         if pos <= prm[P_TOL_POS] and angle <= prm[P_TOL_ROT]:
             return COMPLETED
-        ratio = _min_norm_step(m, f, inv_len, bufs)
+        for i in range(n):
+            bufs.frozen[i] = i == f
+        free = n - (1 if f >= 0 else 0)
+        ratio = _min_norm_step(m, inv_len, bufs)
+        while redundant and free > m and ratio >= prm[P_SING]:
+            # a joint at a limit that the step pushes further stops moving
+            pushed = -1
+            for i in range(n):
+                if bufs.frozen[i] or chain.wraps[i]:
+                    continue
+                low = q[i] <= chain.lower[i] and bufs.dq[i] < 0.0
+                high = q[i] >= chain.upper[i] and bufs.dq[i] > 0.0
+                if low or high:
+                    pushed = i
+                    break
+            if pushed < 0:
+                break
+            bufs.frozen[pushed] = True
+            free -= 1
+            ratio = _min_norm_step(m, inv_len, bufs)
         if ratio < prm[P_SING]:
             return SINGULAR
         big = 0.0
@@ -228,6 +256,11 @@ def correct(q, f, m, tp, tr, chain, prm, bufs):
             capped = True
         for i in range(n):
             q[i] += scale * bufs.dq[i]
+        if redundant:  # keep within the limits (an active set: see above)
+            lower, upper, wraps = chain.lower, chain.upper, chain.wraps
+            for i in range(n):
+                if not wraps[i]:
+                    q[i] = min(max(q[i], lower[i]), upper[i])
     return STEP_BOUND if capped else NOT_CONVERGED
 
 

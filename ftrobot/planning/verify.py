@@ -110,6 +110,8 @@ def _newton(
         dq = np.linalg.lstsq(jac, e, rcond=None)[0]
         big = float(np.abs(dq).max())
         q = q + (dq * (step / big) if big > step else dq)
+        if arm.n > rows:  # redundant: clamp into the limits, as the kernels do
+            q = np.where(arm.wraps, q, np.clip(q, arm.lower, arm.upper))
     return q, False
 
 

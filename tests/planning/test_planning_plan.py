@@ -157,3 +157,20 @@ def test_the_checks_catch_a_wrong_plan(robot1: ArmModel, path: TaskPath, plan: P
     )
     assert claimed.unconfirmed == ((lost.joint, lost.waypoint),)
     assert survived  # and the plan's own claims were confirmed in the first test
+
+
+def test_an_arm_with_joint_limits(panda: ArmModel) -> None:
+    """Panda: joints that do not turn fully; every motion stays within their limits."""
+    tool = panda.forward_kinematics(panda.design_q)
+    end = tool.translation + np.array([0.0, 0.1, 0.0])
+    path = resample(line_path("pose", tool.translation, end, tool.rotation), 0.02, 2.0)
+    plan = plan_path(panda, path)
+    planned = plan.results["planned"]
+    for name, result in plan.results.items():
+        assert planned.survived >= result.survived, name
+        assert all(panda.within_limits(q, tol=1e-12) for q in result.q), name
+        survived = [(f.joint, f.waypoint) for f in result.failures if f.survived]
+        check = check_result(panda, path, name, result.q, survived, plan.step, substeps=2)
+        assert check.ok(plan.step), (name, check)
+    reasons = {f.reason for r in plan.results.values() for f in r.failures}
+    assert "joint_limit" in reasons  # the limits do stop locked arms here
