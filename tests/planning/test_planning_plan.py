@@ -50,6 +50,9 @@ def test_every_motion_passes_the_pinocchio_checks(
         assert check.ok(plan.step)
     assert plan.results["planned"].completed
     assert len(plan.results["planned"].q) == len(path)
+    for result in plan.results.values():  # K of the JSON is Eq. (3) on Pinocchio
+        k = np.array([robot1.k(q, "pose") for q in result.q])
+        np.testing.assert_allclose(result.k, k, rtol=1e-9, atol=1e-12)
 
 
 def test_every_failure_is_listed_once(plan: Plan, path: TaskPath) -> None:
