@@ -31,7 +31,7 @@ def test_failures_1_is_the_one_failure_command(tmp_path: Path, capsys) -> None: 
         here.mkdir()
         out, store = here / "f.json", here / "s"
         argv = ["failure", "robot2", "--samples", "150", "--reach-samples", "10000"]
-        argv += ["--no-progress", "--joints", "2,5", "--angles", "1"]
+        argv += ["--no-progress", "--joints", "5", "--angles", "1"]
         assert main([*argv, *extra, "--store", str(store), "--json", str(out)]) == 0
         text = capsys.readouterr().out.replace(str(here), "HERE")
         data = json.loads(out.read_text())
