@@ -360,3 +360,18 @@ def test_design_centred_search_keeps_the_centre(robot1: ArmModel, pose1: PoseFTW
         box = lat.box(state)
         d = np.angle(np.exp(1j * (box.centre - robot1.design_q)))
         assert np.all(np.abs(d) <= math.radians(3.0) + 1e-9)  # within half a lattice step
+
+
+def test_loop_points_do_not_depend_on_the_thread_count(
+    robot1: ArmModel, pre1: Analysis, points1: LoopPoints
+) -> None:
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one = trace_loop_points(BatchEngine(robot1), pre1.r_max, pre1.options, pre1.results)
+    finally:
+        numba.set_num_threads(before)
+    for name in ("sample", "q", "count", "recorded", "lo", "hi", "stop"):
+        assert np.array_equal(getattr(one, name), getattr(points1, name), equal_nan=True), name
