@@ -419,14 +419,18 @@ def study_task(
     lat = search_set.lattice
     steps = POSE_STEPS if search_set.task == "pose" else POSITION_STEPS
 
-    # A region's count is flat over most boxes (0 until every condition holds at a
-    # point): its ties break on how many conditions hold over the points (below 1).
-    big = (arm.n + 2) * (region.samples if region is not None else 0) + 1
+    # A count is flat where it is 0 (until every condition holds at some point,
+    # as over most boxes for a region, or for an arm whose physical limits keep no
+    # FTW): there, ties break on how many conditions hold over the points (each
+    # point adds the joints it covers and 1 if reached in B), below one point in FTW.
+    target = region if region is not None else search_set.evaluator
+    big = (arm.n + 2) * int(target.samples) + 1
 
     def value(box: JointBox) -> int:
+        count = int(target.ftw_count(box))
         if region is not None:
-            return int(region.ftw_count(box)) * big + region.partial_score(box)
-        return int(search_set.evaluator.ftw_count(box))
+            return count * big + int(region.partial_score(box))
+        return count * big if count else int(target.partial_score(box))
 
     symmetric = options.centre == "design"
     if symmetric:
