@@ -8,6 +8,8 @@ The room above :mod:`ftrobot.workspace` (its samples, estimates and stores):
   angle at once from the self-motion loops' joint intervals (``--method loops``);
 * :mod:`~ftrobot.failure.union`: the union of the two methods' retained
   samples, the tightest lower bound of a post-failure 6-D workspace.
+* :mod:`~ftrobot.failure.pairs`: two failures, every pair of joints locked at
+  every pair of grid angles in the 3-D task (``--failures 2``).
 * artificial joint limits and the failure-tolerant workspace FTW(B)
   (``ftrobot limits``): :mod:`~ftrobot.failure.box` (the box),
   :mod:`~ftrobot.failure.loop_points` and :mod:`~ftrobot.failure.box_kernel`
