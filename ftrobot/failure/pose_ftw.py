@@ -115,8 +115,13 @@ class PoseFTW:
         return total
 
     def partial_score(self, box: JointBox) -> int:
-        """Over the samples: joints covered plus 1 if reached in ``B`` (a region's tie-break)."""
-        return int(self.covered_joints(box).sum() + self.reached(box).sum())
+        """Over the samples of ``W(B)``: 1 plus the joints covered (the tie-break of a 0 count).
+
+        Only samples reached in ``B`` count, so a box too small to reach anything
+        scores 0 however many of its sides the intervals cover.
+        """
+        w = self.reached(box)
+        return int(np.sum((1 + self.covered_joints(box))[w]))
 
     def _cover(self, box: JointBox, f: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Per traced sample: joint ``f``'s side is covered by its merged pieces."""

@@ -200,14 +200,19 @@ class PositionFTW:
         return ok
 
     def partial_score(self, box: JointBox) -> int:
-        """Over the samples reached before: joints whose grid locks in ``B`` they survive, plus 1
-        if reached in ``B`` (a region's tie-break)."""
-        total = 0
+        """Over the samples of ``W(B)``: 1 plus the joints whose grid locks in ``B`` they survive.
+
+        The tie-break of a 0 count; a box that reaches nothing scores 0.
+        """
+        w = self.reached(box)
+        total = np.ones(self.samples, np.int64)
         for f in range(self.arm.n):
             rows = self.reach[f][self.inside(box, f)]
-            ok = np.all(rows, axis=0) if rows.size else np.ones(self.samples, bool)
-            total += int(np.count_nonzero(ok & self.before))
-        return total + int(np.count_nonzero(self.reached(box)))
+            if rows.size:
+                total += np.all(rows, axis=0)
+            else:
+                total += 1
+        return int(np.sum(total[w]))
 
     def reached(self, box: JointBox, among: np.ndarray | None = None) -> np.ndarray:
         """Per sample: the position IK finds a configuration in the box (module docstring).
