@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -440,6 +440,8 @@ def study_task(
     results = search(
         value, lat, starts[: options.starts], steps, options.max_evaluations, symmetric
     )
+    # each start's count on what it maximised (the tie-break is not part of it)
+    results = [replace(r, count=int(target.ftw_count(r.box))) for r in results]
     best = results[0]
     t1 = time.perf_counter()
     phys = physical_box(arm)
