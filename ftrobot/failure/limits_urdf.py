@@ -5,7 +5,7 @@ the box (a full-turn joint's arc as the range ``[a_f, b_f]``, which may pass
 pi; a ``continuous`` joint becomes ``revolute``), and a comment at the top says
 that these are artificial *pre-failure* limits: after a joint locks, the
 healthy joints may use their physical ranges again, which the comment lists.
-The ``ftrobot:design_q`` comment, if any, moves into the box.
+The ``ftrobot:design_q`` comment holds the arm's design point pulled into the box.
 """
 
 from __future__ import annotations
@@ -63,9 +63,11 @@ def limits_urdf(arm: ArmModel, box: JointBox, what: str) -> str:
         "joints may use their physical ranges again, in degrees: " + "; ".join(physical) + " "
     )
     design = into_box(box, np.asarray(arm.design_q, float)[None, :])[0]
-    for node in root.iter():
-        if node.tag is ET.Comment and (node.text or "").strip().startswith("ftrobot:design_q"):
-            node.text = " ftrobot:design_q " + " ".join(repr(float(v)) for v in design) + " "
+    design_text = " ftrobot:design_q " + " ".join(repr(float(v)) for v in design) + " "
+    old = [n for n in root if n.tag is ET.Comment and "ftrobot:design_q" in (n.text or "")]
+    for node in old:
+        root.remove(node)
+    root.insert(0, ET.Comment(design_text))  # (a comment before <robot> is not kept)
     root.insert(0, comment)
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

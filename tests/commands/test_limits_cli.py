@@ -96,6 +96,9 @@ def test_urdf_carries_the_box_and_loads(run: tuple[Path, str]) -> None:
     arm = load_robot(str(out / "r.urdf"))
     assert np.allclose(arm.lower, [s["lower_rad"] for s in box])
     assert np.allclose(arm.upper, [s["upper_rad"] for s in box])
+    from ftrobot.failure.box import box_from_sides
+
+    assert box_from_sides(arm, box).contains(arm.design_q, tol=1e-9)  # its design point too
     assert model.nq == 7
     urdf = yourdfpy.URDF.load(str(out / "r.urdf"), load_meshes=False, build_scene_graph=False)
     assert len(urdf.actuated_joint_names) == 7
