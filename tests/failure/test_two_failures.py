@@ -170,3 +170,26 @@ def test_numbers_do_not_depend_on_the_worker_count(robot1: ArmModel) -> None:
     for x, y in zip(a.pairs, b.pairs, strict=True):
         np.testing.assert_array_equal(x.reached, y.reached)
         np.testing.assert_array_equal(x.iterations, y.iterations)
+
+
+def test_pa10_elbow_and_wrist_pitch_locked_straight_keep_no_position() -> None:
+    """PA-10-like arm: joints 1-3 meet at the shoulder S, joint 5's axis passes through the wrist
+    centre W and the tool point lies on joint 7's axis. With the elbow (4) locked, |W - S| is
+    fixed; with the wrist pitch (6) locked at 0 the tool point lies on joint 5's axis, and with
+    the elbow at 0 joint 5's axis passes through S: either way the tool point keeps a fixed
+    distance from S, a sphere, of measure zero among the sampled positions. Both at 90 deg keep
+    some (the control)."""
+    from ftrobot import load_robot
+
+    pa10 = load_robot("pa10")
+    options = VolumeOptions(samples=1200, seed=2, restarts=4)
+    pairs = PairOptions(pairs=((4, 6),), angles=(0.0, math.pi / 2))
+    result = two_failure_analysis(pa10, options, pairs, reach_samples=20_000)
+    assert len(result.pairs) == 4
+    for p in result.pairs:
+        a, b = (lk.angle for lk in p.locks)
+        assert p.retained.of > 150
+        if a == 0.0 or b == 0.0:
+            assert p.retained.count == 0, p.locks
+        else:
+            assert p.retained.count > 4 * max(p.retained.stderr * p.retained.of, 1.0), p.retained
