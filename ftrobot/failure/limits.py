@@ -421,10 +421,10 @@ def study_task(
 
     # A count is flat where it is 0 (until every condition holds at some point,
     # as over most boxes for a region, or for an arm whose physical limits keep no
-    # FTW): there, ties break on how many conditions hold over the points reached in
-    # B (each adds 1 plus the joints it covers), below one point in FTW.
+    # FTW): there, ties break on how near the nearest point is to FTW(B) (its
+    # conditions met, then how many points meet as many; below one point in FTW).
     target = region if region is not None else search_set.evaluator
-    big = (arm.n + 2) * int(target.samples) + 1
+    big = (arm.n + 2) * (int(target.samples) + 1) + 1
 
     def value(box: JointBox) -> int:
         count = int(target.ftw_count(box))

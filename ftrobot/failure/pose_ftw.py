@@ -115,13 +115,15 @@ class PoseFTW:
         return total
 
     def partial_score(self, box: JointBox) -> int:
-        """Over the samples of ``W(B)``: 1 plus the joints covered (the tie-break of a 0 count).
+        """The tie-break of a 0 count: how near the nearest sample is to ``FTW(B)``.
 
-        Only samples reached in ``B`` count, so a box too small to reach anything
-        scores 0 however many of its sides the intervals cover.
+        Per sample reached in ``B``, its conditions are 1 plus the joints whose
+        side its intervals cover (``n + 1`` puts it in ``FTW(B)``); the score is
+        the most conditions any sample meets, then how many samples meet them,
+        ``c_max (N + 1) + |{x : c(x) = c_max}|`` (0 when nothing is reached).
         """
         w = self.reached(box)
-        return int(np.sum((1 + self.covered_joints(box))[w]))
+        return near_score(np.where(w, 1 + self.covered_joints(box), 0), self.samples)
 
     def _cover(self, box: JointBox, f: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Per traced sample: joint ``f``'s side is covered by its merged pieces."""
@@ -171,6 +173,16 @@ class PoseFTW:
         return int(np.count_nonzero(self.reached(box, cover) & cover))
 
 
+def near_score(conditions: np.ndarray, samples: int) -> int:
+    """``c_max (N + 1) + |{x : c(x) = c_max}|`` of per-sample condition counts (0: none)."""
+    if conditions.size == 0:
+        return 0
+    top = int(conditions.max())
+    if top == 0:
+        return 0
+    return top * (samples + 1) + int(np.count_nonzero(conditions == top))
+
+
 def pose_volume(name: str, mask: np.ndarray, r_max: float, radius_factor: float) -> VolumeEstimate:
     """Eq. (12) of the samples in ``mask`` (m^3 rad^3, percent of the R_max sphere)."""
     radius = radius_factor * r_max
@@ -180,4 +192,4 @@ def pose_volume(name: str, mask: np.ndarray, r_max: float, radius_factor: float)
     )
 
 
-__all__ = ["POINT_SLACK", "BoxCount", "PoseFTW", "pose_volume"]
+__all__ = ["POINT_SLACK", "BoxCount", "PoseFTW", "near_score", "pose_volume"]

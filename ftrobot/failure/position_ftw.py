@@ -200,19 +200,16 @@ class PositionFTW:
         return ok
 
     def partial_score(self, box: JointBox) -> int:
-        """Over the samples of ``W(B)``: 1 plus the joints whose grid locks in ``B`` they survive.
+        """The tie-break of a 0 count (:meth:`PoseFTW.partial_score`): per sample reached in
+        ``B``, 1 plus the joints whose grid locks in ``B`` it survives."""
+        from ftrobot.failure.pose_ftw import near_score
 
-        The tie-break of a 0 count; a box that reaches nothing scores 0.
-        """
         w = self.reached(box)
         total = np.ones(self.samples, np.int64)
         for f in range(self.arm.n):
             rows = self.reach[f][self.inside(box, f)]
-            if rows.size:
-                total += np.all(rows, axis=0)
-            else:
-                total += 1
-        return int(np.sum(total[w]))
+            total += np.all(rows, axis=0) if rows.size else 1
+        return near_score(np.where(w, total, 0), self.samples)
 
     def reached(self, box: JointBox, among: np.ndarray | None = None) -> np.ndarray:
         """Per sample: the position IK finds a configuration in the box (module docstring).
