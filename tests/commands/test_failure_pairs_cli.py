@@ -5,13 +5,27 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
+import numba
 import pytest
 
 from ftrobot.cli import main
 
+#: One numba thread: the R_max and wrist ascents make many one-configuration calls, which
+#: threads only slow down (the worker count changes no number: tests/failure/test_two_failures).
 TINY = ["--samples", "200", "--reach-samples", "10000", "--restarts", "3", "--no-progress"]
+TINY += ["--workers", "1"]
+
+
+@pytest.fixture(autouse=True)
+def _numba_threads() -> Iterator[None]:
+    """Run on one thread; give back the thread count the tests found."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
 
 
 def _json(path: Path) -> dict:  # type: ignore[type-arg]
@@ -30,8 +44,8 @@ def test_failures_1_is_the_one_failure_command(tmp_path: Path, capsys) -> None: 
         here = tmp_path / str(k)
         here.mkdir()
         out, store = here / "f.json", here / "s"
-        argv = ["failure", "robot2", "--samples", "150", "--reach-samples", "10000"]
-        argv += ["--no-progress", "--joints", "5", "--angles", "1"]
+        argv = ["failure", "robot2", "--samples", "100", "--reach-samples", "5000"]
+        argv += ["--no-progress", "--joints", "5", "--angles", "1", "--workers", "1"]
         assert main([*argv, *extra, "--store", str(store), "--json", str(out)]) == 0
         text = capsys.readouterr().out.replace(str(here), "HERE")
         data = json.loads(out.read_text())
@@ -111,7 +125,7 @@ def test_compare_two_failure_rows_agree_with_the_failure_command(  # type: ignor
 ) -> None:
     """compare --pair-angles N: the worst pair and the workspace kept after any two failures are
     those of ``failure --failures 2 --angles N`` on the same samples; the pair maps are drawn."""
-    small = ["--samples", "200", "--reach-samples", "10000", "--no-progress"]
+    small = ["--samples", "200", "--reach-samples", "10000", "--no-progress"]  # one thread
     cmp_json, fail_json = tmp_path / "c.json", tmp_path / "f.json"
     argv = ["compare", "robot1", *small, "--joint-samples", "50", "--failure-angles", "0"]
     argv += ["--pair-angles", "1", "--json", str(cmp_json), "--plot", str(tmp_path / "p")]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numba
 import numpy as np
@@ -21,6 +22,16 @@ from ftrobot.failure.pairs import (
 )
 
 D1, D3, D5 = 0.317, 0.45, 0.48
+
+
+@pytest.fixture(autouse=True)
+def _numba_threads() -> Iterator[None]:
+    """One numba thread (the R_max ascents' one-configuration calls are faster so; the worker
+    count changes no number, as the last test checks); the thread count is given back."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(before)
 
 
 @pytest.fixture(scope="module")
