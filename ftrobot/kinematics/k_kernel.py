@@ -551,12 +551,13 @@ def k_measure(jac, task, kb):
     """
     row0, m = task.first, task.m
     n = jac.shape[1]
-    # the same code with the sizes of the pose and the position task of a
-    # 7-joint arm as constants, so that the compiler unrolls its loops
+    # the same code with the sizes of a 7-joint arm's pose task as constants,
+    # so that the compiler unrolls its loops: the tracer's and the 6-D volume's
+    # K. Each such copy costs about 25 s of a cold compile (LLVM on the
+    # unrolled code), which is why the position task (1.3 us against 1.9 us
+    # generic, and only the 3-D volume's K) has none.
     if n == 7 and m == 6:
         return _k_of_rows(jac, row0, 6, 7, kb)
-    if n == 7 and m == 3:
-        return _k_of_rows(jac, row0, 3, 7, kb)
     return _k_of_rows(jac, row0, m, n, kb)
 
 

@@ -68,7 +68,7 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     """Tie the cache of every kernel in ``namespace`` to the sources of all kernel modules.
 
     Call it at the end of a kernel module: ``stamp_kernels(globals())``.
-    Idempotent. Returns the number of dispatchers stamped. It uses numba's
+    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled`. Idempotent. Returns the number of dispatchers stamped. It uses numba's
     cache index internals (``Dispatcher._cache._cache_file._source_stamp``,
     numba 0.5x-0.6x); a dispatcher without them is left as it is.
 
@@ -76,7 +76,12 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
         namespace: The module's globals.
         package: Root folder whose kernel sources make the digest.
     """
-    digest = sources_digest(package)
+    from ftrobot.kinematics.linking import link_as_compiled
+
+    # before any kernel of the module compiles (numba compiles on first call);
+    # the two ways of linking make different machine code: each has its own stamp
+    linked = link_as_compiled()
+    digest = sources_digest(package) + ("" if linked else "+numba-linking")
     count = 0
     for dispatcher in cached_dispatchers(namespace):
         cache_file = dispatcher._cache._cache_file

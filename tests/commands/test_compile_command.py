@@ -27,39 +27,69 @@ def test_every_tiny_run_is_a_valid_command_line(tmp_path: Path) -> None:
         assert "--no-progress" in argv  # nothing on stderr but the compile notice
 
 
-@pytest.mark.slow
-def test_the_first_run_says_it_compiles_and_after_compile_nothing_does(tmp_path: Path) -> None:
-    """One fresh numba cache, one cold compile of every kernel, four processes in turn.
+def _cli(*argv: str, env: dict[str, str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    done = subprocess.run(
+        [sys.executable, "-m", "ftrobot.cli", *argv],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        cwd=cwd,
+    )
+    assert done.returncode == 0, done.stderr
+    return done
 
-    ``analyze`` on the empty cache prints the compile notice before its
-    progress bar; ``analyze`` again prints none (its kernels are cached) but
-    keeps its bar; ``ftrobot compile`` then compiles the kernels of every
-    other command (the notice again, first); after it, ``self-motion`` (the
-    tracer, which ``analyze`` never ran) compiles nothing. The two
-    promises shared one cold compile instead of two (the suite's cost).
+
+def _first_stderr_line(*argv: str, env: dict[str, str], cwd: Path) -> str:
+    """The first line a command writes to stderr; the process is stopped after it."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ftrobot.cli", *argv],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=cwd,
+    )
+    try:
+        assert proc.stderr is not None
+        return proc.stderr.readline().rstrip("\n")
+    finally:
+        proc.kill()
+        proc.wait(timeout=60)
+
+
+TINY = ["--samples", "1", "--reach-samples", "10"]
+
+
+def test_a_first_run_on_an_empty_cache_says_it_compiles_before_anything_else(
+    tmp_path: Path,
+) -> None:
+    """On an empty numba cache the compile notice is the first line, before the progress bar.
+
+    The notice is printed at numba's first compile event, so the process is
+    stopped once the line has been read: the compile itself is the other
+    test's (the suite pays for one cold compile, ``ftrobot compile``'s, not two).
     """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(REPO)}
+    argv = ["analyze", "robot1", *TINY, "--store", str(tmp_path / "a")]
+    assert _first_stderr_line(*argv, env=env, cwd=tmp_path) == COMPILE_NOTICE
+    assert _first_stderr_line("compile", env=env, cwd=tmp_path) == COMPILE_NOTICE
 
-    def run(*argv: str) -> subprocess.CompletedProcess[str]:
-        done = subprocess.run(
-            [sys.executable, "-m", "ftrobot.cli", *argv],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=1200,
-            cwd=tmp_path,
-        )
-        assert done.returncode == 0, done.stderr
-        return done
 
-    tiny = ["--samples", "1", "--reach-samples", "10"]
-    first = run("analyze", "robot1", *tiny, "--store", str(tmp_path / "a"))
-    assert first.stderr.splitlines()[0] == COMPILE_NOTICE  # before the progress bar
-    again = run("analyze", "robot1", *tiny, "--store", str(tmp_path / "a"))
+@pytest.mark.slow
+def test_after_compile_no_command_compiles(tmp_path: Path) -> None:
+    """``ftrobot compile`` on the suite's own numba cache, then nothing compiles.
+
+    With the cache that ``ftrobot compile`` filled (the README's test command
+    runs it before the tests, so here it only loads the kernels), ``analyze``
+    prints no notice but keeps its progress bar, and ``self-motion`` (the
+    tracer, which ``analyze`` never runs) compiles nothing either.
+    """
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    compiled = _cli("compile", env=env, cwd=tmp_path)
+    assert "kernels compiled into numba's cache" in compiled.stdout
+    again = _cli("analyze", "robot1", *TINY, "--store", str(tmp_path / "a"), env=env, cwd=tmp_path)
     assert COMPILE_NOTICE not in again.stderr
     assert "samples/s" in again.stderr  # the bar itself is still there
-    compiled = run("compile")
-    assert compiled.stderr.splitlines()[0] == COMPILE_NOTICE
-    assert "kernels compiled into numba's cache" in compiled.stdout
-    after = run("self-motion", "robot1")  # the tracer, which analyze did not compile
+    after = _cli("self-motion", "robot1", env=env, cwd=tmp_path)
     assert COMPILE_NOTICE not in after.stderr and "K" in after.stdout
