@@ -68,7 +68,8 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     """Tie the cache of every kernel in ``namespace`` to the sources of all kernel modules.
 
     Call it at the end of a kernel module: ``stamp_kernels(globals())``.
-    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled`. Idempotent. Returns the number of dispatchers stamped. It uses numba's
+    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled`.
+    Idempotent. Returns the number of dispatchers stamped. It uses numba's
     cache index internals (``Dispatcher._cache._cache_file._source_stamp``,
     numba 0.5x-0.6x); a dispatcher without them is left as it is.
 

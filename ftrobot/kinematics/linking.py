@@ -35,11 +35,12 @@ _original: Callable[[Any], Any] | None = None
 
 
 def _as_compiled(module: Any) -> None:
-    """Mark the defined functions of an LLVM module ``noinline optnone`` (not ``alwaysinline`` ones)."""
+    """Mark the functions an LLVM module defines ``noinline optnone`` (not ``alwaysinline`` ones)."""
     for fn in module.functions:
         if fn.is_declaration:
             continue
-        if any(b"alwaysinline" in (a if isinstance(a, bytes) else str(a).encode()) for a in fn.attributes):
+        attributes = [a if isinstance(a, bytes) else str(a).encode() for a in fn.attributes]
+        if any(b"alwaysinline" in a for a in attributes):
             continue
         fn.add_function_attribute("noinline")
         fn.add_function_attribute("optnone")

@@ -27,11 +27,10 @@ def test_a_caller_calls_its_callee_as_compiled_and_gets_the_same_number() -> Non
     assert linking.link_as_compiled()  # installed (the kernel modules' import did it already)
     assert _caller(3.0) == 6.0
     ir = _caller.inspect_llvm(_caller.signatures[0])
-    callee = next(line for line in ir.splitlines() if line.startswith("define") and "_callee" in line)
+    defines = [line for line in ir.splitlines() if line.startswith("define")]
+    callee = next(line for line in defines if "_callee" in line)
     name = callee.split("@", 1)[1].split("(", 1)[0]
-    caller = next(
-        line for line in ir.splitlines() if line.startswith("define") and "_caller" in line
-    )
+    caller = next(line for line in defines if "_caller" in line)
     assert name not in caller
     body = ir.split(caller, 1)[1].split("\n}\n", 1)[0]
     assert f"@{name}(" in body, "the callee was inlined into the caller"
