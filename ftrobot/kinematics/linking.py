@@ -35,7 +35,7 @@ _original: Callable[[Any], Any] | None = None
 
 
 def _as_compiled(module: Any) -> None:
-    """Mark the functions an LLVM module defines ``noinline optnone`` (not ``alwaysinline`` ones)."""
+    """Mark the functions a module defines ``noinline optnone`` (not ``alwaysinline`` ones)."""
     for fn in module.functions:
         if fn.is_declaration:
             continue
