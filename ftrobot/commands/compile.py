@@ -1,8 +1,9 @@
 """``ftrobot compile``: compile every numba kernel once, into numba's on-disk cache.
 
 The installation step that spares the first real run its compile time: it
-runs ``analyze`` (with and without ``--self-motion``), ``failure``,
-``compare`` and a one-design ``sweep`` on the smallest inputs, in this
+runs ``analyze`` (with and without ``--self-motion``), ``failure`` (one and
+two failures), ``limits``, ``plan`` (both tasks), ``compare`` and a
+one-design ``sweep`` on the smallest inputs, in this
 process and in a temporary folder, so that every kernel is compiled for the
 argument types of the real commands. Later processes load the kernels from the cache (numba's
 ``__pycache__`` folders next to the sources, or ``NUMBA_CACHE_DIR``). Run it
@@ -55,6 +56,43 @@ def tiny_runs(work: Path) -> dict[str, list[str]]:
             "1",
             "--store",
             str(work / "failure"),
+        ],
+        "failure --failures 2": [
+            "failure",
+            "robot1",
+            *tiny,
+            "--failures",
+            "2",
+            "--pairs",
+            "1-2",
+            "--angles",
+            "2",
+            "--store",
+            str(work / "pairs"),
+        ],
+        "limits": [
+            "limits",
+            "robot1",
+            "--task",
+            "both",
+            "--samples",
+            "2",
+            "--reach-samples",
+            "10",
+            "--starts",
+            "1",
+            "--angles",
+            "2",
+            "--no-progress",
+        ],
+        "plan": ["plan", "robot1", "--line", "0.5,0,1,0.6,0,1"],
+        "plan --task position": [
+            "plan",
+            "robot1",
+            "--line",
+            "0.5,0,1,0.6,0,1",
+            "--task",
+            "position",
         ],
         "compare": [
             "compare",

@@ -68,7 +68,7 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     """Tie the cache of every kernel in ``namespace`` to the sources of all kernel modules.
 
     Call it at the end of a kernel module: ``stamp_kernels(globals())``.
-    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled`.
+    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled` if asked.
     Idempotent. Returns the number of dispatchers stamped. It uses numba's
     cache index internals (``Dispatcher._cache._cache_file._source_stamp``,
     numba 0.5x-0.6x); a dispatcher without them is left as it is.
@@ -82,7 +82,7 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     # before any kernel of the module compiles (numba compiles on first call);
     # the two ways of linking make different machine code: each has its own stamp
     linked = link_as_compiled()
-    digest = sources_digest(package) + ("" if linked else "+numba-linking")
+    digest = sources_digest(package) + ("+linked-as-compiled" if linked else "")
     count = 0
     for dispatcher in cached_dispatchers(namespace):
         cache_file = dispatcher._cache._cache_file

@@ -9,13 +9,21 @@ times. The tracer's kernels sit eight levels deep: most of a cold
 ``ftrobot compile`` went into optimising code that was already optimised
 (measured by numba's compile events, ``docs/benchmarks.md``).
 
-:func:`link_as_compiled` marks every function of a module numba hands out for
-linking ``noinline optnone``: the caller's passes leave the callee's
-already-optimised body as it is and call it. What is lost is inlining a
-dispatcher into its caller, which matters only for tiny functions in hot
-loops; those are ``inline="always"`` (numba inlines them in its own IR,
-before LLVM, and this does not touch them). ``benchmarks/bench_compile.py``
-measures the compile time and the kernels' speed with and without it.
+:func:`link_as_compiled` marks every function of a module numba hands out
+for linking ``noinline optnone``: the caller's passes leave the callee's
+already-optimised body as it is and call it (``inline="always"`` functions
+are inlined by numba in its own IR, before LLVM, and are not touched).
+
+**It is off by default** (``FTROBOT_LINK_AS_COMPILED=1`` turns it on): it
+halves the tracer's cold compile (``ftrobot compile``'s ``analyze
+--self-motion`` 407 s against 835 s, ``analyze`` 190 s against 278 s, both at
+load 8-10) but the kernels lose the inlining of small callees (FK, the
+tracer's helpers) into their hot loops, and the tracer ran 1.1-1.3 times
+slower per step in ``benchmarks/bench_self_motion.py``. Keeping only the
+large callees as compiled (1,500 LLVM instructions or more) kept that
+slowdown and lost most of the compile's gain. A cold compile is paid once
+per machine; the tracer on every run. ``benchmarks/bench_compile.py``
+times a cold ``ftrobot compile`` both ways.
 
 The patch is to a private method of numba (``CPUCodeLibrary.
 _get_module_for_linking``, numba 0.59 to 0.68); if a numba release renames
@@ -28,7 +36,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-#: Set the environment variable to ``0`` to compile as numba does (for comparisons).
+#: Set the environment variable to ``1`` to link callees as compiled (a faster cold compile).
 ENV_SWITCH = "FTROBOT_LINK_AS_COMPILED"
 
 _original: Callable[[Any], Any] | None = None
@@ -47,11 +55,11 @@ def _as_compiled(module: Any) -> None:
 
 
 def link_as_compiled() -> bool:
-    """Install the linking of callees as compiled code (idempotent); False when not installed."""
+    """With ``FTROBOT_LINK_AS_COMPILED=1``, link callees as compiled (idempotent); False if not."""
     global _original
     import os
 
-    if os.environ.get(ENV_SWITCH, "1") == "0":
+    if os.environ.get(ENV_SWITCH, "0") != "1":
         return False
     if _original is not None:
         return True

@@ -24,7 +24,8 @@ def test_every_tiny_run_is_a_valid_command_line(tmp_path: Path) -> None:
     for argv in runs.values():
         args = parser.parse_args(argv)
         assert args.run is not None
-        assert "--no-progress" in argv  # nothing on stderr but the compile notice
+        if hasattr(args, "no_progress"):  # nothing on stderr but the compile notice
+            assert args.no_progress
 
 
 def _cli(*argv: str, env: dict[str, str], cwd: Path) -> subprocess.CompletedProcess[str]:
@@ -78,18 +79,29 @@ def test_a_first_run_on_an_empty_cache_says_it_compiles_before_anything_else(
 
 @pytest.mark.slow
 def test_after_compile_no_command_compiles(tmp_path: Path) -> None:
-    """``ftrobot compile`` on the suite's own numba cache, then nothing compiles.
+    """After ``ftrobot compile`` on the suite's own numba cache, nothing compiles.
 
-    With the cache that ``ftrobot compile`` filled (the README's test command
-    runs it before the tests, so here it only loads the kernels), ``analyze``
-    prints no notice but keeps its progress bar, and ``self-motion`` (the
-    tracer, which ``analyze`` never runs) compiles nothing either.
+    ``analyze`` prints no notice but keeps its progress bar, and neither
+    ``self-motion`` (the tracer, which ``analyze`` never runs) nor ``plan``
+    (the locked arm's continuation) compiles anything. The README's test
+    command runs ``ftrobot compile`` before the tests, so the commands are
+    first run as they are; only if one of them compiles (a cache that
+    ``compile`` has not filled yet) does the test run ``ftrobot compile``
+    and ask again, and then nothing may compile.
     """
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    compiled = _cli("compile", env=env, cwd=tmp_path)
-    assert "kernels compiled into numba's cache" in compiled.stdout
-    again = _cli("analyze", "robot1", *TINY, "--store", str(tmp_path / "a"), env=env, cwd=tmp_path)
-    assert COMPILE_NOTICE not in again.stderr
-    assert "samples/s" in again.stderr  # the bar itself is still there
-    after = _cli("self-motion", "robot1", env=env, cwd=tmp_path)
-    assert COMPILE_NOTICE not in after.stderr and "K" in after.stdout
+
+    def quiet_runs() -> bool:
+        store = tmp_path / f"a{len(list(tmp_path.glob('a*')))}"  # a new run, not a resume
+        again = _cli("analyze", "robot1", *TINY, "--store", str(store), env=env, cwd=tmp_path)
+        assert "samples/s" in again.stderr  # the bar itself is there
+        after = _cli("self-motion", "robot1", env=env, cwd=tmp_path)
+        assert "K" in after.stdout
+        plan = _cli("plan", "robot1", "--line", "0.5,0,1,0.6,0,1", env=env, cwd=tmp_path)
+        assert "k_greedy" in plan.stdout
+        return COMPILE_NOTICE not in again.stderr + after.stderr + plan.stderr
+
+    if not quiet_runs():
+        compiled = _cli("compile", env=env, cwd=tmp_path)
+        assert "kernels compiled into numba's cache" in compiled.stdout
+        assert quiet_runs()
