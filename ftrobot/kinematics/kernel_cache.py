@@ -27,8 +27,9 @@ from typing import Any
 
 #: The package's root folder (``ftrobot/``).
 PACKAGE = Path(__file__).resolve().parent.parent
-#: A module is a kernel module when its source holds this text (numba's on-disk cache).
-CACHE_MARK = "cache=True"
+#: A module is a kernel module when its source holds one of these texts (numba's
+#: on-disk cache, or the stamp call itself, whatever way it passes the cache flag).
+CACHE_MARKS = ("cache=True", "stamp_kernels(globals())")
 
 
 def kernel_sources(package: Path = PACKAGE) -> list[Path]:
@@ -37,7 +38,8 @@ def kernel_sources(package: Path = PACKAGE) -> list[Path]:
     for path in sorted(package.rglob("*.py")):
         if "__pycache__" in path.parts:
             continue
-        if CACHE_MARK in path.read_text(encoding="utf-8"):
+        text = path.read_text(encoding="utf-8")
+        if any(mark in text for mark in CACHE_MARKS):
             out.append(path)
     return out
 
