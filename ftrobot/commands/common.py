@@ -507,7 +507,7 @@ def set_workers(workers: int | None) -> None:
 
 
 #: Printed on stderr before numba compiles the kernels (then they are in its cache).
-COMPILE_NOTICE = "compiling kernels (first run only; about 30 s)"
+COMPILE_NOTICE = "compiling kernels (first run only; a few minutes)"
 
 
 def compile_kernels(warm_up: Callable[[], object]) -> bool:
