@@ -54,7 +54,7 @@ MAX_SAMPLES = 10**9
 MAX_SEED = 2**63 - 1
 
 #: Largest number of extra IK attempts per sample. The paper's budget is 10;
-#: beyond a few tens V_6d no longer changes (``benchmarks/restart_budget.py``).
+#: beyond a few tens V_6d no longer changes (``reproduce/restart_budget.py``).
 MAX_RESTARTS = 1000
 
 #: Largest number of threads or worker processes: more than any machine

@@ -62,7 +62,7 @@ from ftrobot.jacobian.matrix import FloatArray, all_orders, format_order, parse_
 Measures = Literal["rmax", "full"]
 
 #: Default random joint vectors per design for R_max; chosen from
-#: ``benchmarks/sweep_reach_convergence.py`` (see ``docs/sweep.md``).
+#: ``reproduce/sweep_reach_convergence.py`` (see ``docs/sweep.md``).
 DEFAULT_REACH_SAMPLES = 20_000
 #: Default L-BFGS ascents per design (the farthest samples).
 DEFAULT_ASCENT_STARTS = 8

@@ -15,7 +15,7 @@ from ftrobot.exceptions import InvalidOptionError
 #: steps may be longer (a step bound of 1 rad, not 0.5), it takes the adaptive
 #: step rule (:attr:`~ftrobot.arm.ik.IKOptions.adaptive`) and it gives up
 #: sooner (after 4 steps without progress, not 12): fewer IK steps for the same
-#: V_6d (measured in ``docs/benchmarks.md`` with ``benchmarks/restart_budget.py``).
+#: V_6d (measured in ``docs/benchmarks.md`` with ``reproduce/restart_budget.py``).
 #: The design-point attempt, which decides V_FT, keeps the engine's own options.
 RESTART_IK = IKOptions(max_step=1.0, stall_iters=4, adaptive=True)
 

@@ -11,7 +11,7 @@ ranking's options: their seeds, and so their numbers, are the ranking's.
 
 Usage::
 
-    python benchmarks/ranking_table.py results/ranking.sqlite 1234567 7642315 ORDER ... \
+    python reproduce/ranking_table.py results/ranking.sqlite 1234567 7642315 ORDER ... \
         [--with results/named.sqlite]
 """
 

@@ -40,7 +40,7 @@ check line says by how much the measured designs moved).
 
 Usage::
 
-    python benchmarks/screen_projection.py results/ranking_loops.sqlite [--at 4000 10000] \
+    python reproduce/screen_projection.py results/ranking_loops.sqlite [--at 4000 10000] \
         [--schedule 4000 --schedule 2000,8000 ...] [--full-cost 22] [--loop-cache 0.9,1.9,0.5]
 """
 

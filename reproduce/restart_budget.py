@@ -1,6 +1,6 @@
 """What the restart options and the wrist test cost and change, on the same samples.
 
-    python benchmarks/restart_budget.py [--robot robot1] [--samples 40000]
+    python reproduce/restart_budget.py [--robot robot1] [--samples 40000]
 
 Rows:
 

@@ -13,7 +13,7 @@ has measured the first ones):
 Usage::
 
     ftrobot sweep --measures rmax --workers 1 --store results/rmax_all.sqlite
-    python benchmarks/ranking_orders.py results/rmax_all.sqlite results/ranking_orders.txt
+    python reproduce/ranking_orders.py results/rmax_all.sqlite results/ranking_orders.txt
 """
 
 from __future__ import annotations

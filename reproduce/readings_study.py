@@ -1,6 +1,6 @@
 """How the volume estimates depend on IK restarts and on the reading of the counts.
 
-    python benchmarks/readings_study.py [--robot robot1] [--samples 100000]
+    python reproduce/readings_study.py [--robot robot1] [--samples 100000]
 
 For each number of restarts R it prints V_r, V_6d, V_FT(K>0.2), V_FT(K>0) in percent
 of the R_max sphere under every reading (endpoint / restarts / path, see

@@ -36,8 +36,8 @@ same schedule, finished or not):
 
 Usage::
 
-    python benchmarks/jacobian_comparison.py A.sqlite B.sqlite [--names A B] [--plot PNG]
-    python benchmarks/jacobian_comparison.py A.sqlite B.sqlite --full [--names A B]
+    python reproduce/jacobian_comparison.py A.sqlite B.sqlite [--names A B] [--plot PNG]
+    python reproduce/jacobian_comparison.py A.sqlite B.sqlite --full [--names A B]
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ block against the stored one, every key except ``cost`` and ``seconds``.
 It checks that a change meant to keep the numbers (such as the tracer's
 threshold mode) keeps them, on real designs::
 
-    NUMBA_NUM_THREADS=1 python benchmarks/remeasure_check.py results/ranking_paper.sqlite \
+    NUMBA_NUM_THREADS=1 python reproduce/remeasure_check.py results/ranking_paper.sqlite \
         full 1345267,1432576 [--jacobian J.csv]
 
 Prints one line per design, with the CPU time of the new measurement and the

@@ -7,7 +7,7 @@ sample counts and ascent starts, and compares with a reference: the best of
 how many designs reached the reference (within 1e-6 m), the worst shortfall
 and the mean wall and CPU time per design.
 
-    python benchmarks/sweep_reach_convergence.py --designs 24
+    python reproduce/sweep_reach_convergence.py --designs 24
 
 Like a Dask worker it runs numba and OpenBLAS on one thread each (set before
 numpy is imported): a multi-threaded OpenBLAS makes each L-BFGS-B step of the

@@ -8,7 +8,7 @@ each in the pose task (6-D) and the position task (3-D). Every path is planned
 as ``ftrobot plan`` plans it; the table gives the survived failures of each
 motion and the command that reproduces the row.
 
-    python benchmarks/plan_paths.py [--robots robot1,robot2,urdf/recommended_4312657.urdf]
+    python reproduce/plan_paths.py [--robots robot1,robot2,urdf/recommended_4312657.urdf]
                                     [--tasks pose,position] [--spacing 0.02,2] [--step 0.2]
 """
 

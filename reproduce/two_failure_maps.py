@@ -6,7 +6,7 @@ defaults (20,000 samples, seed 0, 10 restarts, 7 angles a joint); the runs are
 resumed from their chunks (nothing missing is recomputed unless a chunk is
 lost) and their maps drawn with :func:`ftrobot.plots.failure.plot_pair_maps`.
 
-    python benchmarks/two_failure_maps.py OUT.png robot1=ST1 robot2=ST2 ...
+    python reproduce/two_failure_maps.py OUT.png robot1=ST1 robot2=ST2 ...
 """
 
 from __future__ import annotations

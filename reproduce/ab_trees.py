@@ -5,7 +5,7 @@ kernels) on one numba thread; the trees alternate, and the ratio of every
 pair is printed, as the machine's speed drifts. Make the other tree with,
 for example, ``git archive <rev> | tar -x -C /tmp/old``.
 
-    python benchmarks/ab_trees.py /tmp/old [--robot robot1] [--samples 100000] [--pairs 3]
+    python reproduce/ab_trees.py /tmp/old [--robot robot1] [--samples 100000] [--pairs 3]
 """
 
 from __future__ import annotations

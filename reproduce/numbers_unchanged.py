@@ -8,7 +8,7 @@ interface), the reference set of issue 10:
 * ``ftrobot compare robot1 pa10 xarm7``.
 
 ``--record`` writes their JSON, with timing fields removed, to
-``benchmarks/numbers/``, first printing every value that changes against the
+``reproduce/numbers/``, first printing every value that changes against the
 files it replaces (for the commit message of a deliberate change); without
 it the same runs are compared against those files, value for value (floats
 compared exactly), and every difference is printed. Keys that exist only
@@ -16,8 +16,8 @@ after the change (a new measure) are listed but are not differences: what is
 checked is that every stored number is still there with the same value. Exit
 status 0 when everything is identical, 1 otherwise.
 
-    python benchmarks/numbers_unchanged.py --record   # before a change
-    python benchmarks/numbers_unchanged.py            # after it
+    python reproduce/numbers_unchanged.py --record   # before a change
+    python reproduce/numbers_unchanged.py            # after it
 """
 
 from __future__ import annotations

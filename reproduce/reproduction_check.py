@@ -2,9 +2,9 @@
 
 The CSVs in ``docs/data`` were written from an earlier store of the same
 ranking (same Jacobian, seeds, counts and algorithm version), which is lost:
-``screen_paper.csv`` by ``benchmarks/screen_summary.py --csv`` (every
+``screen_paper.csv`` by ``reproduce/screen_summary.py --csv`` (every
 design's screen estimates) and ``full_stage_paper.csv`` by
-``benchmarks/ranking_table.py --csv`` (the designs measured in full then).
+``reproduce/ranking_table.py --csv`` (the designs measured in full then).
 This script writes the same CSVs from ``STORE`` with the same code and
 compares every numeric cell of the orders both hold (the status, front and
 certificate columns depend on how far each run had got, so they are left
@@ -12,7 +12,7 @@ out). Read only; it can run while the sweep does.
 
 Usage::
 
-    python benchmarks/reproduction_check.py results/ranking_paper.sqlite \
+    python reproduce/reproduction_check.py results/ranking_paper.sqlite \
         [--screen docs/data/screen_paper.csv] [--full docs/data/full_stage_paper.csv]
 """
 

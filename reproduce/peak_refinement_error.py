@@ -5,7 +5,7 @@ For Robot 1's design loop and ``--loops`` seeded random loops, traces at
 (``TraceOptions(refine=False)``: the largest recorded K), and the reference at
 ``--step / 10`` with it; prints each loop's K max and the errors::
 
-    python benchmarks/peak_refinement_error.py [--robot robot1] [--loops 8] [--seed 0]
+    python reproduce/peak_refinement_error.py [--robot robot1] [--loops 8] [--seed 0]
 """
 
 from __future__ import annotations

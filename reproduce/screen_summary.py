@@ -21,7 +21,7 @@ of each objective with Robot 1 and Robot 2 marked.
 
 Usage::
 
-    python benchmarks/screen_summary.py results/ranking_v3.sqlite [--csv OUT] [--plot PNG]
+    python reproduce/screen_summary.py results/ranking_v3.sqlite [--csv OUT] [--plot PNG]
 """
 
 from __future__ import annotations
