@@ -16,7 +16,7 @@ From a ``ftrobot limits --json`` file (its B* of each task) and fresh samples
   (the design point, then the restarts): the share not reached is an upper
   bound of the grid's optimism (a miss may be the IK's).
 
-    python benchmarks/limits_errors.py robot1.json [--samples 20000] [--seed 2]
+    python reproduce/limits_errors.py robot1.json [--samples 20000] [--seed 2]
 """
 
 from __future__ import annotations
