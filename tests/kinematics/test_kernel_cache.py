@@ -97,7 +97,7 @@ def test_every_ftrobot_kernel_is_stamped() -> None:
 
     digest = kernel_cache.sources_digest()
     for path in kernel_cache.kernel_sources():
-        if path.name == "kernel_cache.py":
+        if path.name in ("kernel_cache.py", "linking.py"):  # how kernels compile, no kernel
             continue
         rel = path.relative_to(kernel_cache.PACKAGE.parent).with_suffix("")
         module = importlib.import_module(".".join(rel.parts))
