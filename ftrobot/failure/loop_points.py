@@ -217,6 +217,25 @@ def point_samples(
         _point_task(t, samples, plan, flags, params, lo, hi, q, count, recorded, stop)
 
 
+def point_arrays(
+    size: int, loops: int, points: int, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The output arrays of :func:`point_samples` for ``size`` samples of ``loops`` loops each.
+
+    ``(lo, hi, q, count, recorded, stop)``: the joint intervals (NaN), ``points``
+    kept configurations of ``n`` joints per loop, their counts and every loop's
+    stop reason, ``NOT_TRACED`` until traced.
+    """
+    return (
+        np.full((size, loops, n), np.nan),
+        np.full((size, loops, n), np.nan),
+        np.zeros((size, loops, points, n), np.float32),
+        np.zeros((size, loops), np.int64),
+        np.zeros((size, loops), np.int64),
+        np.full((size, loops), tk.NOT_TRACED, np.int64),
+    )
+
+
 def point_params(trace: TraceOptions, length_scale: float) -> np.ndarray:
     """The tracer's parameters: threshold mode with one threshold already passed, no refinement."""
     params = np.concatenate([trace.params(length_scale), [0.0]])
@@ -268,12 +287,7 @@ def trace_loop_points(
         samples = Samples(
             block.positions, block.rotations, block.restarts, np.full(size, ASK_ALL, np.int8)
         )
-        lo = np.full((size, loops_max, n), np.nan)
-        hi = np.full((size, loops_max, n), np.nan)
-        q = np.zeros((size, loops_max, points, n), np.float32)
-        count = np.zeros((size, loops_max), np.int64)
-        recorded = np.zeros((size, loops_max), np.int64)
-        stop = np.full((size, loops_max), tk.NOT_TRACED, np.int64)
+        lo, hi, q, count, recorded, stop = point_arrays(size, loops_max, points, n)
         point_samples(
             samples,
             c.arrays,
@@ -316,7 +330,14 @@ def trace_loop_points(
     )
 
 
-__all__ = ["DEFAULT_POINTS", "LoopPoints", "point_params", "point_samples", "trace_loop_points"]
+__all__ = [
+    "DEFAULT_POINTS",
+    "LoopPoints",
+    "point_arrays",
+    "point_params",
+    "point_samples",
+    "trace_loop_points",
+]
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
 stamp_kernels(globals())

@@ -34,6 +34,7 @@ from ftrobot.exceptions import FileFormatError, InvalidOptionError
 from ftrobot.failure.grid import lock_angles
 from ftrobot.failure.loop_points import (
     LoopPoints,
+    point_arrays,
     point_params,
     point_samples,
 )
@@ -177,12 +178,7 @@ def region_pose_ftw(
         region.positions, np.ascontiguousarray(region.rotations), rest, np.full(k, ASK_ALL, np.int8)
     )
     loops = restarts + 1
-    lo = np.full((k, loops, n), np.nan)
-    hi = np.full((k, loops, n), np.nan)
-    q = np.zeros((k, loops, points, n), np.float32)
-    count = np.zeros((k, loops), np.int64)
-    recorded = np.zeros((k, loops), np.int64)
-    stop = np.full((k, loops), tk.NOT_TRACED, np.int64)
+    lo, hi, q, count, recorded, stop = point_arrays(k, loops, points, n)
     point_samples(
         samples,
         c.arrays,
