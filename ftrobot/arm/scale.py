@@ -27,7 +27,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ftrobot.arm.model import ArmModel, Task, task_rows
-from ftrobot.jacobian.fault_tolerance import fault_tolerance
+from ftrobot.jacobian.fault_tolerance import fault_tolerance, stacked_fault_tolerance
+from ftrobot.jacobian.matrix import FloatArray
 
 #: The scale-free threshold: K_s above it counts as fault tolerant (1 mm per metre of arm).
 K_S_MIN = 1e-3
@@ -94,3 +95,60 @@ def design_singularity(arm: ArmModel, task: Task) -> str:
     if k_s < K_S_MIN:
         return f"K = {arm.k(arm.design_q, task):.3g}, scale-free K_s = {k_s:.3g} < {K_S_MIN:g}"
     return ""
+
+
+#: Uniform configurations of :func:`largest_sampled_k_s` (about 20 ms for a 7-joint arm).
+K_SEARCH_SAMPLES = 512
+#: ``K_s`` at or below this is zero: the rounding of a J that loses rank after a
+#: failure is of order 1e-16, a real offset's ``K_s`` of order its size over ``L``.
+K_S_ZERO = 1e-9
+
+
+def largest_sampled_k_s(
+    arm: ArmModel, task: Task, samples: int = K_SEARCH_SAMPLES, seed: int = 0
+) -> tuple[float, FloatArray]:
+    """The largest ``K_s`` over ``samples`` uniform configurations within the limits.
+
+    A cheap, bounded look (one Pinocchio Jacobian and ``n + 1`` small SVDs per
+    configuration, no compiled kernel, no optimizer) at whether any design
+    point could make the arm fault tolerant: ``ftrobot fault-tolerance`` runs
+    the thorough search. The configurations come from ``seed``, so the answer
+    is the same on every run.
+
+    Returns:
+        ``(k_s, q)``: the largest ``K_s`` found and its configuration [rad].
+    """
+    qs = arm.random_configurations(samples, np.random.default_rng(seed))
+    jac = arm.jacobians(qs)
+    jac[:, :3] /= characteristic_length(arm)
+    k_s = stacked_fault_tolerance(jac[:, task_rows(task)]).k
+    best = int(np.argmax(k_s))
+    return float(k_s[best]), qs[best]
+
+
+def design_advice(arm: ArmModel, task: Task) -> str:
+    """What to do about a singular design point, from :func:`largest_sampled_k_s`.
+
+    ``--design-q`` (or the configuration of largest K) when some configuration
+    tried has ``K_s >= K_S_MIN``; otherwise that no design point helps: K is 0
+    at every configuration tried (``K_s <= K_S_ZERO``, an arm singular after a
+    failure by construction, such as an S-R-S arm in the pose task), or only
+    sub-threshold K is there (a modelling detail's).
+    """
+    k_s, _ = largest_sampled_k_s(arm, task)
+    tried = f"{K_SEARCH_SAMPLES} uniform configurations within the limits"
+    if k_s <= K_S_ZERO:
+        return (
+            f"K is 0 at every configuration tried ({tried}; largest K_s {k_s:.2g}): no design "
+            f"point makes this arm fault tolerant in the {task} task"
+        )
+    if k_s < K_S_MIN:
+        return (
+            f"K_s < {K_S_MIN:g} at every configuration tried ({tried}; largest K_s {k_s:.3g}): "
+            f"no design point makes this arm fault tolerant in the {task} task at the "
+            "scale-free threshold; its K > 0 is a modelling detail's (docs/own_arm.md)"
+        )
+    return (
+        f"give --design-q J1,..,J{arm.n}, for example the configuration of largest K that "
+        "`ftrobot fault-tolerance ROBOT` finds"
+    )

@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from ftrobot import validate
 from ftrobot.exceptions import OutputPathError
@@ -213,20 +213,24 @@ def announce(arm: Any, task: str | None = "pose") -> None:
     """Print the chain (joint count and names, base, tip), the notes and a singular design point.
 
     ``task`` is the task the design point is checked in (``None``: not checked).
+    A singular design point's warning says what to do
+    (:func:`~ftrobot.arm.scale.design_advice`): give ``--design-q``, or, when
+    no configuration of a bounded search has ``K_s >= K_S_MIN``, that no
+    design point makes the arm fault tolerant in the task.
     """
-    from ftrobot.arm.scale import design_singularity
+    from ftrobot.arm.scale import design_advice, design_singularity
 
     print(arm.chain_line())
     for note in arm.notes:
         print(f"note: {note}")
     if task is not None and (task == "position" or arm.n >= 7):
-        why = design_singularity(arm, "position" if task == "position" else "pose")
-        if why:
+        checked: Literal["pose", "position"] = "position" if task == "position" else "pose"
+        why = design_singularity(arm, checked)
+        if why:  # the advice's bounded K search (about 20 ms) runs only then
             angles = ",".join(f"{v:.3f}" for v in arm.design_q)
             print(
                 f"warning: the design point of {arm.name} ({angles} rad) is singular in the "
-                f"{task} task ({why}); give --design-q J1,..,J{arm.n}, for example the "
-                f"configuration of largest K that `ftrobot fault-tolerance ROBOT` finds"
+                f"{task} task ({why}); {design_advice(arm, checked)}"
             )
 
 
@@ -614,8 +618,6 @@ def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
     standard errors apart): what K > 0 counts is then a modelling detail's
     K (a sub-millimetre offset), not the arm's.
     """
-    import numpy as np
-
     from ftrobot.arm.scale import K_S_MIN
 
     lo, hi = estimate.ci95_percent()
@@ -624,15 +626,30 @@ def scale_free_lines(result: Any, length: float, estimate: Any) -> list[str]:
         f"first joint to the tip; {estimate.samples} samples): V_FT(K_s > {K_S_MIN:g}) = "
         f"{estimate.percent:.2f} ± {estimate.percent_stderr:.2f} % [{lo:.2f}, {hi:.2f}]"
     ]
+    warning = scale_free_warning(result, estimate)
+    if warning:
+        lines.append(warning)
+    return lines
+
+
+def scale_free_warning(result: Any, estimate: Any) -> str:
+    """The warning of :func:`scale_free_lines` (``""``: none), for ``analyze`` and ``compare``.
+
+    :func:`floor_warning` of ``result``, forced when the scale-free reading
+    ``estimate`` keeps less than half of the paper's ``V_FT(K>0)`` (3 standard
+    errors apart), with the scale-free count appended.
+    """
+    import numpy as np
+
     paper = result.report.measures.get("V_FT(K>0)")
     if paper is None or paper.count == 0:
-        return lines
+        return ""
     spread = 3 * float(np.hypot(paper.percent_stderr, estimate.percent_stderr))
     parted = paper.percent - estimate.percent > spread and estimate.percent < 0.5 * paper.percent
     warning = floor_warning(result, force=parted)
-    if warning:
-        lines.append(f"{warning}; the scale-free reading counts {estimate.percent:.2f} %")
-    return lines
+    if not warning:
+        return ""
+    return f"{warning}; the scale-free reading counts {estimate.percent:.2f} %"
 
 
 def floor_warning(result: Any, force: bool = False) -> str:
