@@ -12,6 +12,9 @@ from .common import add_options, add_robot_options, positive_int
 
 DEFAULT_TOOL_OFFSETS = "0,0.25,0.5,0.75,1"
 
+#: Default ``--scale-free-samples``: the first 5,000 of the samples (about a second an arm).
+SCALE_FREE_SAMPLES = 5000
+
 #: Largest ``--failure-angles``: one lock angle per degree of a full turn.
 MAX_FAILURE_ANGLES = 360
 #: Largest ``--pair-angles`` (a pair of joints then has 36 x 36 angle pairs).
@@ -24,7 +27,9 @@ def add_parser(sub: Any) -> None:
         help="compare the fault tolerance of several arms (volumes, K, critical joint)",
         description=(
             "For each robot: R_max, V_r, V_6d and V_FT per threshold (Eq. 11-13, in % of the "
-            "R_max sphere with 95% intervals), the distribution of K, K at its best "
+            "R_max sphere with 95% intervals) and beside them the scale-free V_FT(K_s > 0.001) "
+            "of `ftrobot analyze` (lengths over the arm's length, on --scale-free-samples of the "
+            "samples), the distribution of K, K at its best "
             "configuration (also with lengths scaled so that R_max = 1) and the critical "
             "joint; after a locked-joint failure (same samples, every joint at --failure-angles "
             "angles): the worst joint, the least retained fraction of the workspace and the "
@@ -49,6 +54,15 @@ def add_parser(sub: Any) -> None:
         help="uniform joint configurations for K and the critical joint (default 20000)",
     )
     add_options(p, k_min=True, task=True, seed="base seed (default 0)")
+    p.add_argument(
+        "--scale-free-samples",
+        type=validate.count_arg(minimum=0),
+        default=SCALE_FREE_SAMPLES,
+        metavar="N",
+        help="samples of the scale-free row, V_FT(K_s > 0.001) with lengths over the arm's "
+        f"length, as analyze's (the first N of --samples; default {SCALE_FREE_SAMPLES}, at most "
+        "--samples; 0: none)",
+    )
     p.add_argument(
         "--tool-offsets",
         type=validate.length_list_arg(),
@@ -119,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         load_robots,
         progress_bar,
         robot_file,
+        scale_free_warning,
         with_k_min,
         write_json,
         wrote,
@@ -170,10 +185,15 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for bar in bars:
             bar.close()
+    if args.scale_free_samples:
+        result = with_scale_free(result, arms, args.scale_free_samples)
     # With --json - the JSON owns stdout; the human-readable text goes to stderr.
     print(result.table())
-    for profile in result.profiles:
-        warning = floor_warning(profile.analysis)
+    for i, profile in enumerate(result.profiles):
+        if result.scale_free:
+            warning = scale_free_warning(profile.analysis, result.scale_free[i].estimate)
+        else:
+            warning = floor_warning(profile.analysis)
         if warning:
             print(warning)
     data = result.to_json()
@@ -208,6 +228,28 @@ def run(args: argparse.Namespace) -> int:
             paths.append(plot_pair_maps(list(result.pairs), Path(args.plot) / PLOTS[4]))
         print("wrote " + ", ".join(str(p) for p in paths))
     return 0
+
+
+def with_scale_free(result: Any, arms: Any, samples: int) -> Any:
+    """``result`` with each arm's scale-free reading (:func:`.common.scale_free_reading`).
+
+    The reading of ``ftrobot analyze``, on the first ``samples`` samples of each
+    arm's own analysis (same seed, its R_max scaled, the default IK options
+    the profile ran with).
+    """
+    from dataclasses import replace
+
+    from ftrobot.arm.ik import IKOptions
+    from ftrobot.studies.compare import ScaleFree
+
+    from .common import scale_free_reading
+
+    readings = []
+    for arm, profile in zip(arms, result.profiles, strict=True):
+        analysis = profile.analysis
+        length, estimate = scale_free_reading(arm, analysis, analysis.options, IKOptions(), samples)
+        readings.append(ScaleFree(length, estimate))
+    return replace(result, scale_free=tuple(readings))
 
 
 def _compile(arms: Any, options: Any) -> None:

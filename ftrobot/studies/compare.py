@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ftrobot.arm.model import TASKS, ArmModel
+from ftrobot.arm.scale import K_S_MIN
 from ftrobot.exceptions import InvalidOptionError
 from ftrobot.failure.pairs import PairOptions, TwoFailureAnalysis, two_failure_analysis
 from ftrobot.kinematics.self_motion import maximize_k, trace_self_motion
@@ -129,6 +130,25 @@ def design_loop(arm: ArmModel, task: str) -> DesignLoop:
 
 
 @dataclass(frozen=True)
+class ScaleFree:
+    """One arm's scale-free reading (``ftrobot analyze``'s, see :mod:`ftrobot.arm.scale`).
+
+    Attributes:
+        length: The characteristic length ``L`` every length was divided by [m].
+        estimate: ``V_FT(K_s > K_S_MIN)`` in percent of the R_max sphere, on the
+            first :attr:`VolumeEstimate.samples` samples of the arm's analysis.
+    """
+
+    length: float
+    estimate: VolumeEstimate
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"length_m", "value", "percent", "ci95_percent", "count", "samples", ...}``,
+        the ``scale_free`` key of ``ftrobot analyze --json``."""
+        return {"length_m": self.length, **self.estimate.to_dict()}
+
+
+@dataclass(frozen=True)
 class Comparison:
     """Profiles of several arms (:func:`compare`), in the order given.
 
@@ -137,12 +157,15 @@ class Comparison:
         loops: The design point's self-motion loop of each arm (empty: not computed).
         self_motion: ``V_FT_best`` and ``V_FT_loop`` were asked for.
         pairs: Each arm's two-failure analysis on the same samples (empty: not computed).
+        scale_free: Each arm's scale-free reading (empty: not computed), which
+            the CLI adds (:func:`ftrobot.commands.common.scale_free_reading`).
     """
 
     profiles: tuple[RobotProfile, ...]
     loops: tuple[DesignLoop, ...] = ()
     self_motion: bool = False
     pairs: tuple[TwoFailureAnalysis, ...] = ()
+    scale_free: tuple[ScaleFree, ...] = ()
 
     def rows(self) -> list[tuple[str, list[str]]]:
         """The table's rows: a label and one cell per robot."""
@@ -159,6 +182,14 @@ class Comparison:
                 est = p.analysis.report.measures.get(name)
                 cells.append("-" if est is None else _cell(*percent_interval(est)))
             rows.append((f"{name} [%]", cells))
+        if self.scale_free:
+            rows += [
+                (
+                    f"V_FT(K_s>{K_S_MIN:g}) [%]",
+                    [_cell(*percent_interval(r.estimate)) for r in self.scale_free],
+                ),
+                ("L, scale-free [m]", [f"{r.length:.3f}" for r in self.scale_free]),
+            ]
         rows += [
             ("K at design point", [f"{p.analysis.k_design:.4f}" for p in profs]),
             ("K best", [f"{p.best.k:.4f}" for p in profs]),
@@ -225,10 +256,17 @@ class Comparison:
             f"{lab:<{width}}" + "".join(f"{c:>{width}}" for c in cells)
             for lab, cells in self.rows()
         ]
+        if self.scale_free:
+            lines.append(
+                f"V_FT(K_s>{K_S_MIN:g}): the scale-free reading of `ftrobot analyze`, every length "
+                "over the arm's length L (the chain's length from its first joint to the tip), "
+                f"on the first {self.scale_free[0].estimate.samples:,} of the samples"
+            )
         return "\n".join(lines)
 
     def to_json(self) -> list[dict[str, Any]]:
-        """One object per robot (:meth:`RobotProfile.to_json`), plus ``design_loop``.
+        """One object per robot (:meth:`RobotProfile.to_json`), plus ``design_loop``
+        (and ``two_failures``, ``scale_free`` when computed).
 
         With :attr:`self_motion`, an arm without a loop gets
         ``"self_motion": {"n/a": reason}`` (the others have the analysis's key).
@@ -240,6 +278,8 @@ class Comparison:
                 obj["self_motion"] = {"n/a": d.reason}
         for obj, two in zip(out, self.pairs, strict=False):
             obj["two_failures"] = two_failure_summary(two)
+        for obj, reading in zip(out, self.scale_free, strict=False):
+            obj["scale_free"] = reading.to_json()
         return out
 
 
