@@ -165,3 +165,30 @@ def test_compare_refuses_a_negative_scale_free_count(capsys: pytest.CaptureFixtu
     assert main(["compare", "robot1", "--scale-free-samples", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--scale-free-samples" in err[0]
+
+
+def test_failure_numbers_are_already_scale_free() -> None:
+    """``failure`` counts reached samples, no K: the arm with every length over L gives the same.
+
+    That is why it has no scale-free reading (docs/failure.md): on
+    :func:`~ftrobot.arm.scale.scaled_arm` every count, retained or guaranteed,
+    is the one of the arm in metres, and nothing in its JSON is a K-based measure.
+    """
+    from ftrobot.arm.scale import characteristic_length, scaled_arm
+    from ftrobot.failure.grid import FAILURE_TASKS, FailureOptions, failure_analysis
+    from ftrobot.workspace.options import VolumeOptions
+
+    arm = load_robot("robot1")
+    options = VolumeOptions(samples=600, seed=0, task="pose")
+    grid = FailureOptions(joints=(4,), angle_count=1)
+    metres = failure_analysis(arm, options, grid, reach_samples=3000)
+    scaled = failure_analysis(scaled_arm(arm), options, grid, reach_samples=3000)
+    assert scaled.pre.r_max * characteristic_length(arm) == pytest.approx(metres.pre.r_max)
+    assert len(metres.locks) == len(scaled.locks) >= 2
+    for task in FAILURE_TASKS:
+        for a, b in zip(metres.locks, scaled.locks, strict=True):
+            assert a.measures[task].count == b.measures[task].count
+            assert a.retained[task].count == b.retained[task].count
+        assert metres.guaranteed(task)[0].count == scaled.guaranteed(task)[0].count
+    assert metres.locks[0].measures["position"].count > 0
+    assert "V_FT" not in json.dumps(metres.to_json()) and "V_FT" not in metres.table()
