@@ -38,9 +38,10 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--q",
-        default="design",
+        default=None,
         metavar="design|J1,J2,...",
-        help="'design' or the joint angles in radians, comma separated (default: design)",
+        help="'design' or the joint angles in radians, comma separated (default: design; "
+        "with --limits, the centre of the box)",
     )
     p.add_argument(
         "--lock",
@@ -49,7 +50,12 @@ def add_parser(sub: Any) -> None:
         metavar="J",
         help="mark joint J (1-based) as locked",
     )
-    add_options(p, task="task for --lock: sigma after failure and self-motion (default: pose)")
+    add_options(
+        p,
+        task="task for --lock: sigma after failure and self-motion (default: pose); for "
+        "--limits: the task's box (default: pose if the file holds it)",
+    )
+    p.set_defaults(task=None)  # None: not given (--limits then takes the task the file holds)
     p.add_argument(
         "--self-motion",
         action="store_true",
@@ -68,6 +74,49 @@ def add_parser(sub: Any) -> None:
         metavar="RESULT.json",
         help="draw a workspace result (--json of analyze or failure; with --lock J and a failure "
         "result, the points still reached after joint J locks at its design angle)",
+    )
+    p.add_argument(
+        "--plan",
+        default=None,
+        metavar="PLAN.json",
+        help="animate a planned motion (--json of ftrobot plan), one frame a waypoint, the "
+        "path drawn as a line (docs/planning.md)",
+    )
+    p.add_argument(
+        "--plan-name",
+        choices=("planned", "tracking", "k_greedy"),
+        default=None,
+        help="the motion of --plan to show (default: planned)",
+    )
+    p.add_argument(
+        "--fail",
+        default=None,
+        metavar="J@K",
+        help="with --plan: joint J (1-based) locks at waypoint K (0-based); the motion up to K, "
+        "then the locked arm's continuation (the planner's) with joint J red, to where it stops",
+    )
+    p.add_argument(
+        "--limits",
+        default=None,
+        metavar="LIMITS.json",
+        help="show a box of artificial joint limits (--json of ftrobot limits; the --task "
+        "one, default pose, else the one it holds): the arm at the box's centre, each joint's "
+        "physical range (grey) and box side (green) on its axis, and the FTW points of the box "
+        "on the run's fresh samples (docs/limits.md)",
+    )
+    add_options(
+        p,
+        reach_samples=(
+            1_000_000,
+            "with --limits: random joint vectors for R_max, as the limits run had "
+            "(default 1000000)",
+        ),
+    )
+    p.add_argument(
+        "--no-points",
+        action="store_true",
+        help="with --limits: draw the box only, not the FTW points (which run the pre-failure "
+        "analysis of the fresh samples again)",
     )
     p.add_argument("--html", default=None, metavar="OUT.html", help="write a standalone page")
     p.add_argument(
@@ -152,22 +201,45 @@ def run(args: argparse.Namespace) -> int:
     from ftrobot.exceptions import ViewerError
     from ftrobot.validate import input_file
     from ftrobot.viewer import load_workspace
+    from ftrobot.viewer.plan_view import parse_fail
     from ftrobot.viewer.server import check_host
 
     from .common import announce, check_paths, load_robots, robot_file
 
     urdf = robot_file(args.robot)
-    if args.workspace is not None:
-        input_file(args.workspace, "--workspace", "workspace result file")
+    inputs = {"--workspace": args.workspace, "--plan": args.plan, "--limits": args.limits}
+    for option, what in (
+        ("--workspace", "workspace result file"),
+        ("--plan", "plan file"),
+        ("--limits", "limits result file"),
+    ):
+        if inputs[option] is not None:
+            input_file(inputs[option], option, what)
+    check_exclusive(args)
+    task_given, args.task = args.task is not None, args.task or "pose"
+    fail = parse_fail(args.fail) if args.fail is not None else None
     outputs = {"--html": args.html, "--screenshot": args.screenshot}
-    check_paths(outputs, {"--workspace": args.workspace, "ROBOT": urdf})
+    check_paths(outputs, {**inputs, "ROBOT": urdf})
     host = check_host(args.host)
     (arm,) = load_robots([args.robot], args=args)
-    values = parse_q(args.q, arm.n, arm.name)
+    values = parse_q(args.q or "design", arm.n, arm.name)
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
         arm.check_joint(args.lock)
     loop, q = self_motion_start(args, arm, q)
+    plan = None
+    if args.plan is not None:
+        from ftrobot.viewer.plan_view import load_plan, plan_frames
+
+        plan = load_plan(args.plan, arm)
+        plan_frames(arm, plan, args.plan_name or "planned", fail)  # every check, before serving
+    limits = None
+    if args.limits is not None:
+        from ftrobot.viewer.limits_view import load_limits
+
+        limits = load_limits(args.limits, arm, args.task if task_given else None)
+        if values is None and args.q is None:
+            q = limits.centre_q
     workspace = None
     if args.workspace:
         workspace = load_workspace(args.workspace, lock=args.lock)
@@ -177,18 +249,72 @@ def run(args: argparse.Namespace) -> int:
                 f"not {arm.name!r}"
             )
     announce(arm, args.task if values is None else None)  # after every check
+    points = None
+    if limits is not None and not args.no_points:
+        from ftrobot.viewer.limits_view import ftw_points
+
+        print(
+            f"ftrobot view: measuring FTW(B*) again on the run's {limits.samples:,} fresh samples "
+            f"(seed {limits.validation_seed}, {limits.task} task)",
+            file=sys.stderr,
+            flush=True,
+        )
+        points = ftw_points(arm, limits, reach_samples=args.reach_samples)
     # SIGTERM unwinds like Ctrl-C does, so the server is stopped on the way out.
     previous = signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        return _serve(args, arm, q, host, workspace, loop)
+        extras = {"plan": plan, "fail": fail, "limits": limits, "points": points}
+        return _serve(args, arm, q, host, workspace, loop, extras)
     finally:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any, loop: Any) -> int:
+def check_exclusive(args: argparse.Namespace) -> None:
+    """``--plan`` and ``--limits`` and the options that go with them.
+
+    Raises:
+        InvalidOptionError: ``--fail`` or ``--plan-name`` without ``--plan``,
+            ``--no-points`` without ``--limits``, or ``--plan`` or ``--limits``
+            with each other, ``--q``, ``--lock``, ``--self-motion``, ``--best``
+            or ``--workspace`` (``--limits`` takes ``--q``).
+    """
+    if args.plan is None:
+        for option, value in (("--fail", args.fail), ("--plan-name", args.plan_name)):
+            if value is not None:
+                raise InvalidOptionError(f"{option} goes with --plan PLAN.json")
+    if args.limits is None and args.no_points:
+        raise InvalidOptionError("--no-points goes with --limits LIMITS.json")
+    for option, value in (("--plan", args.plan), ("--limits", args.limits)):
+        if value is None:
+            continue
+        others = {
+            "--lock": args.lock is not None,
+            "--self-motion": args.self_motion,
+            "--best": args.best,
+            "--workspace": args.workspace is not None,
+            "--q": option == "--plan" and args.q is not None,
+            "--limits": option == "--plan" and args.limits is not None,
+        }
+        clash = [name for name, given in others.items() if given]
+        if clash:
+            raise InvalidOptionError(
+                f"{option} shows its own configurations; give {option} or {clash[0]}, not both"
+            )
+
+
+def _serve(
+    args: argparse.Namespace,
+    arm: Any,
+    q: Any,
+    host: str,
+    workspace: Any,
+    loop: Any,
+    extras: dict[str, Any] | None = None,
+) -> int:
     """Start the viewer, show what was asked for, write the files; serve unless told not to."""
     from ftrobot.viewer import ArmViewer
 
+    extras = extras or {}
     with ArmViewer(arm, port=args.port, open_browser=args.open, host=host) as viewer:
         if viewer.port_notice:
             print(f"ftrobot view: {viewer.port_notice}", file=sys.stderr)
@@ -199,6 +325,11 @@ def _serve(args: argparse.Namespace, arm: Any, q: Any, host: str, workspace: Any
             viewer.show_workspace(workspace)
         if loop is not None:
             print(viewer.show_self_motion(loop=loop).message)
+        if extras.get("plan") is not None:
+            name = args.plan_name or "planned"
+            print(viewer.show_plan(extras["plan"], name, extras.get("fail")).message)
+        if extras.get("limits") is not None:
+            print(viewer.show_limits(extras["limits"], q, extras.get("points")).message)
         if args.lock is not None:
             result = viewer.lock(args.lock, task=args.task)
             print(

@@ -25,6 +25,10 @@ The package's modules, in the order they build on each other:
 * :mod:`~ftrobot.viewer.billboards`: colour bar and label images facing the camera;
 * :mod:`~ftrobot.viewer.loop_animation`: a self-motion loop's frames coloured by
   K, the joints' paths and the configuration of largest K;
+* :mod:`~ftrobot.viewer.plan_view`: a planned motion's frames and a failure's
+  continuation (the planner's follower), the path;
+* :mod:`~ftrobot.viewer.limits_view`: a box of artificial limits on the joint
+  axes and its FTW points;
 * :mod:`~ftrobot.viewer.arm_viewer`: :class:`ArmViewer`, which puts them together.
 
 meshcat, selenium and matplotlib are imported only when they are used.

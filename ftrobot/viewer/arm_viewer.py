@@ -21,10 +21,12 @@ from numpy.typing import ArrayLike
 
 from ftrobot.arm.model import ArmModel, Task
 from ftrobot.arm.self_motion import SelfMotion, self_motion
-from ftrobot.exceptions import ViewerError
+from ftrobot.exceptions import InvalidOptionError, ViewerError
 from ftrobot.files import atomic_write_text
 from ftrobot.jacobian.matrix import FloatArray
+from ftrobot.viewer import limits_view as lv
 from ftrobot.viewer import loop_animation as la
+from ftrobot.viewer import plan_view as pv
 from ftrobot.viewer.billboards import Billboard, colorbar_png, draw_billboard, text_png
 from ftrobot.viewer.browser import screenshot_url
 from ftrobot.viewer.scene import (
@@ -60,6 +62,23 @@ from ftrobot.viewer.workspace import (
 
 if TYPE_CHECKING:
     from ftrobot.kinematics.self_motion import SelfMotionLoop
+
+
+@dataclass(frozen=True)
+class LimitsShown:
+    """Result of :meth:`ArmViewer.show_limits`.
+
+    Attributes:
+        limits: The box and the run it came from.
+        dials: Where each joint's ranges are drawn.
+        points: The FTW points drawn, or ``None``.
+        message: One line saying what is shown.
+    """
+
+    limits: lv.LimitsFile
+    dials: list[lv.JointDial]
+    points: lv.LimitsPoints | None
+    message: str
 
 
 @dataclass(frozen=True)
@@ -144,6 +163,12 @@ class ArmViewer:
         self._vis["/Background"].set_property("bottom_color", list(BACKGROUND[1]))
         self._workspace: FloatArray | None = None
         self._trajectory: FloatArray | None = None
+        # Points beyond the arm that the camera frames too (a plan's path, a box's arcs).
+        self._scene_points: FloatArray | None = None
+        # A screenshot shows the scene without its animation (a plan's still frame).
+        self._still_screenshot = False
+        self.plan: pv.PlanFrames | None = None
+        self.limits: lv.LimitsFile | None = None
         self._center = np.zeros(3)
         self._radius = self._size = bounding_sphere(arm_points(arm, [self.q]))[1]
         self._billboards: dict[str, Billboard] = {}
@@ -177,7 +202,9 @@ class ArmViewer:
         """Save a PNG of the scene rendered by headless Chromium.
 
         An animation is paused at its first frame for the picture (the
-        configuration :meth:`show` last set) and plays again afterwards.
+        configuration :meth:`show` last set) and plays again afterwards; a
+        plan's animation (:meth:`show_plan`) is taken out for the picture, which
+        shows the plan's still frame.
 
         Args:
             path: Output PNG.
@@ -186,7 +213,10 @@ class ArmViewer:
             static: Render :meth:`static_html` from a file instead of the live page.
         """
         if self._animation is not None:
-            send_animation(self._vis, self._animation[0], self._animation[1], play=False)
+            if self._still_screenshot:
+                stop_animation(self._vis)
+            else:
+                send_animation(self._vis, self._animation[0], self._animation[1], play=False)
         try:
             if not static:
                 return screenshot_url(self.url(), path, width, height)
@@ -224,6 +254,10 @@ class ArmViewer:
             self._stop_animation()
         if self.self_motion is not None:
             self._clear_self_motion()
+        if self.plan is not None:
+            self._clear_plan()
+        if self.limits is not None:
+            self._clear_limits()
         self._viz.display(self.q)
         for path, transform, _ in self._extra_placements(self.q):
             self._vis[path].set_transform(transform)
@@ -247,6 +281,8 @@ class ArmViewer:
         pts = arm_points(self.arm, configs)
         if self._workspace is not None and len(self._workspace):
             pts = np.vstack([pts, self._workspace])
+        if self._scene_points is not None and len(self._scene_points):
+            pts = np.vstack([pts, self._scene_points])
         center, radius = bounding_sphere(pts)
         self._center, self._radius = center, radius + 0.1 * self._size
         offset = aim_camera(self._vis, center, self._radius, self._view_dir)
@@ -467,6 +503,179 @@ class ArmViewer:
         self.frame_camera()
         return ws
 
+    def show_plan(
+        self,
+        plan: str | Path | Mapping[str, Any] | pv.PlanFile,
+        name: str = "planned",
+        fail: tuple[int, int] | None = None,
+        fps: int = 4,
+        repetitions: int = 1000,
+    ) -> pv.PlanFrames:
+        """Animate a planned motion along its path, or a failure case of it.
+
+        One frame per waypoint (:func:`~ftrobot.viewer.plan_view.plan_frames`),
+        played as a meshcat animation (also in :meth:`static_html`); the path
+        is drawn as a line with a dot per waypoint. With ``fail = (J, K)`` the
+        motion plays up to waypoint ``K``, then the locked arm's continuation
+        (the planner's follower) with joint ``J`` held: from frame ``K`` on its
+        links turn red and a red cylinder marks its axis; a red sphere marks
+        waypoint ``K`` and the part of the path the locked arm does not reach
+        is grey. The still scene (what :meth:`screenshot` shows) is the
+        motion's first configuration, or for a failure the locked arm where
+        it ends, with the joint red.
+
+        Args:
+            plan: The JSON of ``ftrobot plan --json`` (a file, its dict, or
+                :func:`~ftrobot.viewer.plan_view.load_plan`'s value).
+            name: The motion: ``planned``, ``tracking`` or ``k_greedy``.
+            fail: ``(J, K)``: joint ``J`` (1-based) locks at waypoint ``K``.
+            fps: Frames (waypoints) per second.
+            repetitions: How many times the animation plays.
+
+        Raises:
+            FileFormatError: A malformed plan file.
+            ViewerError: The plan is for another robot.
+            InvalidOptionError: ``name`` not in the file, ``J`` or ``K`` out of range.
+        """
+        if not (isinstance(fps, (int, np.integer)) and fps >= 1):
+            raise InvalidOptionError(f"fps must be an integer >= 1, got {fps!r}")
+        data = plan if isinstance(plan, pv.PlanFile) else pv.load_plan(plan, self.arm)
+        if data.robot != self.arm.name:
+            raise ViewerError(f"the plan is for robot {data.robot!r}, not {self.arm.name!r}")
+        anim = pv.plan_frames(self.arm, data, name, fail)
+        self.unlock()
+        still = anim.frames[-1] if anim.joint is not None else anim.frames[0]
+        self.show(still, frame=False)
+        reached = len(anim.frames)
+        pv.draw_path(self._vis, data.path, reached, self._size)
+        frames = [self._placements(q) for q in anim.frames]
+        keyframes: list[list[Any]] = [[] for _ in frames]
+        if anim.joint is not None and anim.lock_frame is not None:
+            joint, k = anim.joint, anim.lock_frame
+            pv.draw_lock_marker(self._vis, data.path.positions[k], self._size)
+            objs = self._joint_geometry(joint)
+            for obj in objs:
+                node = self._viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+                self._vis[node].set_property("color", list(LOCKED_RGBA))
+            self.locked_joint = joint
+            length, radius = 0.8 * self._size, 0.02 * self._size
+            cylinder = meshcat_geometry().Cylinder(length, radius)
+            red = phong(la.rgb_int(LOCKED_RGBA[:3]))
+            self._vis["ftrobot/locked_axis"].set_object(cylinder, red)
+            frames = [self._placements(q) for q in anim.frames]
+            for i, placements in enumerate(frames):
+                locked = i >= k
+                # Before the lock the axis marker is shrunk out of sight.
+                frames[i] = [
+                    (p, t, [1.0, 1.0, 1.0] if locked else [1e-6, 1e-6, 1e-6])
+                    if p == "ftrobot/locked_axis"
+                    else (p, t, s)
+                    for p, t, s in placements
+                ]
+                for obj in objs:
+                    node = self._viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
+                    rgb = LOCKED_RGBA[:3] if locked else tuple(obj.meshColor[:3])
+                    keyframes[i].append(
+                        (f"{node}/<object>", "material.color", "color", [float(c) for c in rgb])
+                    )
+            self._viz.display(still)
+            for path, transform, _ in self._extra_placements(still):
+                self._vis[path].set_transform(transform)
+        count = len(data.path)
+        if anim.joint is None:
+            text = f"{self.arm.name}: plan '{name}', {reached} of {count} waypoints"
+        else:
+            end = (
+                "completes the path"
+                if anim.completed
+                else f"stops before waypoint {anim.stopped_at} ({anim.reason})"
+            )
+            text = (
+                f"{self.arm.name}: plan '{name}', joint {anim.joint} locked at waypoint "
+                f"{anim.lock_frame} (red): {end}"
+            )
+        label, aspect = text_png(text, color="#202020" if anim.joint is None else "#b00000")
+        self._billboards[f"{pv.ROOT}/label"] = Billboard(label, 0.0, 1.15, 2.6, aspect)
+        if len(frames) > 1:
+            played = play_animation(self._vis, frames, fps, repetitions, keyframes)
+            self._animation = (played, repetitions)
+            self._still_screenshot = True
+        self._trajectory = anim.frames
+        self._scene_points = np.asarray(data.path.positions, dtype=float)
+        self.plan = anim
+        self.frame_camera()
+        return anim
+
+    def show_limits(
+        self,
+        limits: str | Path | Mapping[str, Any] | lv.LimitsFile,
+        q: ArrayLike | None = None,
+        points: lv.LimitsPoints | None = None,
+        task: str | None = None,
+    ) -> LimitsShown:
+        """Show a box of artificial joint limits ``B*`` (``ftrobot limits --json``).
+
+        The arm at ``q`` (default: the centre of the box), and at each joint,
+        in the plane normal to its axis, its physical range (grey), its side
+        of ``B*`` (green) and a needle at its angle
+        (:func:`~ftrobot.viewer.limits_view.draw_ranges`); with ``points``
+        (:func:`~ftrobot.viewer.limits_view.ftw_points`) the samples of
+        ``FTW(B*)`` in blue and the rest of ``W(B*)`` in light grey.
+        :meth:`show` removes what this draws.
+
+        Args:
+            limits: The JSON (a file, its dict, or
+                :func:`~ftrobot.viewer.limits_view.load_limits`'s value).
+            q: The configuration shown [rad].
+            points: The FTW points, measured on the run's fresh samples.
+            task: The task's box when ``limits`` is not loaded yet (default: pose if held).
+
+        Raises:
+            FileFormatError: A malformed file.
+            ViewerError: The file is for another robot.
+            InvalidOptionError: The file holds no box of ``task``, or a bad ``q``.
+        """
+        data = (
+            limits if isinstance(limits, lv.LimitsFile) else lv.load_limits(limits, self.arm, task)
+        )
+        if data.robot != self.arm.name:
+            raise ViewerError(f"the box is for robot {data.robot!r}, not {self.arm.name!r}")
+        shown = data.centre_q if q is None else self.arm.check_q(q)
+        self.unlock()
+        self.show(shown, frame=False)
+        dials = lv.draw_ranges(self._vis, self.arm, self.q, data.box, self._size)
+        extra = [d.point(a, 1.12 * d.radius) for d in dials for a in (0, 1.6, 3.2, 4.8)]
+        outside = [
+            d.joint
+            for d in dials
+            if not data.box.contains(
+                np.where(np.arange(self.arm.n) == d.joint - 1, self.q, data.box.centre)
+            )
+        ]
+        line = (
+            f"box B* of {data.robot} ({data.task} task, {data.source}) [deg]: {data.box.line()}; "
+            "physical range grey, B* green, the shown angle black"
+        )
+        if outside:
+            line += f"; joints {outside} are outside B* at the shown configuration"
+        text = f"{data.robot}: artificial limits B* ({data.task}): grey physical, green B*"
+        if points is not None:
+            lv.draw_points(self._vis, points, self._size)
+            ftw, w = int(points.ftw.sum()), int(points.w.sum())
+            line += (
+                f"; {ftw} FTW(B*) points (blue) and {w - ftw} more of W(B*) (light grey) of "
+                f"{len(points.w)} fresh samples (seed {data.validation_seed})"
+            )
+            if points.note:
+                line += f"; warning: {points.note}"
+            text += f", blue FTW points ({ftw})"
+        label, aspect = text_png(text, color="#202020")
+        self._billboards[f"{lv.ROOT}/label"] = Billboard(label, 0.0, 1.15, 2.6, aspect)
+        self._scene_points = np.array(extra)
+        self.limits = data
+        self.frame_camera()
+        return LimitsShown(data, dials, points, line)
+
     # --- helpers ---------------------------------------------------------
     def _joint_geometry(self, joint: int) -> list[pin.GeometryObject]:
         """Visual objects carried by ``joint`` (its link and axis housing)."""
@@ -491,6 +700,26 @@ class ArmViewer:
         stop_animation(self._vis)
         self._animation = None
         self._trajectory = None
+        self._still_screenshot = False
+
+    def _clear_limits(self) -> None:
+        """Remove what :meth:`show_limits` drew."""
+        self._vis[lv.ROOT].delete()
+        self._billboards.pop(f"{lv.ROOT}/label", None)
+        self._scene_points = None
+        self.limits = None
+
+    def _clear_plan(self) -> None:
+        """Remove what :meth:`show_plan` drew (the locked joint's colours too)."""
+        self._vis[pv.ROOT].delete()
+        self._billboards.pop(f"{pv.ROOT}/label", None)
+        self._scene_points = None
+        plan, self.plan = self.plan, None
+        if plan is not None and plan.joint is not None:
+            for obj in self._joint_geometry(plan.joint):
+                self._viz.loadViewerGeometryObject(obj, pin.GeometryType.VISUAL)
+            self._vis["ftrobot/locked_axis"].delete()
+            self.locked_joint = None
 
     def _clear_self_motion(self) -> None:
         """Remove what :meth:`show_self_motion` drew."""
