@@ -551,6 +551,43 @@ def two_failure_analysis(
         raise InvalidOptionError(
             "the one-failure run given is not on the grid of these pairs, or has no position task"
         )
+    t0 = time.perf_counter()
+    out = pair_workspaces(
+        arm,
+        single,
+        pair_list,
+        ik=ik_opts,
+        reach_samples=reach_samples,
+        prefilter=pair_opts.prefilter,
+        store=folder,
+        resume=resume,
+        progress=progress,
+        on_pair=on_pair,
+    )
+    return TwoFailureAnalysis(single, pair_opts, out, time.perf_counter() - t0)
+
+
+def pair_workspaces(
+    arm: ArmModel,
+    single: FailureAnalysis,
+    pair_list: list[tuple[int, int]],
+    *,
+    ik: IKOptions,
+    reach_samples: int = 1_000_000,
+    prefilter: bool = True,
+    store: Path | None = None,
+    resume: bool = False,
+    progress: Callable[[int], None] | None = None,
+    on_pair: Callable[[JointLock, JointLock], None] | None = None,
+) -> tuple[PairWorkspace, ...]:
+    """Every pair of locks of ``single``'s grid for the joint pairs ``pair_list``, 3-D task.
+
+    The per-pair part of :func:`two_failure_analysis`, on whatever grid the
+    one-failure run ``single`` (position task) locked: pairs in order, then
+    the first joint's angles, then the second's. ``prefilter``: ask the doubly
+    locked arm only about samples both single locks reached (module docstring).
+    """
+    folder = store
     if folder is not None:
         make_folder(folder)
     pre = single.pre
@@ -559,7 +596,6 @@ def two_failure_analysis(
     by_joint: dict[int, list[LockedWorkspace]] = {}
     for lk in single.locks:
         by_joint.setdefault(lk.lock.joint, []).append(lk)
-    t0 = time.perf_counter()
     out = []
     for f, g in pair_list:
         for one in by_joint[f]:
@@ -569,7 +605,7 @@ def two_failure_analysis(
                     on_pair(*locks)
                 t1 = time.perf_counter()
                 ask = before.copy()
-                if pair_opts.prefilter:
+                if prefilter:
                     ask &= one.reached["position"] & two.reached["position"]
                 asks = np.where(ask, ASK_POSITION, 0).astype(np.int8)
                 res = _pair_results(
@@ -577,7 +613,7 @@ def two_failure_analysis(
                     locks,
                     pre,
                     post_opts,
-                    ik_opts,
+                    ik,
                     reach_samples,
                     folder,
                     resume,
@@ -596,7 +632,7 @@ def two_failure_analysis(
                         time.perf_counter() - t1,
                     )
                 )
-    return TwoFailureAnalysis(single, pair_opts, tuple(out), time.perf_counter() - t0)
+    return tuple(out)
 
 
 def pair_count(arm: ArmModel, pairs: PairOptions) -> int:
