@@ -140,13 +140,15 @@ def design_advice(arm: ArmModel, task: Task) -> str:
     if k_s <= K_S_ZERO:
         return (
             f"K is 0 at every configuration tried ({tried}; largest K_s {k_s:.2g}): no design "
-            f"point makes this arm fault tolerant in the {task} task"
+            f"point makes this arm fault tolerant in the {task} task, as far as a sample shows "
+            "(an S-R-S arm, for one, is singular after an elbow failure by construction)"
         )
     if k_s < K_S_MIN:
         return (
             f"K_s < {K_S_MIN:g} at every configuration tried ({tried}; largest K_s {k_s:.3g}): "
             f"no design point makes this arm fault tolerant in the {task} task at the "
-            "scale-free threshold; its K > 0 is a modelling detail's (docs/own_arm.md)"
+            "scale-free threshold, as far as a sample shows; its K > 0 is a modelling "
+            "detail's (docs/own_arm.md)"
         )
     return (
         f"give --design-q J1,..,J{arm.n}, for example the configuration of largest K that "
