@@ -399,7 +399,10 @@ def _check_urdf_numbers(root: ET.Element, path: Path) -> None:
                     )
             elif tag == "axis" and element.tag == "joint":
                 axis = _numbers(child.get("xyz", "1 0 0"), 3, f"xyz of the {where}", path)
-                if not any(axis):
+                # the URDF spec ignores the axis of a fixed or floating joint (KUKA's
+                # iiwa files write "0 0 0" there); a moving joint needs a direction
+                moving = element.get("type") in ("revolute", "continuous", "prismatic")
+                if moving and not any(axis):
                     raise URDFError(f"URDF {path}: the {where} is the zero vector; fix the file")
             elif tag == "limit" and element.tag == "joint":
                 for key in ("lower", "upper", "effort", "velocity"):

@@ -161,6 +161,20 @@ def test_degenerate_urdfs_are_one_line_before_pinocchio(
         refused_unchanged([*argv, "--no-serve"] if argv[0] == "view" else argv, here, capfd, match)
 
 
+def test_a_fixed_joint_may_have_a_zero_axis(tmp_path: Path) -> None:
+    """The URDF spec ignores a fixed joint's axis; KUKA's iiwa files write ``0 0 0`` there."""
+    from ftrobot.arm.model import load_arm
+
+    text = (REPO / "urdf" / "robot1.urdf").read_text()
+    fixed = '<child link="tool"/>'
+    assert fixed in text
+    path = tmp_path / "zero_fixed_axis.urdf"
+    path.write_text(text.replace(fixed, fixed + '\n    <axis xyz="0 0 0"/>'))
+    arm, reference = load_arm(path), load_arm(REPO / "urdf" / "robot1.urdf")
+    q = reference.design_q
+    assert np.allclose(arm.jacobian(q), reference.jacobian(q), atol=1e-15)
+
+
 def test_json_refuses_non_finite_numbers(tmp_path: Path) -> None:
     for bad in (float("nan"), float("-inf"), np.float64("inf")):
         with pytest.raises(OutputPathError, match=r"r_max\.value is not a finite number"):
