@@ -119,6 +119,8 @@ class LimitsOptions:
             ``"region"`` (the share of :attr:`region`'s points in FTW(B),
             :mod:`ftrobot.failure.region`).
         region: The region of the ``"region"`` objective.
+        failures: 1, or 2: the position task's search maximises the two-failure
+            FTW2(B) (:mod:`ftrobot.failure.pair_limits`; position task only, volume objective).
     """
 
     tasks: tuple[str, ...] = LIMIT_TASKS
@@ -136,8 +138,21 @@ class LimitsOptions:
     centre: str = "free"
     objective: str = "volume"
     region: Region | None = None
+    failures: int = 1
 
     def __post_init__(self) -> None:
+        if self.failures not in (1, 2):
+            raise InvalidOptionError(f"--failures is 1 or 2, got {self.failures}")
+        if self.failures == 2 and tuple(self.tasks) != ("position",):
+            raise InvalidOptionError(
+                "--failures 2 is the 3-D task only (two locked joints leave a 7-joint arm 5 "
+                "joints for the 6 pose coordinates, a set of poses of measure zero): use "
+                "--task position"
+            )
+        if self.failures == 2 and self.objective != "volume":
+            raise InvalidOptionError(
+                "--failures 2 maximises the FTW2 volume; --objective region is for one failure"
+            )
         if self.objective not in OBJECTIVES:
             raise InvalidOptionError(f"--objective is 'volume' or 'region', got {self.objective!r}")
         if (self.objective == "region") != (self.region is not None):
@@ -577,6 +592,11 @@ def limits_study(
     out: dict[str, TaskLimits | None] = {t: None for t in LIMIT_TASKS}
     for task in LIMIT_TASKS:
         if task not in opts.tasks:
+            continue
+        if task == "position" and opts.failures == 2:
+            from ftrobot.failure.pair_limits import two_failure_limits
+
+            out[task] = two_failure_limits(arm, pre_search, pre_fresh, opts, ik, stage)
             continue
         stage(f"{task}: preparing both sample sets")
         s = prepare(arm, task, pre_search, opts, ik)
