@@ -63,6 +63,15 @@ def add_parser(sub: Any) -> None:
         "point, then random boxes",
     )
     p.add_argument(
+        "--failures",
+        type=validate.count_arg(minimum=1, maximum=2),
+        default=1,
+        metavar="{1,2}",
+        help="1 (default), or 2 with --task position: the search maximises FTW2(B), what "
+        "stays reachable after any two joints lock at angles of their sides (pairs of the "
+        "lock grid's angles); FTW2 and FTW1 are both reported",
+    )
+    p.add_argument(
         "--objective",
         choices=("volume", "region"),
         default="volume",
@@ -142,6 +151,11 @@ def run(args: argparse.Namespace) -> int:
         )
     from ftrobot.failure.region import read_region
 
+    if args.failures == 2 and args.limits_task != "position":
+        raise InvalidOptionError(
+            "--failures 2 is the 3-D task only: two locked joints leave a 7-joint arm 5 joints "
+            "for the 6 pose coordinates (poses of measure zero); use --task position"
+        )
     if (args.objective == "region") != (args.region is not None):
         raise InvalidOptionError("--objective region needs --region FILE, and --region needs it")
     region = read_region(args.region) if args.region is not None else None
@@ -167,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
         centre=args.centre,
         objective=args.objective,
         region=region,
+        failures=args.failures,
     )
     plots = [f"{arm.name}_limits_tradeoff.png"]
     check_paths(
