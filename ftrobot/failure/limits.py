@@ -36,6 +36,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -53,7 +54,7 @@ from ftrobot.failure.box_search import (
     uniform_lattice,
 )
 from ftrobot.failure.grid import FailureOptions, failure_analysis
-from ftrobot.failure.loop_points import DEFAULT_POINTS, trace_loop_points
+from ftrobot.failure.loop_points import DEFAULT_POINTS, LoopPoints, trace_loop_points
 from ftrobot.failure.pose_ftw import PoseFTW, pose_volume
 from ftrobot.failure.position_ftw import PositionFTW, position_volume
 from ftrobot.failure.region import (
@@ -183,16 +184,31 @@ class LimitsOptions:
 
 
 def pre_analysis(
-    arm: ArmModel, options: LimitsOptions, seed: int, ik: IKOptions | None = None
+    arm: ArmModel,
+    options: LimitsOptions,
+    seed: int,
+    ik: IKOptions | None = None,
+    *,
+    store: Path | None = None,
+    resume: bool = False,
+    chunk: int | None = None,
 ) -> Analysis:
-    """The pre-failure run of one sample set (both tasks' flags; 6-D task K)."""
+    """The pre-failure run of one sample set (both tasks' flags; 6-D task K).
+
+    ``store``: its analyze run store (``resume``: reuse its chunks); ``chunk``:
+    samples per chunk (no number depends on it).
+    """
     opts = VolumeOptions(
         samples=options.samples,
         seed=seed,
         restarts=options.restarts,
         task="pose" if arm.n >= 7 else "position",
     )
-    return analyze(arm, opts, reach_samples=options.reach_samples, ik=ik)
+    if chunk is not None:
+        opts = replace(opts, chunk=chunk)
+    return analyze(
+        arm, opts, reach_samples=options.reach_samples, ik=ik, store=store, resume=resume
+    )
 
 
 @dataclass
@@ -231,8 +247,15 @@ def prepare(
     pre: Analysis,
     options: LimitsOptions,
     ik: IKOptions | None = None,
+    *,
+    points: LoopPoints | None = None,
+    grid_store: Path | None = None,
+    resume: bool = False,
 ) -> Prepared:
     """The evaluator of ``task`` on ``pre``'s samples.
+
+    ``points``: the 6-D task's loop configurations, if already traced;
+    ``grid_store``: the 3-D task's lock grid's failure store (``resume``: reuse it).
 
     Raises:
         InvalidOptionError: The 6-D task of an arm without 7 joints.
@@ -244,8 +267,9 @@ def prepare(
             raise InvalidOptionError(
                 f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}"
             )
-        engine = BatchEngine(arm, ik)
-        points = trace_loop_points(engine, pre.r_max, pre.options, pre.results, options.points)
+        if points is None:
+            engine = BatchEngine(arm, ik)
+            points = trace_loop_points(engine, pre.r_max, pre.options, pre.results, options.points)
         evaluator: Any = PoseFTW(arm, points)
         lattice = uniform_lattice(phys, options.resolution)
     else:
@@ -255,6 +279,8 @@ def prepare(
             failure=FailureOptions(tasks=("position",), angle_count=options.angle_count),
             reach_samples=options.reach_samples,
             ik=ik,
+            store=grid_store,
+            resume=resume,
         )
         evaluator = PositionFTW(arm, pre, grid, ik)
         lattice = SideLattice(phys, [evaluator.grid_of(j) for j in range(1, arm.n + 1)])
@@ -565,13 +591,28 @@ def limits_study(
     *,
     ik: IKOptions | None = None,
     on_stage: Callable[[str], None] | None = None,
+    store: Any = None,
+    resume: bool = False,
+    client: Any = None,
 ) -> LimitsStudy:
     """The artificial-limit study of ``arm`` in each task of ``options`` (module docstring).
+
+    One failure runs in units (:func:`ftrobot.failure.limits_store.run_study`:
+    each search start and each measured box from its evaluator as prepared, so
+    the numbers do not depend on the order or place the units run in), saved in
+    ``store`` (a :class:`~ftrobot.failure.limits_store.LimitsStore`; ``resume``:
+    read back), on a Dask ``client`` if given.
 
     Raises:
         InvalidOptionError: Bad options, or the 6-D task of an arm without 7 joints.
     """
+    from ftrobot.failure.limits_store import run_study
+
     opts = options or LimitsOptions()
+    if opts.failures == 1:
+        return run_study(
+            arm, opts, ik=ik, on_stage=on_stage, store=store, resume=resume, client=client
+        )
     if "pose" in opts.tasks and arm.n != 7:
         raise InvalidOptionError(
             f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}; "
@@ -584,11 +625,17 @@ def limits_study(
             on_stage(text)
 
     stage(f"pre-failure runs (seeds {opts.seed} and {opts.fresh_seed})")
-    pre_search = pre_analysis(arm, opts, opts.seed, ik)
+    if store is not None:
+        store.open()
+    pre_search = pre_analysis(
+        arm, opts, opts.seed, ik, store=store.pre("search") if store else None, resume=resume
+    )
     if opts.region is not None:
         for task in opts.tasks:  # before any other work
             check_region(opts.region, pre_search.r_max, task)
-    pre_fresh = pre_analysis(arm, opts, opts.fresh_seed, ik)
+    pre_fresh = pre_analysis(
+        arm, opts, opts.fresh_seed, ik, store=store.pre("fresh") if store else None, resume=resume
+    )
     out: dict[str, TaskLimits | None] = {t: None for t in LIMIT_TASKS}
     for task in LIMIT_TASKS:
         if task not in opts.tasks:
