@@ -119,7 +119,14 @@ def add_parser(sub: Any) -> None:
         help="write the arm with the best box as its joint limits (the 6-D task's box when it "
         "ran, else the 3-D one), with a comment that they are artificial pre-failure limits",
     )
-    add_options(p, workers="threads (default: every core)")
+    add_options(
+        p,
+        workers="N > 1: the work on a local Dask cluster of N worker processes (default: this "
+        "process, a thread per core); the numbers do not depend on it",
+        store="folder for the saved units of the run (docs/limits.md; default: none)",
+        resume=True,
+        scheduler="run the work on this existing Dask scheduler (docs/cluster.md)",
+    )
     add_options(
         p,
         json="write results as JSON (docs/limits.md)",
@@ -186,16 +193,23 @@ def run(args: argparse.Namespace) -> int:
     plots = [f"{arm.name}_limits_tradeoff.png"]
     check_paths(
         {"--json": args.json, "--urdf": args.urdf},
-        {"ROBOT": robot_file(args.robot), "--region": args.region},
+        {"ROBOT": robot_file(args.robot), "--region": args.region, "--store": args.store},
         folders={"--plot": (args.plot, plots)},
+        stores={"--store": args.store},
     )
+    from ftrobot.failure.limits_store import checked_store, limits_client
+
+    store = checked_store(args.store, arm, options, args.resume)  # refused: nothing written
     announce(arm, "pose" if arm.n >= 7 else "position")
 
     def stage(text: str) -> None:
         if not args.no_progress:
             print(f"limits: {text}", file=sys.stderr, flush=True)
 
-    study = limits_study(arm, options, on_stage=stage)
+    with limits_client(args.scheduler, args.workers, quiet=args.no_progress) as client:
+        study = limits_study(
+            arm, options, on_stage=stage, store=store, resume=args.resume, client=client
+        )
     print(study.table())
     if args.json:
         write_json(args.json, study.to_json())

@@ -192,6 +192,33 @@ class LimitsStore:
         self.units.save_arrays(name, arrays)
 
 
+def checked_store(
+    folder: str | Path | None,
+    arm: ArmModel,
+    options: LimitsOptions,
+    resume: bool = False,
+    ik: IKOptions | None = None,
+) -> LimitsStore | None:
+    """The ``--store`` of a run, checked before any work (``None``: no store).
+
+    Raises:
+        InvalidOptionError: ``--resume`` without a store.
+        StoreError: Another command's store, other files, or a limits store of
+            other options (:meth:`LimitsStore.check`).
+        OutputPathError: The folder cannot be made (its parent is missing).
+    """
+    from ftrobot.files import check_output_folder
+
+    if folder is None:
+        if resume:
+            raise InvalidOptionError("--resume needs --store DIR, the store to resume")
+        return None
+    store = LimitsStore(folder, limits_params(arm, options, ik))
+    store.check()
+    check_output_folder(folder)  # the folder may be made, its parent must exist
+    return store
+
+
 def _text(data: Any) -> np.ndarray:
     return np.array(json.dumps(data, sort_keys=True))
 
@@ -832,6 +859,7 @@ __all__ = [
     "Job",
     "LimitsStore",
     "Runner",
+    "checked_store",
     "cluster_chunk",
     "fresh",
     "is_limits_store_entry",
