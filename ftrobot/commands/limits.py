@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+from collections.abc import Iterator
 from typing import Any
 
 from ftrobot import validate
@@ -136,6 +138,20 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(run=run)
 
 
+@contextlib.contextmanager
+def limits_client(scheduler: str | None, workers: int | None, quiet: bool) -> Iterator[Any]:
+    """The Dask client of a run: ``--scheduler``'s, a LocalCluster of ``--workers`` > 1
+    (on 127.0.0.1, one numba thread a worker), or ``None`` (this process)."""
+    from ftrobot.sweep.cluster import CHUNKS_CONNECT_TIMEOUT, sweep_client
+
+    if scheduler is None and (workers is None or workers <= 1):
+        yield None
+        return
+    quiet = quiet or scheduler is not None
+    with sweep_client(scheduler, workers, timeout=CHUNKS_CONNECT_TIMEOUT, quiet=quiet) as client:
+        yield client
+
+
 def run(args: argparse.Namespace) -> int:
     import sys
 
@@ -197,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
         folders={"--plot": (args.plot, plots)},
         stores={"--store": args.store},
     )
-    from ftrobot.failure.limits_store import checked_store, limits_client
+    from ftrobot.failure.limits_store import checked_store
 
     store = checked_store(args.store, arm, options, args.resume)  # refused: nothing written
     announce(arm, "pose" if arm.n >= 7 else "position")
@@ -233,4 +249,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["TASK_CHOICES", "add_parser", "run"]
+__all__ = ["TASK_CHOICES", "add_parser", "limits_client", "run"]

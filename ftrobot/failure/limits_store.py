@@ -41,7 +41,7 @@ import json
 import math
 import time
 import uuid
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -825,31 +825,6 @@ def run_study(
     return LimitsStudy(arm.name, options, out, time.perf_counter() - t0)
 
 
-@contextlib.contextmanager
-def limits_client(
-    scheduler: str | None, workers: int | None, quiet: bool = False
-) -> Iterator[Any | None]:
-    """The Dask client of a run: ``scheduler``'s, a LocalCluster of ``workers`` (> 1), or none.
-
-    The LocalCluster's scheduler, workers and dashboard listen on 127.0.0.1
-    (:func:`~ftrobot.sweep.cluster.sweep_client`); each worker runs numba on
-    one thread. With neither (or ``workers`` 1) the work runs in this process.
-
-    Raises:
-        SchedulerError: The scheduler cannot be reached or has no worker, or
-            the cluster cannot start.
-    """
-    from ftrobot.sweep.cluster import CHUNKS_CONNECT_TIMEOUT, sweep_client
-
-    if scheduler is None and (workers is None or workers <= 1):
-        yield None
-        return
-    with sweep_client(
-        scheduler, workers, timeout=CHUNKS_CONNECT_TIMEOUT, quiet=quiet or scheduler is not None
-    ) as client:
-        yield client
-
-
 __all__ = [
     "CHUNK",
     "GRID_FOLDERS",
@@ -863,7 +838,6 @@ __all__ = [
     "cluster_chunk",
     "fresh",
     "is_limits_store_entry",
-    "limits_client",
     "limits_params",
     "memory_of",
     "run_study",
