@@ -105,6 +105,11 @@ class PairPositionFTW:
         """The sorted lock angles of ``joint`` (1-based) [rad]."""
         return self.single.grid_of(joint)
 
+    def reach_of(self, pair: tuple[int, int]) -> np.ndarray:
+        """``|Theta_f| x |Theta_g| x samples``: reached after the two grid locks of ``pair``."""
+        packed = self._packed[pair]
+        return np.unpackbits(packed, axis=2, count=self.samples).astype(bool)
+
     def pair_survival(self, box: JointBox, pair: tuple[int, int]) -> np.ndarray | None:
         """Per sample: reached after every pair of grid locks of ``pair`` inside the box.
 
