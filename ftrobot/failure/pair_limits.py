@@ -43,7 +43,6 @@ each start's box and of the trade-off boxes.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
@@ -331,15 +330,18 @@ class TwoFailureLimits(TaskLimits):
         p, o = self.physical, self.optimised
         assert isinstance(p, Measured2) and isinstance(o, Measured2)
         assert p.one is not None and o.one is not None
-        gain = o.ftw.percent / p.ftw.percent if p.ftw.percent > 0 else math.inf
+        gain = (
+            f"{o.ftw.percent / p.ftw.percent:.2f} x the physical FTW2"
+            if p.ftw.count > 0
+            else "the physical limits keep none"
+        )
         out = [
             f"position task, two failures ({len(self.pairs)} pairs of joints, "
             f"{self.angle_pairs:,} pairs of grid locks; volumes in % of the R_max sphere "
             "± s.e. [95%], fresh samples):",
             f"  B* [deg] (maximises FTW2): {self.box.line()}",
             f"  physical limits: W {_m(p.w)}, FTW2 {_m(p.ftw)}, FTW1 {_m(p.one)}",
-            f"  optimised B*:    W {_m(o.w)}, FTW2 {_m(o.ftw)}  ({gain:.2f} x the physical FTW2),"
-            f" FTW1 {_m(o.one)}",
+            f"  optimised B*:    W {_m(o.w)}, FTW2 {_m(o.ftw)}  ({gain}), FTW1 {_m(o.one)}",
             "  starts (FTW2, fresh samples): "
             + ", ".join(f"{f.percent:.2f} ± {f.percent_stderr:.2f}" for _, f in self.starts)
             + (" (agree within 2 s.e.)" if self.agree else " (do not agree)"),
