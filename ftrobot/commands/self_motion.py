@@ -117,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     if loop.stop_reason == "singular_start":
         raise InvalidOptionError(
             f"{arm.name} is singular at q = {_vector(loop.q)} (J has lost rank): its "
-            "self-motion is not one curve there; start from a nearby configuration"
+            "self-motion is not one curve there; start from a nearby configuration "
+            f"(--q J1,..,J{arm.n}, or --design-q)"
         )
     best = maximize_k(engine, loop.q, args.step, loop=loop)
     print(summary_table(loop, best.k))

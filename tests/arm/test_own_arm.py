@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import rtbdata
 
 from ftrobot.arm.model import load_arm
 from ftrobot.arm.robots import example_robot_data_share
@@ -23,6 +24,16 @@ ROBOTS = example_robot_data_share() / "robots"
 BAXTER = ROBOTS / "baxter_description" / "urdf" / "baxter.urdf"
 PR2 = ROBOTS / "pr2_description" / "urdf" / "pr2.urdf"
 PANDA = ROBOTS / "panda_description" / "urdf" / "panda.urdf"
+#: KUKA's LBR iiwa 14 R820 as Robotics Toolbox's data package ships it (the test extra's
+#: ``rtb-data``): a ``tool0`` leaf, 0.44 mm offsets between joint axes, zero fixed-joint axes.
+IIWA = (
+    Path(rtbdata.__file__).parent
+    / "xacro"
+    / "kuka_description"
+    / "kuka_lbr_iiwa"
+    / "urdf"
+    / "lbr_iiwa_14_r820.urdf"
+)
 
 #: (URDF, tip): the tips these files need, as a user passes them with --tip.
 ARMS = [
@@ -30,6 +41,7 @@ ARMS = [
     (PR2, "l_gripper_tool_frame"),
     (PR2, "l_gripper_r_finger_tip_link"),  # a tip inside the gripper: mimic joints on the way
     (PANDA, "panda_hand_tcp"),
+    (IIWA, "tool0"),
 ]
 
 

@@ -1,7 +1,8 @@
 """Every ROBOT command on unedited URDFs nobody here wrote, with only ``--tip`` (issue 29).
 
 Baxter's left arm, PR2's left arm (two continuous joints, behind a prismatic
-torso lift) and Panda's file from example-robot-data, as installed. Each command
+torso lift) and Panda's file from example-robot-data, and KUKA's LBR iiwa 14
+from Robotics Toolbox's data package, as installed. Each command
 must print the chain it used; the numbers it reports are checked against
 Pinocchio's full model of the same file. Sample counts are tiny.
 """
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import rtbdata
 
 from ftrobot.arm.model import load_arm
 from ftrobot.arm.robots import example_robot_data_share
@@ -25,6 +27,12 @@ ARMS = {
     "baxter": (ROBOTS / "baxter_description" / "urdf" / "baxter.urdf", "left_gripper"),
     "pr2": (ROBOTS / "pr2_description" / "urdf" / "pr2.urdf", "l_gripper_tool_frame"),
     "panda": (ROBOTS / "panda_description" / "urdf" / "panda.urdf", "panda_hand_tcp"),
+    # KUKA's LBR iiwa 14 from Robotics Toolbox's data package (the test extra's rtb-data)
+    "iiwa": (
+        Path(rtbdata.__file__).parent
+        / "xacro/kuka_description/kuka_lbr_iiwa/urdf/lbr_iiwa_14_r820.urdf",
+        "tool0",
+    ),
 }
 TINY = ["--samples", "200", "--reach-samples", "2000", "--no-progress"]
 
@@ -56,7 +64,7 @@ def test_analyze_prints_the_chain_and_measures_from_the_base(
     assert main([*argv, "--store", str(tmp_path / "s"), "--json", str(out)]) == 0
     printed = capsys.readouterr().out
     assert arm.chain_line() in printed
-    assert "singular" in printed  # the middle of the ranges is singular for all three
+    assert "singular" in printed  # the middle of the ranges is singular for all four
     data = json.loads(out.read_text())
     assert data["scale_free"]["samples"] == 200
     # R_max is a distance from the base frame's origin: at least the design point's (from
@@ -78,7 +86,10 @@ def test_failure_self_motion_compare_and_view_take_the_tip(
     assert main([*failure, "--store", str(tmp_path / "f")]) == 0
     assert arm.chain_line() in capsys.readouterr().out
     loop = tmp_path / "loop.json"
-    assert main(["self-motion", str(path), "--tip", tip, "--json", str(loop)]) == 0
+    # the iiwa's mid-range point is straight up, where J loses rank and self-motion stops
+    # (clearly, tested below); the user gives a design point, as the warning says
+    start = ["--design-q", "0.3,0.5,0.2,1.2,0.3,0.5,0.1"] if robot == "iiwa" else []
+    assert main(["self-motion", str(path), "--tip", tip, *start, "--json", str(loop)]) == 0
     assert arm.chain_line() in capsys.readouterr().out
     traced = json.loads(loop.read_text())
     assert len(traced["q"]) == 7
@@ -153,3 +164,40 @@ def test_sub_millimetre_offsets_are_not_a_fault_tolerant_workspace(
     arm = load_arm(tmp_path / "offset.urdf")
     ks = np.array([arm.k(q) for q in arm.random_configurations(20, np.random.default_rng(0))])
     assert ks.max() < 1e-3 and np.median(ks) > 1e-6
+
+
+def test_the_iiwa_s_offsets_are_not_a_fault_tolerant_workspace(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 29's acceptance on the unedited iiwa, with no option at all.
+
+    Its tool frame is found (``tool0``, the one leaf of the 7-joint chain), the
+    paper's V_FT(K>0) counts its 0.44 mm offsets, the scale-free reading is 0
+    within its interval, and both warnings say why.
+    """
+    path, tip = ARMS["iiwa"]
+    out = tmp_path / "iiwa.json"
+    argv = ["analyze", str(path), "--samples", "1500", "--reach-samples", "3000"]
+    argv += ["--scale-free-samples", "1500", "--no-progress", "--store", str(tmp_path / "s")]
+    assert main([*argv, "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"tip '{tip}', the one leaf that ends the longest revolute chain" in printed
+    data = json.loads(out.read_text())
+    paper = data["measures"]["V_FT(K>0)"]
+    # 1500 samples of a 13-14 % share: 200 counts is below it by more than 4 binomial s.e.
+    assert paper["count"] > 100
+    assert data["scale_free"]["count"] == 0 and data["scale_free"]["ci95_percent"][0] == 0.0
+    assert "rests on small K" in printed
+    assert "no design point makes this arm fault tolerant in the pose task at the scale-free" in (
+        printed
+    )
+
+
+def test_self_motion_at_a_singular_design_point_is_one_line_with_the_way_out(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path, tip = ARMS["iiwa"]
+    assert main(["self-motion", str(path), "--tip", tip]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "J has lost rank" in err[0] and "--design-q" in err[0]
