@@ -168,6 +168,7 @@ ALWAYS: dict[str, set[str]] = {
     "view": {"no_serve"},
     "self-motion": set(),
     "failure": {"samples", "reach_samples", "joints", "angles"},
+    "limits": {"samples", "reach_samples", "starts", "angles"},
     "optimize-jacobian": {"starts"},
 }
 
