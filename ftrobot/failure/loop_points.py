@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -38,6 +39,7 @@ from ftrobot.kinematics.engine import BatchEngine, task_rows_of
 from ftrobot.kinematics.k_kernel import new_track_buffers
 from ftrobot.kinematics.kernel_cache import stamp_kernels
 from ftrobot.kinematics.self_motion import TraceOptions
+from ftrobot.kinematics.threads import run_strided
 from ftrobot.workspace.classify import ASK_ALL, POSE_ANY, Plan, Samples
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.results import SampleResults
@@ -194,27 +196,37 @@ def _point_task(t, samples, plan, flags, params, lo, hi, q, count, recorded, sto
             loops += 1
 
 
-@nb.njit(parallel=True, cache=_CACHE, nogil=True, error_model="numpy")
-def point_samples(
-    samples,
-    chain,
-    q_design,
-    design_ik,
-    restart_ik,
-    task,
-    flags,
-    params,
-    lo,
-    hi,
-    q,
-    count,
-    recorded,
-    stop,
-):
-    """Trace the loops of every 6-D-reached sample of a block, on all cores (module docstring)."""
-    for t in nb.prange(task_count(flags.shape[0])):
-        plan = Plan(chain, q_design, design_ik, restart_ik, task, 0)
+@nb.njit(cache=_CACHE, nogil=True, error_model="numpy")
+def _point_stride(first, stride, samples, plan, flags, params, lo, hi, q, count, recorded, stop):
+    """Tasks ``first, first + stride, ...`` of :func:`point_samples`."""
+    for t in range(first, task_count(flags.shape[0]), stride):
         _point_task(t, samples, plan, flags, params, lo, hi, q, count, recorded, stop)
+
+
+def point_samples(
+    samples: Samples,
+    chain: Any,
+    q_design: np.ndarray,
+    design_ik: Any,
+    restart_ik: Any,
+    task: Any,
+    flags: np.ndarray,
+    params: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    q: np.ndarray,
+    count: np.ndarray,
+    recorded: np.ndarray,
+    stop: np.ndarray,
+) -> None:
+    """Trace the loops of every 6-D-reached sample of a block, on all cores (module docstring).
+
+    The tasks run on numba's thread count
+    (:func:`ftrobot.kinematics.threads.run_strided`).
+    """
+    plan = Plan(chain, q_design, design_ik, restart_ik, task, 0)
+    args = (samples, plan, flags, params, lo, hi, q, count, recorded, stop)
+    run_strided(_point_stride, task_count(flags.shape[0]), *args)
 
 
 def point_arrays(

@@ -185,7 +185,7 @@ def new_track_buffers(n):
     )
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _lq(jac, row0, m, n, kb):
     """Householder LQ of the ``task`` rows (m <= n): ``J P_0 ... P_{m-1} = [L 0]``.
 
@@ -228,7 +228,7 @@ def _lq(jac, row0, m, n, kb):
             low[i, r] = 0.0
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _joint_coordinates(m, n, kb):
     """``kb.qt = Q^T`` from the LQ reflectors and ``kb.z2[f] = |Q^T e_f|^2`` below row m.
 
@@ -264,7 +264,7 @@ def _joint_coordinates(m, n, kb):
             z2[f] += qt[k, f] * qt[k, f]
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _gram_of_l(m, kb):
     """``kb.a = L^T L`` (``L`` in ``kb.u``, lower triangular): the eigenvalues of ``J J^T``."""
     low, a = kb.u, kb.a
@@ -277,7 +277,7 @@ def _gram_of_l(m, kb):
             a[j, i] = s
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _gram_of_rows(jac, row0, m, n, kb):
     """``kb.a = J J^T`` of the ``task`` rows."""
     a = kb.a
@@ -290,7 +290,7 @@ def _gram_of_rows(jac, row0, m, n, kb):
             a[j, i] = s
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _tridiagonalize(m, n, kb, coordinates):
     """``kb.a := H^T a H``, tridiagonal (Householder); ``q_f := H^T q_f`` if ``coordinates``.
 
@@ -350,7 +350,7 @@ def _tridiagonalize(m, n, kb, coordinates):
                 qt[i, f] -= t[f] * hi
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _laguerre_step(m, x, p, dp, ddp):
     """Laguerre's step towards the eigenvalue of ``T`` next to ``x`` (``p = det(T - x I)``)."""
     g = dp / p
@@ -361,7 +361,7 @@ def _laguerre_step(m, x, p, dp, ddp):
     return m / den
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _extreme_eigenvalues(m, kb):
     """The least and the largest eigenvalue of the tridiagonal ``T``: ``kb.w[0]``, ``kb.w[m-1]``.
 
@@ -421,7 +421,7 @@ def _extreme_eigenvalues(m, kb):
     w[m - 1] = xh
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _post_failure_minima(jac, row0, m, n, kb):
     """``kb.sig[f] = ^f sigma_m`` for every joint: the secular equations, all joints at once.
 
@@ -509,7 +509,7 @@ def _post_failure_minima(jac, row0, m, n, kb):
         sig[f] = math.sqrt(r) if r > 0.0 else 0.0
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _k_of_rows(jac, row0, m, n, kb):
     """:func:`k_measure` on rows ``row0 .. row0 + m - 1`` of ``jac`` (``n`` columns)."""
     sig = kb.sig
@@ -576,7 +576,7 @@ def _shifted_cholesky(jac, task, shift, a):
     return cholesky_in_place(a, m)
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def cholesky_in_place(a, m):
     """Lower Cholesky factor of ``a[:m, :m]`` (its lower triangle is read) in place.
 
@@ -660,7 +660,7 @@ def rank_above(jac, task, ratio, kb):
     return _shifted_cholesky(jac, task, 4.0 * ratio * ratio * tr, kb.a)
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _determinant(work, m):
     """Determinant of ``work[:m, :m]`` by Gaussian elimination, partial pivoting (overwrites it)."""
     det = 1.0
@@ -713,7 +713,7 @@ def det_sign(jac, task, work, f):
     return 1 if det > 0 else (-1 if det < 0 else 0)
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def is_square(jac, task):
     """True when the post-failure Jacobians of the ``task`` rows are square (m = n - 1)."""
     return task.m == jac.shape[1] - 1

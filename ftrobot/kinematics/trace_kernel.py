@@ -595,7 +595,7 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     return k, worst, rank
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _weyl(jac, jac_prev):
     """``|J - J_prev|_F``, a bound of the spectral norm ``|J - J_prev|_2``.
 
@@ -610,7 +610,7 @@ def _weyl(jac, jac_prev):
     return math.sqrt(s)
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _push(oq, ot, hs, bound, ds, rev, q, t, k, sig, tb):
     """Shift the peak refinement's window: a step from ``oq`` along ``ot`` (length ``hs``) to ``q``.
 
@@ -668,7 +668,7 @@ def _window_k(r, chain, tb, kb, summary):
     return tb.pk[r]
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _critical(sig):
     """The failed joint of least post-failure sigma (K's critical joint)."""
     w = 0
@@ -910,7 +910,7 @@ def _refine_extremes(side, target, chain, params, tb, kb, summary):
                 target = min(target, summary[S_K_MIN_RECORDED])
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
 def _extreme(pk, low):
     """Whether the window's middle K is a local maximum (or, with ``low``, minimum)."""
     if pk[1] >= pk[0] and pk[1] >= pk[2]:

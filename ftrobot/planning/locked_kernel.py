@@ -44,6 +44,7 @@ import numpy as np
 
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.threads import run_strided
 
 #: numba keywords of every kernel here: cached on disk (see the module docstring).
 _DISK: dict[str, Any] = {"cache": True}
@@ -346,16 +347,31 @@ def _survival_task(t, qs, wps, tps, trs, m, chain, prm, status, stopped):
     stopped[c, f] = j
 
 
-@nb.njit(parallel=True, nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
-def survival(qs, wps, tps, trs, m, chain, prm, status, stopped):
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+def _survival_stride(first, stride, qs, wps, tps, trs, m, chain, prm, status, stopped):
+    for t in range(first, qs.shape[0] * qs.shape[1], stride):
+        _survival_task(t, qs, wps, tps, trs, m, chain, prm, status, stopped)
+
+
+def survival(
+    qs: np.ndarray,
+    wps: np.ndarray,
+    tps: np.ndarray,
+    trs: np.ndarray,
+    m: int,
+    chain: Any,
+    prm: np.ndarray,
+    status: np.ndarray,
+    stopped: np.ndarray,
+) -> None:
     """For every row ``c`` of ``qs`` (at waypoint ``wps[c]``) and joint ``f``: lock and follow.
 
     ``status[c, f]`` and ``stopped[c, f]`` get :func:`follow`'s result with
-    joint ``f`` locked at ``qs[c, f]``.
+    joint ``f`` locked at ``qs[c, f]``. The ``rows x n`` tasks run on numba's
+    thread count (:func:`ftrobot.kinematics.threads.run_strided`).
     """
-    n = qs.shape[1]
-    for t in nb.prange(qs.shape[0] * n):
-        _survival_task(t, qs, wps, tps, trs, m, chain, prm, status, stopped)
+    args = (qs, wps, tps, trs, m, chain, prm, status, stopped)
+    run_strided(_survival_stride, qs.shape[0] * qs.shape[1], *args)
 
 
 @nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
@@ -370,11 +386,28 @@ def _project_task(t, qs, k, tps, trs, m, chain, prm, out, status):
     status[t] = s
 
 
-@nb.njit(parallel=True, nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
-def project(qs, k, tps, trs, m, chain, prm, out, status):
-    """Newton-correct every row of ``qs`` onto waypoint ``k`` (no joint locked) into ``out``."""
-    for t in nb.prange(qs.shape[0]):
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+def _project_stride(first, stride, qs, k, tps, trs, m, chain, prm, out, status):
+    for t in range(first, qs.shape[0], stride):
         _project_task(t, qs, k, tps, trs, m, chain, prm, out, status)
+
+
+def project(
+    qs: np.ndarray,
+    k: int,
+    tps: np.ndarray,
+    trs: np.ndarray,
+    m: int,
+    chain: Any,
+    prm: np.ndarray,
+    out: np.ndarray,
+    status: np.ndarray,
+) -> None:
+    """Newton-correct every row of ``qs`` onto waypoint ``k`` (no joint locked) into ``out``.
+
+    The rows run on numba's thread count (:func:`ftrobot.kinematics.threads.run_strided`).
+    """
+    run_strided(_project_stride, qs.shape[0], qs, k, tps, trs, m, chain, prm, out, status)
 
 
 @nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)

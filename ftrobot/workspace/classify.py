@@ -60,6 +60,7 @@ from ftrobot.kinematics.k_kernel import (
     track_start,
 )
 from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.threads import run_strided
 
 #: Bit flags of :attr:`SampleArrays.flags`.
 INSIDE = 1
@@ -319,31 +320,26 @@ def _volume_task(t, samples, cuts, plan, out):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def volume_samples(samples, cuts, plan, out):
+def _volume_stride(first, stride, samples, cuts, plan, out):
+    """Tasks ``first, first + stride, ...`` of :func:`volume_samples`."""
+    for t in range(first, task_count(samples.positions.shape[0]), stride):
+        _volume_task(t, samples, cuts, plan, out)
+
+
+def volume_samples(samples: Samples, cuts: Cuts, plan: Plan, out: SampleArrays) -> None:
     """Classify every sample of ``samples`` (see the module docstring) into ``out``, on all cores.
 
+    The tasks run on numba's thread count
+    (:func:`ftrobot.kinematics.threads.run_strided`).
+
     Args:
-        samples (Samples): A block of samples.
-        cuts (Cuts): The distances that decide a sample without IK [m].
-        plan (Plan): How the IK attempts run.
-        out (SampleArrays): Per-sample outputs of the block's length, written.
+        samples: A block of samples.
+        cuts: The distances that decide a sample without IK [m].
+        plan: How the IK attempts run.
+        out: Per-sample outputs of the block's length, written.
     """
-    chain, q_design, design_ik, restart_ik, task, track = plan
-    _volume_parallel(samples, cuts, out, chain, q_design, design_ik, restart_ik, task, track)
-
-
-@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def _volume_parallel(samples, cuts, out, chain, q_design, design_ik, restart_ik, task, track):
-    """:func:`volume_samples` with the plan taken apart into its fields.
-
-    numba hands a named tuple to a ``prange`` body field by field, one level
-    deep, and only one that is an argument of the parallel function: the
-    plan, whose fields are tuples, crosses as its fields and is rebuilt in
-    the body.
-    """
-    for t in nb.prange(task_count(samples.positions.shape[0])):
-        plan = Plan(chain, q_design, design_ik, restart_ik, task, track)
-        _volume_task(t, samples, cuts, plan, out)
+    tasks = task_count(samples.positions.shape[0])
+    run_strided(_volume_stride, tasks, samples, cuts, plan, out)
 
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).

@@ -86,6 +86,7 @@ from ftrobot.kinematics.ik_kernel import (
 from ftrobot.kinematics.k_kernel import new_track_buffers
 from ftrobot.kinematics.kernel_cache import stamp_kernels
 from ftrobot.kinematics.self_motion import TraceOptions
+from ftrobot.kinematics.threads import run_strided
 from ftrobot.workspace.classify import (
     ASK_ALL,
     POSE_ANY,
@@ -390,14 +391,30 @@ def _loop_task(t, samples, plan, flags, iterations, params, every, out):
         _loop_sample(s, samples, plan, flags, iterations, own, every, work, found, tr, out)
 
 
-@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _loop_stride(first, stride, samples, plan, flags, iterations, params, every, out):
+    """Tasks ``first, first + stride, ...`` of :func:`loop_samples`."""
+    for t in range(first, task_count(flags.shape[0]), stride):
+        _loop_task(t, samples, plan, flags, iterations, params, every, out)
+
+
 def loop_samples(
-    samples, chain, q_design, design_ik, restart_ik, task, flags, iterations, params, every, out
-):
+    samples: Any,
+    chain: Any,
+    q_design: np.ndarray,
+    design_ik: Any,
+    restart_ik: Any,
+    task: Any,
+    flags: np.ndarray,
+    iterations: np.ndarray,
+    params: np.ndarray,
+    every: bool,
+    out: Any,
+) -> None:
     """Trace the loops of every 6-D-reached sample of a block (module docstring), on all cores.
 
-    The plan crosses into the parallel loop as its fields (as in
-    :func:`ftrobot.workspace.classify.volume_samples`).
+    The tasks run on numba's thread count
+    (:func:`ftrobot.kinematics.threads.run_strided`).
 
     Args:
         samples (Samples): The block's samples, as the classification drew them.
@@ -412,9 +429,9 @@ def loop_samples(
         every (bool): Also trace the loops of the solutions after the first.
         out (LoopArrays): Outputs of the block's length, written.
     """
-    for t in nb.prange(task_count(flags.shape[0])):
-        plan = Plan(chain, q_design, design_ik, restart_ik, task, 0)
-        _loop_task(t, samples, plan, flags, iterations, params, every, out)
+    plan = Plan(chain, q_design, design_ik, restart_ik, task, 0)
+    args = (samples, plan, flags, iterations, params, every, out)
+    run_strided(_loop_stride, task_count(flags.shape[0]), *args)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
