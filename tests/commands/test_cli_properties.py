@@ -172,6 +172,11 @@ ALWAYS: dict[str, set[str]] = {
     "optimize-jacobian": {"starts"},
 }
 
+#: Commands never drawn: ``compile`` has no option to vary and runs every tiny run
+#: (about 9 s on a warm cache), so each draw was the same 9 s; its own tests are in
+#: ``test_compile_command.py``.
+SKIPPED = {"compile"}
+
 #: Options never drawn: help, and what would open a browser.
 NEVER = {"help", "version", "open"}
 
@@ -215,7 +220,7 @@ def value(
 @st.composite
 def command_lines(draw: st.DrawFn, slow: bool = False) -> list[str]:
     """A command and options of its parser, values from :data:`POOLS`."""
-    command = draw(st.sampled_from(sorted(COMMANDS)))
+    command = draw(st.sampled_from(sorted(set(COMMANDS) - SKIPPED)))
     parser = PARSERS[command]
     special = (SWEEP_SLOW if slow else SWEEP) if command == "sweep" else None
     argv = [command]
