@@ -86,7 +86,9 @@ POOLS: dict[str, tuple[list[str], list[str]]] = {
     "ascent_starts": pools(["8", "1"], [*HOSTILE, "1e4"]),
     "restarts": pools(["0", "1"], [*HOSTILE, "1001"]),
     "chunk": pools(["1", "2", "16384"], [*HOSTILE, "1e8"]),
-    "workers": pools(["1", "2"], [*HOSTILE, "1025"]),
+    # 2 would start a Dask LocalCluster (5-10 s) in a quarter of the draws of every command
+    # that has --workers; the worker-count tests of analyze, failure and limits cover it
+    "workers": pools(["1"], [*HOSTILE, "1025"]),
     "batch_size": pools(["1", "24"], HOSTILE),
     "top": pools(["1", "5", "100"], HOSTILE),
     "starts": pools(["1", "2"], [*HOSTILE, "1001"]),
