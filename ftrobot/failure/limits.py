@@ -585,6 +585,19 @@ class LimitsStudy:
         return "\n".join(lines)
 
 
+def check_tasks_fit(arm: ArmModel, tasks: Sequence[str]) -> None:
+    """Refuse the 6-D task for an arm that is not 7-jointed (its loops are curves only then).
+
+    Raises:
+        InvalidOptionError: ``"pose"`` is among ``tasks`` and ``arm`` has not 7 joints.
+    """
+    if "pose" in tasks and arm.n != 7:
+        raise InvalidOptionError(
+            f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}; "
+            "use --task position"
+        )
+
+
 def limits_study(
     arm: ArmModel,
     options: LimitsOptions | None = None,
@@ -613,11 +626,7 @@ def limits_study(
         return run_study(
             arm, opts, ik=ik, on_stage=on_stage, store=store, resume=resume, client=client
         )
-    if "pose" in opts.tasks and arm.n != 7:
-        raise InvalidOptionError(
-            f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}; "
-            "use --task position"
-        )
+    check_tasks_fit(arm, opts.tasks)
     t0 = time.perf_counter()
 
     def stage(text: str) -> None:

@@ -69,6 +69,7 @@ from ftrobot.failure.limits import (
     TaskLimits,
     _before,
     binding_sides,
+    check_tasks_fit,
     pre_analysis,
     prepare,
     tradeoff_box,
@@ -733,11 +734,7 @@ def run_study(
     from ftrobot.failure.region import check_region, region_pose_ftw, region_position_ftw
     from ftrobot.workspace.volumes import chunks_on
 
-    if "pose" in options.tasks and arm.n != 7:
-        raise InvalidOptionError(
-            f"the 6-D task traces self-motion loops: it needs 7 joints, {arm.name} has {arm.n}; "
-            "use --task position"
-        )
+    check_tasks_fit(arm, options.tasks)
     t0 = time.perf_counter()
 
     def stage(text: str) -> None:

@@ -26,10 +26,10 @@ import numpy as np
 import pinocchio as pin
 
 from ftrobot.arm.model import ArmModel
-from ftrobot.exceptions import FileFormatError, InvalidOptionError, ViewerError
+from ftrobot.exceptions import FileFormatError, InvalidOptionError
 from ftrobot.failure.box import TWO_PI, JointBox, box_from_sides, physical_box
 from ftrobot.jacobian.matrix import FloatArray
-from ftrobot.viewer.plan_view import _read_json
+from ftrobot.viewer.plan_view import read_robot_json
 from ftrobot.viewer.scene import meshcat_geometry
 from ftrobot.viewer.skeleton import joint_axis
 
@@ -125,18 +125,11 @@ def load_limits(
         ViewerError: The file is for another robot.
         InvalidOptionError: The file holds no box of ``task``.
     """
-    data, where = _read_json(source, "limits file")
-    if not isinstance(data, Mapping) or not {"robot", "tasks"} <= set(data):
-        raise FileFormatError(
-            f"{where}: expected the JSON of `ftrobot limits --json` (an object with 'robot', "
-            "'samples', 'seed', 'validation_seed' and 'tasks')"
-        )
+    keys = ("robot", "samples", "seed", "validation_seed", "tasks")
+    data, where = read_robot_json(
+        source, "limits file", "limits", keys, {"robot", "tasks"}, arm.name, "--limits"
+    )
     robot = str(data["robot"])
-    if robot != arm.name:
-        raise ViewerError(
-            f"limits file {where} is for robot {robot!r}, not {arm.name!r}; "
-            f"run: ftrobot view {robot} --limits {where}"
-        )
     tasks = data["tasks"]
     if not isinstance(tasks, Mapping):
         raise FileFormatError(f"{where}: 'tasks' must map 'position' and 'pose' to results")

@@ -20,7 +20,7 @@ import itertools
 import json
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -80,6 +80,36 @@ def _read_json(source: str | Path | Mapping[str, Any], what: str) -> tuple[Any, 
         raise FileFormatError(f"cannot read {what} {name}: {e}") from e
 
 
+def read_robot_json(
+    source: str | Path | Mapping[str, Any],
+    what: str,
+    command: str,
+    keys: Sequence[str],
+    required: set[str],
+    arm_name: str,
+    option: str,
+) -> tuple[Mapping[str, Any], str]:
+    """The JSON of ``ftrobot COMMAND --json`` for the arm ``arm_name``, and its name.
+
+    Raises:
+        FileFormatError: Not JSON, or not an object holding ``required``.
+        ViewerError: The file is for another robot (the message gives the command for it).
+    """
+    data, where = _read_json(source, what)
+    if not isinstance(data, Mapping) or not required <= set(data):
+        listed = ", ".join(f"'{k}'" for k in keys[:-1]) + f" and '{keys[-1]}'"
+        raise FileFormatError(
+            f"{where}: expected the JSON of `ftrobot {command} --json` (an object with {listed})"
+        )
+    robot = str(data["robot"])
+    if robot != arm_name:
+        raise ViewerError(
+            f"{what} {where} is for robot {robot!r}, not {arm_name!r}; "
+            f"run: ftrobot view {robot} {option} {where}"
+        )
+    return data, where
+
+
 def _path_of(rows: Any, task: str, where: str) -> TaskPath:
     width = 7 if task == "pose" else 3
     try:
@@ -111,18 +141,10 @@ def load_plan(source: str | Path | Mapping[str, Any], arm: ArmModel) -> PlanFile
             or more rows than waypoints, NaN, a quaternion not unit).
         ViewerError: The plan is for another robot.
     """
-    data, where = _read_json(source, "plan file")
-    if not isinstance(data, Mapping) or not {"robot", "task", "path", "plans"} <= set(data):
-        raise FileFormatError(
-            f"{where}: expected the JSON of `ftrobot plan --json` (an object with 'robot', "
-            "'task', 'step_rad', 'path' and 'plans')"
-        )
+    keys = ("robot", "task", "step_rad", "path", "plans")
+    required = {"robot", "task", "path", "plans"}
+    data, where = read_robot_json(source, "plan file", "plan", keys, required, arm.name, "--plan")
     robot = str(data["robot"])
-    if robot != arm.name:
-        raise ViewerError(
-            f"plan file {where} is for robot {robot!r}, not {arm.name!r}; "
-            f"run: ftrobot view {robot} --plan {where}"
-        )
     task = data["task"]
     if task not in ("pose", "position"):
         raise FileFormatError(f"{where}: 'task' must be 'pose' or 'position', got {task!r}")

@@ -201,3 +201,36 @@ def test_self_motion_at_a_singular_design_point_is_one_line_with_the_way_out(
     captured = capsys.readouterr()
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and "J has lost rank" in err[0] and "--design-q" in err[0]
+
+
+#: A design point away from the iiwa's and Baxter's singular mid-range points.
+AWAY = "0.3,0.5,0.2,1.2,0.3,0.5,0.1"
+
+
+@pytest.mark.parametrize("robot", ["iiwa", "baxter"])
+def test_the_rest_of_the_tour_takes_the_tip(
+    robot: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """failure's other methods and two failures, limits and plan on the unedited file."""
+    path, tip = ARMS[robot]
+    arm = load_arm(path, tip, design_q=[float(v) for v in AWAY.split(",")])
+    own = [str(path), "--tip", tip, "--design-q", AWAY]
+    tiny = ["--samples", "20", "--reach-samples", "200", "--no-progress"]
+    runs = {
+        "loops": ["failure", *own, *tiny, "--method", "loops", "--task", "pose", "--joints", "4"],
+        "pairs": ["failure", *own, *tiny, "--failures", "2", "--pairs", "2-4", "--angles", "1"],
+        "limits": ["limits", *own, *tiny, "--task", "position", "--starts", "1", "--angles", "2"],
+    }
+    for name, argv in runs.items():
+        assert main([*argv, "--store", str(tmp_path / name)]) == 0, name
+        assert arm.chain_line() in capsys.readouterr().out, name
+    # a 3 cm line through the tool point of the design point: the planned motion follows it
+    p = arm.tool_position(arm.design_q)
+    line = ",".join(f"{v:.6f}" for v in (*p, p[0] + 0.03, p[1], p[2]))
+    out = tmp_path / "plan.json"
+    argv = ["plan", *own, "--line", line, "--task", "position", "--json", str(out)]
+    assert main(argv) == 0
+    assert arm.chain_line() in capsys.readouterr().out
+    plan = json.loads(out.read_text())["plans"]["planned"]
+    tips = np.array([arm.tool_position(q) for q in plan["q"]])
+    assert np.allclose(tips[0], p, atol=1e-6) and np.allclose(tips[-1][0], p[0] + 0.03, atol=1e-6)
