@@ -131,6 +131,24 @@ def small_full_sweep_params(self_motion: bool = False) -> SweepParams:
     )
 
 
+#: Cheap ``ftrobot limits`` settings that still reach every stage and store unit of both tasks.
+LIMITS_SMALL = [
+    "--samples",
+    "200",
+    "--restarts",
+    "1",
+    "--starts",
+    "2",
+    "--reach-samples",
+    "2000",
+    "--angles",
+    "2",
+    "--resolution",
+    "10",
+    "--no-progress",
+]
+
+
 def run_cli(argv: list[str]) -> tuple[int, str, str]:
     """``ftrobot ARGV`` in this process: exit status, stdout, stderr."""
     import contextlib

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -387,15 +387,10 @@ class TaskLimits:
             f"  B* [deg]: {self.box.line()}",
             f"  physical limits: W {_m(p.w)}, FTW {_m(p.ftw)}",
             f"  optimised B*:    W {_m(o.w)}, FTW {_m(o.ftw)}  ({gain:.2f} x the physical FTW)",
-            "  starts (FTW, fresh samples): "
-            + ", ".join(f"{f.percent:.2f} ± {f.percent_stderr:.2f}" for _, f in self.starts)
-            + (" (agree within 2 s.e.)" if self.agree else " (do not agree)"),
+            starts_line("FTW", self.starts, self.agree),
             "  binding sides (FTW change on the search samples, one step out / in):",
+            *binding_lines(self.binding),
         ]
-        for b in self.binding:
-            out.append(
-                f"    joint {b['joint']} {b['side']}: {b['out']:+d} / {b['in']:+d} ({b['binds']})"
-            )
         if self.region is not None:
             r = self.region
             out.append(
@@ -409,9 +404,29 @@ class TaskLimits:
         return out
 
 
-def _m(e: VolumeEstimate) -> str:
+def measure_text(e: VolumeEstimate) -> str:
+    """``percent ± s.e. [95% interval]`` of a measure, as the report prints it."""
     lo, hi = e.ci95_percent()
     return f"{e.percent:.2f} ± {e.percent_stderr:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
+_m = measure_text  # short, for the report lines
+
+
+def starts_line(name: str, starts: Sequence[tuple[Any, VolumeEstimate]], agree: bool) -> str:
+    """The report's line of every start's ``name`` on the fresh samples, and whether they agree."""
+    each = ", ".join(f"{f.percent:.2f} ± {f.percent_stderr:.2f}" for _, f in starts)
+    return f"  starts ({name}, fresh samples): {each}" + (
+        " (agree within 2 s.e.)" if agree else " (do not agree)"
+    )
+
+
+def binding_lines(binding: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The report's line per side of the box: the count change one step out and one in."""
+    return [
+        f"    joint {b['joint']} {b['side']}: {b['out']:+d} / {b['in']:+d} ({b['binds']})"
+        for b in binding
+    ]
 
 
 def binding_sides(prep: Prepared, state: Any, count: int) -> tuple[dict[str, Any], ...]:

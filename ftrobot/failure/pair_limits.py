@@ -60,8 +60,11 @@ from ftrobot.failure.limits import (
     Measured,
     Prepared,
     TaskLimits,
+    binding_lines,
+    starts_line,
     study_task,
 )
+from ftrobot.failure.limits import measure_text as _m
 from ftrobot.failure.pairs import PairOptions, PairWorkspace, pair_workspaces
 from ftrobot.failure.position_ftw import PositionFTW
 from ftrobot.workspace.analysis import Analysis
@@ -342,25 +345,15 @@ class TwoFailureLimits(TaskLimits):
             f"  B* [deg] (maximises FTW2): {self.box.line()}",
             f"  physical limits: W {_m(p.w)}, FTW2 {_m(p.ftw)}, FTW1 {_m(p.one)}",
             f"  optimised B*:    W {_m(o.w)}, FTW2 {_m(o.ftw)}  ({gain}), FTW1 {_m(o.one)}",
-            "  starts (FTW2, fresh samples): "
-            + ", ".join(f"{f.percent:.2f} ± {f.percent_stderr:.2f}" for _, f in self.starts)
-            + (" (agree within 2 s.e.)" if self.agree else " (do not agree)"),
+            starts_line("FTW2", self.starts, self.agree),
             "  binding sides (FTW2 change on the search samples, one step out / in):",
+            *binding_lines(self.binding),
         ]
-        for b in self.binding:
-            out.append(
-                f"    joint {b['joint']} {b['side']}: {b['out']:+d} / {b['in']:+d} ({b['binds']})"
-            )
         out.append("  trade-off (scale: W, FTW1, FTW2):")
         for s, _, m in self.tradeoff:
             assert isinstance(m, Measured2) and m.one is not None
             out.append(f"    {s:4.2f}: {_m(m.w)}, {_m(m.one)}, {_m(m.ftw)}")
         return out
-
-
-def _m(e: VolumeEstimate) -> str:
-    lo, hi = e.ci95_percent()
-    return f"{e.percent:.2f} ± {e.percent_stderr:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
 def two_failure_limits(

@@ -10,23 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from conftest import LIMITS_SMALL as SMALL
 from conftest import run_cli
-
-SMALL = [
-    "--samples",
-    "200",
-    "--restarts",
-    "1",
-    "--starts",
-    "2",
-    "--reach-samples",
-    "2000",
-    "--angles",
-    "2",
-    "--resolution",
-    "10",
-    "--no-progress",
-]
 
 
 @pytest.fixture(scope="module")

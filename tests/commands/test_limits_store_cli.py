@@ -14,24 +14,8 @@ from typing import Any
 
 import pytest
 
+from conftest import LIMITS_SMALL as SMALL
 from conftest import run_cli
-
-#: Cheap settings that still reach every unit of both tasks (tests/commands/test_limits_cli.py).
-SMALL = [
-    "--samples",
-    "200",
-    "--restarts",
-    "1",
-    "--starts",
-    "2",
-    "--reach-samples",
-    "2000",
-    "--angles",
-    "2",
-    "--resolution",
-    "10",
-    "--no-progress",
-]
 
 
 def numbers(path: Path) -> Any:
