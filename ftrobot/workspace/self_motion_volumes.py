@@ -670,7 +670,8 @@ class SelfMotionVolumes:
 
         ``k_best``: the largest K per pose over every traced loop; ``k_max``,
         ``size`` and ``length_rad``: of the first solution's loop. Without
-        :attr:`exact_k`, ``k_best`` and ``k_max`` are ``None``.
+        :attr:`exact_k`, ``k_best`` and ``k_max`` are ``None``; with no pose
+        traced every entry is ``None`` (JSON holds no NaN).
         """
         traced = self.loops.stop != tk.NOT_TRACED
         out: dict[str, Any] = {"traced": int(np.sum(traced)), "quantiles": list(QUANTILES)}
@@ -688,7 +689,7 @@ class SelfMotionVolumes:
                     "quantiles": [float(x) for x in np.quantile(values, QUANTILES)],
                 }
             else:
-                out[key] = {"mean": math.nan, "quantiles": [math.nan] * len(QUANTILES)}
+                out[key] = None
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -717,10 +718,11 @@ class SelfMotionVolumes:
             if d["k_best"] is not None
             else ""
         )
+        size = f"{d['size']['quantiles'][2]:.4f}" if d["size"] is not None else "-"
         return (
             f"self-motion: {d['traced']} poses, {int(self.loops.loops.sum())} loops traced "
             f"(first solution's: {stops}; loops per pose {per_pose}); {k_best}loop size median "
-            f"{d['size']['quantiles'][2]:.4f}; {self.seconds:.1f} s"
+            f"{size}; {self.seconds:.1f} s"
         )
 
 

@@ -336,6 +336,25 @@ def test_cli_self_motion(tmp_path, capsys) -> None:  # type: ignore[no-untyped-d
     assert "6-D task" in _one_line(capsys.readouterr().err)
 
 
+def test_cli_self_motion_with_no_pose_traced(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """One sample outside the 6-D workspace: nothing is traced and the JSON still writes.
+
+    Found by the command-line property test: the empty distribution was NaN,
+    which JSON cannot hold; it is ``null`` now.
+    """
+    import json
+
+    from ftrobot.cli import main
+
+    out = tmp_path / "one.json"
+    argv = ["analyze", "robot1", "--samples", "1", "--reach-samples", "10", "--no-progress"]
+    assert main([*argv, "--self-motion", "--json", str(out)]) == 0
+    assert "self-motion: 0 poses, 0 loops traced" in capsys.readouterr().out
+    d = json.loads(out.read_text())["self_motion"]["distribution"]
+    assert d["traced"] == 0
+    assert all(d[k] is None for k in ("k_best", "k_max", "size", "length_rad"))
+
+
 def _one_line(text: str) -> str:
     lines = [line for line in text.splitlines() if line.strip()]
     assert len(lines) == 1, text
