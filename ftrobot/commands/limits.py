@@ -132,7 +132,8 @@ def add_parser(sub: Any) -> None:
     add_options(
         p,
         json="write results as JSON (docs/limits.md)",
-        plot="write the trade-off curve (PNG) here",
+        plot="write the trade-off curve and the workspace slice coloured by W and FTW "
+        "membership (PNGs) here",
         no_progress="no stage lines",
     )
     p.set_defaults(run=run)
@@ -207,6 +208,8 @@ def run(args: argparse.Namespace) -> int:
         failures=args.failures,
     )
     plots = [f"{arm.name}_limits_tradeoff.png"]
+    if args.failures == 1:  # two failures keep no per-sample masks
+        plots.append(f"{arm.name}_limits_slice.png")
     check_paths(
         {"--json": args.json, "--urdf": args.urdf},
         {"ROBOT": robot_file(args.robot), "--region": args.region, "--store": args.store},
@@ -243,9 +246,11 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(args.urdf, limits_urdf(arm, result.box, what))
         wrote(args.urdf)
     if args.plot:
-        from ftrobot.plots.limits import plot_tradeoff
+        from ftrobot.plots.limits import plot_limits_slice, plot_tradeoff, slice_tasks
 
         wrote(plot_tradeoff(study, f"{args.plot}/{arm.name}_limits_tradeoff.png"))
+        if slice_tasks(study):  # none: two failures, or units resumed from before the masks
+            wrote(plot_limits_slice(study, f"{args.plot}/{arm.name}_limits_slice.png"))
     return 0
 
 

@@ -319,6 +319,58 @@ def tradeoff_box(best: JointBox, physical: JointBox, scale: float) -> JointBox:
     return best.with_sides(lo, hi).normalised()
 
 
+#: The membership classes of a fresh sample in a box's workspaces (:meth:`FreshMasks.classes`).
+MEMBERSHIP = ("outside W", "W only", "FTW")
+
+
+@dataclass(frozen=True)
+class FreshMasks:
+    """Per fresh sample: where it is and whether it lies in ``W`` and ``FTW`` of two boxes.
+
+    The masks are those the study counted (the same evaluator calls), so
+    their sums are the counts of :attr:`TaskLimits.physical` and
+    :attr:`TaskLimits.optimised`.
+
+    Attributes:
+        positions: Target positions [m] (``N x 3``; of a pose sample, its position).
+        radius: Radius of the sampled sphere [m].
+        r_max: Maximum reach [m].
+        w_physical: ``W`` of the physical limits.
+        ftw_physical: ``FTW`` of the physical limits.
+        w_optimised: ``W(B*)``.
+        ftw_optimised: ``FTW(B*)``.
+    """
+
+    positions: np.ndarray
+    radius: float
+    r_max: float
+    w_physical: np.ndarray
+    ftw_physical: np.ndarray
+    w_optimised: np.ndarray
+    ftw_optimised: np.ndarray
+
+    def classes(self, box: str) -> np.ndarray:
+        """Per sample, its index in :data:`MEMBERSHIP` for ``box`` (``"physical"`` or
+        ``"optimised"``): 0 outside ``W``, 1 in ``W`` only, 2 in ``FTW``."""
+        if box not in ("physical", "optimised"):
+            raise ValueError(f"box is 'physical' or 'optimised', got {box!r}")
+        w = np.asarray(getattr(self, f"w_{box}"), bool)
+        ftw = np.asarray(getattr(self, f"ftw_{box}"), bool)
+        return np.where(ftw, 2, np.where(w, 1, 0))
+
+
+def fresh_masks(prep: Prepared, masks: np.ndarray) -> FreshMasks:
+    """:class:`FreshMasks` of ``prep``'s samples from the ``4 x N`` masks ``W``, ``FTW`` of
+    the physical limits, then of ``B*``."""
+    from ftrobot.workspace.sampling import workspace_positions
+
+    opts = prep.pre.options
+    radius = opts.radius_factor * prep.pre.r_max
+    positions = workspace_positions(opts.seed, 0, opts.samples, radius)
+    w_p, ftw_p, w_o, ftw_o = (np.asarray(m, bool) for m in masks)
+    return FreshMasks(positions, radius, prep.pre.r_max, w_p, ftw_p, w_o, ftw_o)
+
+
 @dataclass(frozen=True)
 class TaskLimits:
     """The study of one task.
@@ -335,6 +387,10 @@ class TaskLimits:
             when it moves one lattice step out and in, and what binds it.
         agree: Every start's ``FTW`` is within two standard errors of the best one's.
         seconds: Wall time per stage [s].
+        region: The region objective's points (``None``: the volume objective).
+        masks: Per fresh sample, its membership of ``W`` and ``FTW`` of the physical
+            limits and of ``B*`` (``None``: not kept, as by two failures or a store
+            resumed from before they were); not in the JSON.
     """
 
     task: str
@@ -348,6 +404,7 @@ class TaskLimits:
     agree: bool
     seconds: dict[str, float] = field(default_factory=dict)
     region: dict[str, Any] | None = None
+    masks: FreshMasks | None = field(default=None, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The task object ``T`` of the JSON (``docs/limits.md``)."""
@@ -704,13 +761,16 @@ __all__ = [
     "CENTRES",
     "DEFAULT_RESOLUTION",
     "LIMIT_TASKS",
+    "MEMBERSHIP",
     "OBJECTIVES",
+    "FreshMasks",
     "LimitsOptions",
     "LimitsStudy",
     "Measured",
     "Prepared",
     "TaskLimits",
     "binding_sides",
+    "fresh_masks",
     "limits_study",
     "pre_analysis",
     "prepare",

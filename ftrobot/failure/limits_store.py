@@ -70,6 +70,7 @@ from ftrobot.failure.limits import (
     _before,
     binding_sides,
     check_tasks_fit,
+    fresh_masks,
     pre_analysis,
     prepare,
     tradeoff_box,
@@ -487,8 +488,11 @@ def _start_decoder(physical: JointBox, start: JointBox) -> Callable[[dict[str, n
     return decode
 
 
-def _measure(prep: Prepared, boxes: Sequence[JointBox]) -> np.ndarray:
-    """``|W(B)|`` and ``|FTW(B)|`` of each box (``boxes x 2``), in order, on one evaluator.
+def _measure(
+    prep: Prepared, boxes: Sequence[JointBox], keep: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
+    """``|W(B)|`` and ``|FTW(B)|`` of each box (``boxes x 2``), in order, on one evaluator,
+    and the per-sample masks ``W``, ``FTW`` of the first ``keep`` boxes (``2 keep x N``).
 
     The order is fixed (the physical limits, each start's box best first, the
     trade-off boxes), so the 3-D evaluator's remembered configurations, and
@@ -496,11 +500,14 @@ def _measure(prep: Prepared, boxes: Sequence[JointBox]) -> np.ndarray:
     """
     ev = fresh(prep.evaluator)
     out = np.zeros((len(boxes), 2), np.int64)
+    masks = np.zeros((2 * min(keep, len(boxes)), prep.pre.options.samples), bool)
     for k, box in enumerate(boxes):
         got = ev.count_box(box)
         w, ftw = (got.w, got.ftw) if prep.task == "pose" else got
         out[k] = (np.count_nonzero(w), np.count_nonzero(ftw))
-    return out
+        if k < keep:
+            masks[2 * k], masks[2 * k + 1] = w, ftw
+    return out, masks
 
 
 def _boxes_arrays(boxes: Sequence[JointBox]) -> dict[str, np.ndarray]:
@@ -519,15 +526,28 @@ def _check_boxes(a: dict[str, np.ndarray], boxes: Sequence[JointBox]) -> None:
 def _measure_codec(
     boxes: Sequence[JointBox],
 ) -> tuple[Callable[[Any], dict[str, np.ndarray]], Callable[[dict[str, np.ndarray]], Any]]:
-    def encode(counts: np.ndarray) -> dict[str, np.ndarray]:
-        return {**_boxes_arrays(boxes), "counts": np.asarray(counts, np.int64)}
+    def encode(got: tuple[np.ndarray, np.ndarray]) -> dict[str, np.ndarray]:
+        counts, masks = got
+        return {
+            **_boxes_arrays(boxes),
+            "counts": np.asarray(counts, np.int64),
+            "masks": np.asarray(masks, bool),
+        }
 
-    def decode(a: dict[str, np.ndarray]) -> list[tuple[int, int]]:
+    def decode(a: dict[str, np.ndarray]) -> tuple[list[tuple[int, int]], np.ndarray | None]:
         _check_boxes(a, boxes)
         counts = a["counts"]
         if counts.shape != (len(boxes), 2) or counts.dtype.kind not in "iu":
             raise ValueError("its counts are not two per box")
-        return [(int(w), int(f)) for w, f in counts]
+        masks = a.get("masks")  # absent in a unit saved before the masks were kept
+        if masks is not None:
+            rows = masks.shape[0] if masks.ndim == 2 else -1
+            if masks.dtype != bool or rows % 2 or not 0 <= rows <= 2 * len(boxes):
+                raise ValueError("its masks are not two rows per box")
+            sums = masks.sum(axis=1).reshape(-1, 2)
+            if not np.array_equal(sums, counts[: len(sums)]):
+                raise ValueError("its masks do not hold its counts")
+        return [(int(w), int(f)) for w, f in counts], masks
 
     return encode, decode
 
@@ -659,7 +679,8 @@ def task_study(
             ),
         ]
     )
-    counts = dict(zip(boxes, got[f"{task}-measure"], strict=True))
+    listed_counts, masks = got[f"{task}-measure"]
+    counts = dict(zip(boxes, listed_counts, strict=True))
     measured = {label: _measured(fresh_set, counts[label]) for label in boxes}
     binding, search_counts = got[f"{task}-binding"]
     physical = measured["physical"]
@@ -701,6 +722,7 @@ def task_study(
             "measure": t2 - t1,
         },
         region_out,
+        fresh_masks(fresh_set, masks) if masks is not None and len(masks) == 4 else None,
     )
 
 
