@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,8 @@ def caught(tmp_path_factory: pytest.TempPathFactory) -> Caught:
                 str(out.folder),
                 "--json",
                 str(out.folder / "r.json"),
+                "--store",
+                str(out.folder / "store"),
             ]
         )
     assert code == 0, stderr
@@ -167,3 +170,83 @@ def test_a_slab_through_everything_draws_every_sample(caught: Caught, tmp_path: 
 def test_classes_refuse_another_box(caught: Caught) -> None:
     with pytest.raises(ValueError, match="physical"):
         _masks(caught, "pose").classes("design")
+
+
+def _numbers(data: Any) -> Any:
+    """A JSON without its wall times."""
+    if isinstance(data, dict):
+        return {k: _numbers(v) for k, v in data.items() if k != "seconds"}
+    if isinstance(data, list):
+        return [_numbers(x) for x in data]
+    return data
+
+
+def _resume(caught: Caught, store: Path, folder: Path) -> tuple[int, str, LimitsStudy | None]:
+    """``--resume`` of ``store`` with ``--plot folder``: exit status, stderr and the study."""
+    got: list[LimitsStudy] = []
+    study_fn = limits_module.limits_study
+
+    def study(*args: Any, **kwargs: Any) -> LimitsStudy:
+        got.append(study_fn(*args, **kwargs))
+        return got[-1]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(limits_module, "limits_study", study)
+        code, _, stderr = run_cli(
+            [
+                *("limits", "robot1", *LIMITS_SMALL, "--store", str(store), "--resume"),
+                *("--plot", str(folder), "--json", str(folder / "r.json")),
+            ]
+        )
+    return code, stderr, got[0] if got else None
+
+
+def _rewrite_measures(store: Path, change: Any) -> None:
+    """Each task's measure unit rewritten with ``change(arrays)`` (its parameters' hash kept)."""
+    for task in ("position", "pose"):
+        path = store / "units" / f"{task}-measure.npz"
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files}
+        change(arrays)
+        np.savez(path, **arrays)
+
+
+def test_a_resumed_store_gives_the_same_masks(caught: Caught, tmp_path: Path) -> None:
+    store = tmp_path / "store"
+    shutil.copytree(caught.folder / "store", store)
+    code, stderr, study = _resume(caught, store, tmp_path)
+    assert code == 0, stderr
+    assert study is not None
+    for task in ("position", "pose"):
+        before, after = _masks(caught, task), study.tasks[task]
+        assert after is not None and after.masks is not None
+        for name in ("w_physical", "ftw_physical", "w_optimised", "ftw_optimised", "positions"):
+            assert np.array_equal(getattr(after.masks, name), getattr(before, name))
+    assert_nontrivial_png(tmp_path / "robot1_limits_slice.png")
+
+
+def test_units_saved_without_masks_resume_without_the_slice(caught: Caught, tmp_path: Path) -> None:
+    store = tmp_path / "store"
+    shutil.copytree(caught.folder / "store", store)
+    _rewrite_measures(store, lambda a: a.pop("masks"))
+    code, stderr, study = _resume(caught, store, tmp_path)
+    assert code == 0, stderr
+    assert study is not None and all(r is None or r.masks is None for r in study.tasks.values())
+    assert (tmp_path / "robot1_limits_tradeoff.png").is_file()
+    assert not (tmp_path / "robot1_limits_slice.png").exists()
+    resumed = json.loads((tmp_path / "r.json").read_text())
+    assert _numbers(resumed) == _numbers(caught.json)
+
+
+def test_masks_that_do_not_hold_the_counts_are_refused(caught: Caught, tmp_path: Path) -> None:
+    store = tmp_path / "store"
+    shutil.copytree(caught.folder / "store", store)
+
+    def flip(arrays: dict[str, np.ndarray]) -> None:
+        arrays["masks"][0, 0] = ~arrays["masks"][0, 0]
+
+    _rewrite_measures(store, flip)
+    code, stderr, _ = _resume(caught, store, tmp_path)
+    assert code != 0
+    assert "do not hold its counts" in stderr and len(stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "r.json").exists()
