@@ -33,14 +33,20 @@ def add_parser(sub: Any) -> None:
             "(docs/limits.md)."
         ),
     )
-    p.add_argument("robot", help="bundled robot name (see `ftrobot robots`) or a URDF path")
+    p.add_argument(
+        "robot",
+        nargs="?",
+        default=None,
+        help="bundled robot name (see `ftrobot robots`) or a URDF path (not with --front)",
+    )
     add_robot_options(p)
     p.add_argument(
         "--task",
         dest="limits_task",
         choices=TASK_CHOICES,
-        default="both",
-        help="FTW in positions (3-D), poses (6-D, 7-joint arms) or both (default)",
+        default=None,
+        help="FTW in positions (3-D), poses (6-D, 7-joint arms) or both (default; with "
+        "--front: pose)",
     )
     add_options(
         p,
@@ -136,6 +142,7 @@ def add_parser(sub: Any) -> None:
         "membership (PNGs) here",
         no_progress="no stage lines",
     )
+    add_front_options(p)
     p.set_defaults(run=run)
 
 
@@ -173,6 +180,14 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidOptionError(
             f"--resolution must be between 0.1 and 90 deg, got {args.resolution}"
         )
+    if args.front is not None or args.robot is None:
+        return run_front(args)
+    front_only = ("--designs", "--screen-samples", "--screen-starts", "--top", "--jacobian")
+    given = [o for o in front_only if getattr(args, o[2:].replace("-", "_")) is not None]
+    if given:
+        raise InvalidOptionError(f"{', '.join(given)} go with --front STORE, not with ROBOT")
+    if args.limits_task is None:
+        args.limits_task = "both"
     from ftrobot.failure.region import read_region
 
     if args.failures == 2 and args.limits_task != "position":
@@ -254,4 +269,176 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["TASK_CHOICES", "add_parser", "limits_client", "run"]
+def add_front_options(p: Any) -> None:
+    """The options of ``--front STORE``, the co-design over a sweep's Pareto front."""
+    p.add_argument(
+        "--front",
+        default=None,
+        metavar="STORE",
+        help="co-design: the study of every design of a sweep store's Pareto front "
+        "(synthesized from --jacobian as `design --best` does) and of Robot 1, ranked by "
+        "FTW(B*) on the fresh samples (docs/limits.md); --store DIR keeps one unit a design",
+    )
+    p.add_argument(
+        "--designs",
+        choices=("front", "certified"),  # ftrobot.sweep.codesign.DESIGN_SETS
+        default=None,
+        help="with --front: every front design (default) or the certified ones only",
+    )
+    p.add_argument(
+        "--jacobian",
+        default=None,
+        help="with --front: the sweep's Jacobian, 'paper' (Eq. (6), default) or a .csv/.npy file",
+    )
+    p.add_argument(
+        "--screen-samples",
+        type=validate.count_arg(minimum=1),
+        default=None,
+        metavar="N",
+        help="with --front: screen every design at N samples and --screen-starts starts, then "
+        "run the --top best, the recommended arm and Robot 1 at --samples and --starts",
+    )
+    p.add_argument(
+        "--screen-starts",
+        type=validate.count_arg(minimum=1, maximum=64),
+        default=None,
+        metavar="R",
+        help="starts of the screen (default 2)",
+    )
+    p.add_argument(
+        "--top",
+        type=validate.count_arg(minimum=1, maximum=10_000),
+        default=None,
+        metavar="K",
+        help="designs of the screen that are run again at the full counts (default 5)",
+    )
+
+
+def run_front(args: argparse.Namespace) -> int:
+    """``--front STORE``: the limits study of each front design, ranked (ftrobot.sweep.codesign)."""
+    import sys
+    import tempfile
+    import time
+    from dataclasses import replace
+
+    from ftrobot.failure.limits import LimitsOptions
+    from ftrobot.files import check_output_folder
+    from ftrobot.jacobian.files import load_jacobian
+    from ftrobot.sweep.codesign import (
+        CodesignStore,
+        front_arms,
+        refine_arms,
+        run_stage,
+        stage_json,
+        stage_table,
+    )
+
+    from .common import check_paths, jacobian_file, set_workers, write_json, wrote
+
+    if args.front is None:
+        raise InvalidOptionError(
+            "limits needs ROBOT, or --front STORE for the designs of a sweep's Pareto front"
+        )
+    if args.robot is not None:
+        raise InvalidOptionError(f"give ROBOT or --front STORE, not both (got {args.robot})")
+    given = [
+        o
+        for o, v in {
+            "--urdf": args.urdf,
+            "--plot": args.plot,
+            "--region": args.region,
+            "--tip": args.tip,
+            "--base": args.base,
+            "--design-q": args.design_q,
+        }.items()
+        if v is not None
+    ]
+    given += ["--objective region"] if args.objective != "volume" else []
+    given += [f"--failures {args.failures}"] if args.failures != 1 else []
+    if given:
+        raise InvalidOptionError(
+            "--front ranks the front designs by the one-failure FTW volume of their own "
+            f"URDFs: drop {', '.join(given)}"
+        )
+    screen = args.screen_samples is not None
+    if not screen and (args.screen_starts is not None or args.top is not None):
+        raise InvalidOptionError(
+            "--screen-starts and --top go with --screen-samples N (the screen whose best "
+            "designs are run again)"
+        )
+    if screen and args.screen_samples >= args.samples:
+        raise InvalidOptionError(
+            f"--screen-samples {args.screen_samples} must be below --samples {args.samples}: "
+            "the screen is the cheap stage"
+        )
+    if args.resume and args.store is None:
+        raise InvalidOptionError("--resume needs --store DIR, the store to resume")
+    task = args.limits_task or "pose"
+    jacobian = args.jacobian or "paper"
+    full = LimitsOptions(
+        tasks=("position", "pose") if task == "both" else (task,),
+        samples=args.samples,
+        seed=args.seed,
+        validation_seed=args.validation_seed,
+        restarts=args.restarts,
+        starts=args.starts,
+        angle_count=args.angles,
+        resolution=math.radians(args.resolution),
+        points=args.loop_points,
+        reach_samples=args.reach_samples,
+        centre=args.centre,
+    )
+    check_paths(
+        {"--json": args.json},
+        {"--front": args.front, "--jacobian": jacobian_file(jacobian), "--store": args.store},
+        stores={"--store": args.store},
+    )
+    store = CodesignStore(args.store) if args.store is not None else None
+    if store is not None:
+        store.check()  # refused: nothing written
+        check_output_folder(args.store)
+    matrix = load_jacobian(jacobian)
+    set_workers(args.workers)
+
+    def stage(text: str) -> None:
+        if not args.no_progress:
+            print(f"limits --front: {text}", file=sys.stderr, flush=True)
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    stages = []
+    with tempfile.TemporaryDirectory(prefix="ftrobot-front-") as tmp:
+        arms, ft = front_arms(args.front, matrix, tmp, args.designs or "front")
+        if store is not None:
+            store.open()
+        run = {"store": store, "resume": args.resume, "on_stage": stage}
+        with limits_client(args.scheduler, args.workers, quiet=args.no_progress) as client:
+            if screen:
+                opts = replace(full, samples=args.screen_samples, starts=args.screen_starts or 2)
+                first = run_stage("screen", arms, opts, client=client, **run)
+                print(stage_table(first, ft))
+                stages.append(first)
+                chosen = refine_arms(first, arms, args.top or 5)
+                last = run_stage("refined", chosen, full, client=client, **run)
+            else:
+                last = run_stage("front", arms, full, client=client, **run)
+    print(stage_table(last, ft))
+    stages.append(last)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    print(f"limits --front: {wall:.0f} s wall, {cpu:.0f} s CPU")
+    if args.json:
+        write_json(
+            args.json,
+            {
+                "front": str(args.front),
+                "designs": args.designs or "front",
+                "ft_measure": ft,
+                "stages": [stage_json(s) for s in stages],
+                "seconds": wall,
+                "cpu_seconds": cpu,
+            },
+        )
+        wrote(args.json)
+    return 0
+
+
+__all__ = ["TASK_CHOICES", "add_front_options", "add_parser", "limits_client", "run", "run_front"]
