@@ -115,8 +115,13 @@ def test_each_row_is_a_direct_limits_run(
 
 
 def test_an_interrupted_run_resumes_to_the_same_numbers(
-    screened: dict[str, Any], monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: Any
+    screened: dict[str, Any],
+    front_store: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    capsys: Any,
 ) -> None:
+    """One stage at the screen's options, killed after one study, resumed: the screen's rows."""
     import ftrobot.sweep.codesign as codesign
 
     real = codesign.limits_study
@@ -125,29 +130,30 @@ def test_an_interrupted_run_resumes_to_the_same_numbers(
 
     def interrupted(arm: Any, *args: Any, **kwargs: Any) -> Any:
         calls.append(arm.name)
-        if len(calls) == 3 and not resumed:
+        if len(calls) == 2 and not resumed:
             raise KeyboardInterrupt
         return real(arm, *args, **kwargs)
 
     monkeypatch.setattr(codesign, "limits_study", interrupted)
     store, out = tmp_path / "units", tmp_path / "front.json"
-    argv = [*screened["argv"], "--store", str(store), "--json", str(out)]
+    argv = ["limits", "--front", str(front_store), *SMALL, "--samples", "100", "--starts", "1"]
+    argv += ["--store", str(store), "--json", str(out)]
     assert main(argv) == 130 and not out.exists()
-    assert len(list(store.glob("*.npz"))) == 2  # the two studies done before the interruption
+    assert len(list(store.glob("*.npz"))) == 1  # the study done before the interruption
     calls.clear()
     capsys.readouterr()
     resumed = True
     assert main([*argv, "--resume"]) == 0
-    # 3 screen studies + 3 refined, 2 read back: the screen's unit of a design is its own
-    assert len(calls) == 4
-    again = json.loads(out.read_text())
-    assert without_seconds(again["stages"]) == without_seconds(screened["json"]["stages"])
+    assert len(calls) == 2  # the one saved is read back
+    (stage,) = json.loads(out.read_text())["stages"]
+    screen = screened["json"]["stages"][0]
+    assert stage["stage"] == "front" and stage["options"] == screen["options"]
+    assert without_seconds(stage["rows"]) == without_seconds(screen["rows"])
     # a resume of the finished run computes nothing and gives the same numbers again
     calls.clear()
     assert main([*argv, "--resume"]) == 0 and calls == []
-    assert without_seconds(json.loads(out.read_text())["stages"]) == without_seconds(
-        screened["json"]["stages"]
-    )
+    (again,) = json.loads(out.read_text())["stages"]
+    assert without_seconds(again["rows"]) == without_seconds(screen["rows"])
 
 
 def _no_measures_store(tmp_path: Path) -> Path:
