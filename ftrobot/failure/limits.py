@@ -438,12 +438,11 @@ class TaskLimits:
     def lines(self) -> list[str]:
         """The task's part of the printed report."""
         p, o = self.physical, self.optimised
-        gain = o.ftw.percent / p.ftw.percent if p.ftw.percent > 0 else math.inf
         out = [
             f"{self.task} task (volumes in % of the R_max sphere ± s.e. [95%], fresh samples):",
             f"  B* [deg]: {self.box.line()}",
             f"  physical limits: W {_m(p.w)}, FTW {_m(p.ftw)}",
-            f"  optimised B*:    W {_m(o.w)}, FTW {_m(o.ftw)}  ({gain:.2f} x the physical FTW)",
+            f"  optimised B*:    W {_m(o.w)}, FTW {_m(o.ftw)}  ({gain_text(p.ftw, o.ftw)})",
             starts_line("FTW", self.starts, self.agree),
             "  binding sides (FTW change on the search samples, one step out / in):",
             *binding_lines(self.binding),
@@ -459,6 +458,15 @@ class TaskLimits:
         for s, _, m in self.tradeoff:
             out.append(f"    {s:4.2f}: {_m(m.w)}, {_m(m.ftw)}")
         return out
+
+
+def gain_text(physical: VolumeEstimate, optimised: VolumeEstimate, name: str = "FTW") -> str:
+    """``optimised`` against ``physical`` in the report: their ratio, or which keeps none."""
+    if physical.count > 0:
+        return f"{optimised.percent / physical.percent:.2f} x the physical {name}"
+    if optimised.count > 0:
+        return f"the physical limits keep no {name}"
+    return f"neither keeps any {name}"
 
 
 def measure_text(e: VolumeEstimate) -> str:
@@ -771,6 +779,7 @@ __all__ = [
     "TaskLimits",
     "binding_sides",
     "fresh_masks",
+    "gain_text",
     "limits_study",
     "pre_analysis",
     "prepare",

@@ -7,6 +7,7 @@ drawn with the study the command printed and wrote.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import shutil
@@ -19,7 +20,7 @@ from matplotlib.collections import PathCollection
 
 import ftrobot.failure.limits as limits_module
 import ftrobot.plots.limits as plots_module
-from ftrobot.failure.limits import MEMBERSHIP, FreshMasks, LimitsStudy
+from ftrobot.failure.limits import MEMBERSHIP, FreshMasks, LimitsStudy, Measured
 from ftrobot.plots.limits import SLICE_BOXES, plot_limits_slice
 
 from conftest import LIMITS_SMALL, assert_nontrivial_png, run_cli
@@ -250,3 +251,28 @@ def test_masks_that_do_not_hold_the_counts_are_refused(caught: Caught, tmp_path:
     assert code != 0
     assert "do not hold its counts" in stderr and len(stderr.strip().splitlines()) == 1
     assert not (tmp_path / "r.json").exists()
+
+
+def test_the_report_says_when_the_physical_limits_keep_no_ftw(caught: Caught) -> None:
+    (study,) = caught.studies
+    result = study.tasks["position"]
+    assert result is not None
+    o = result.optimised
+    none = dataclasses.replace(o.ftw, count=0)
+    some = dataclasses.replace(o.ftw, count=max(o.ftw.count, 1))
+    for physical, optimised, text in (
+        (none, some, "the physical limits keep no FTW"),
+        (none, none, "neither keeps any FTW"),
+    ):
+        lines = dataclasses.replace(
+            result, physical=Measured(o.w, physical), optimised=Measured(o.w, optimised)
+        ).lines()
+        (line,) = [x for x in lines if "optimised B*" in x]
+        assert text in line and "inf" not in line
+    ratio = some.percent / dataclasses.replace(o.ftw, count=2 * some.count).percent
+    half = dataclasses.replace(
+        result,
+        optimised=Measured(o.w, some),
+        physical=Measured(o.w, dataclasses.replace(o.ftw, count=2 * some.count)),
+    )
+    assert f"{ratio:.2f} x the physical FTW" in "\n".join(half.lines())
