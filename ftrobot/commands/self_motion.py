@@ -111,7 +111,6 @@ def run(args: argparse.Namespace) -> int:
     check_paths({"--json": args.json}, {"ROBOT": urdf}, folders=plots)
     values = parse_q(args.q, arm.n, arm.name)
     q = arm.design_q if values is None else values
-    announce(arm, "pose" if values is None else None)  # after every check
     engine = BatchEngine(arm)
     loop = trace_self_motion(engine, q, args.step)
     if loop.stop_reason == "singular_start":
@@ -120,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
             "self-motion is not one curve there; start from a nearby configuration "
             f"(--q J1,..,J{arm.n}, or --design-q)"
         )
+    announce(arm, "pose" if values is None else None)  # after every check, the start's too
     best = maximize_k(engine, loop.q, args.step, loop=loop)
     print(summary_table(loop, best.k))
     from ftrobot.arm.scale import characteristic_length, scale_free_k

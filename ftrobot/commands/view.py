@@ -168,15 +168,16 @@ def parse_q(text: str, n: int, name: str) -> list[float] | None:
     return values
 
 
-def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, Any]:
-    """``--self-motion`` and ``--best``: the loop to animate (or ``None``) and the q to show.
+def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, Any, str | None]:
+    """``--self-motion`` and ``--best``: the loop to animate (or ``None``), the q to show, and
+    the line that says where ``--best`` moved it (printed once every check has passed).
 
     Raises:
         InvalidOptionError: Both ``--self-motion`` and ``--lock``, not a 7-joint
             arm, ``q`` outside the joint limits, or ``J`` singular at ``q``.
     """
     if not (args.self_motion or args.best):
-        return None, q
+        return None, q, None
     from ftrobot.kinematics.self_motion import maximize_k
     from ftrobot.viewer.loop_animation import trace_loop
 
@@ -186,15 +187,14 @@ def self_motion_start(args: argparse.Namespace, arm: Any, q: Any) -> tuple[Any, 
             "give --self-motion or --lock, not both"
         )
     loop: Any = trace_loop(arm, q)
-    if args.best:
-        best = maximize_k(arm, loop.q, loop=loop)
-        print(
-            f"largest K on the self-motion loop through --q: {best.k:.4f} "
-            f"(K at --q {loop.k_start:.4f}); shown at that configuration, same tool pose"
-        )
-        q = best.q
-        loop = trace_loop(arm, q) if args.self_motion else None
-    return loop, q
+    if not args.best:
+        return loop, q, None
+    best = maximize_k(arm, loop.q, loop=loop)
+    line = (
+        f"largest K on the self-motion loop through --q: {best.k:.4f} "
+        f"(K at --q {loop.k_start:.4f}); shown at that configuration, same tool pose"
+    )
+    return (trace_loop(arm, best.q) if args.self_motion else None), best.q, line
 
 
 def run(args: argparse.Namespace) -> int:
@@ -226,7 +226,7 @@ def run(args: argparse.Namespace) -> int:
     q = arm.design_q if values is None else arm.check_q(values)
     if args.lock is not None:
         arm.check_joint(args.lock)
-    loop, q = self_motion_start(args, arm, q)
+    loop, q, moved = self_motion_start(args, arm, q)
     plan = None
     if args.plan is not None:
         from ftrobot.viewer.plan_view import load_plan, plan_frames
@@ -249,6 +249,8 @@ def run(args: argparse.Namespace) -> int:
                 f"not {arm.name!r}"
             )
     announce(arm, args.task if values is None else None)  # after every check
+    if moved is not None:
+        print(moved)
     points = None
     if limits is not None and not args.no_points:
         from ftrobot.viewer.limits_view import ftw_points

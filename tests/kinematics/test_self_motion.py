@@ -503,6 +503,10 @@ def test_cli_singular_start_and_six_joints_exit_2(  # type: ignore[no-untyped-de
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "singular" in err
+    # with the JSON on stdout the chain line goes to stderr: the start is checked before it
+    assert main([*argv, "--json", "-"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "singular" in err
     six = six_joint_arm(tmp_path)
     assert main(["self-motion", str(six.urdf_path)]) == 2
     err = capsys.readouterr().err

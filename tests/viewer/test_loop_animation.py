@@ -311,6 +311,12 @@ def test_cli_best_shows_the_largest_k(
     best = maximize_k(robot1, robot1.design_q)
     assert main(["view", "robot1", "--best", "--no-serve"]) == 0
     assert f"largest K on the self-motion loop through --q: {best.k:.4f}" in capsys.readouterr().out
+    # a check after --best's search still refuses in one line: the search's line waits for it
+    bad = tmp_path / "workspace.json"
+    bad.write_text("{}")
+    assert main(["view", "robot1", "--best", "--no-serve", "--workspace", str(bad)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1, (out, err)
     html = tmp_path / "best.html"
     assert main(["view", "robot1", "--best", "--self-motion", "--html", str(html)]) == 0
     out = capsys.readouterr().out
