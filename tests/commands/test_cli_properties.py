@@ -14,9 +14,9 @@ Every run, whatever the draw, must:
   files and the bundled URDFs, a sentinel folder next to it, ``/dev/null``.
 
 Sample counts are capped in the strategies (a valid value is always small),
-so that an example takes about a second. The default suite runs a few dozen
-examples; ``-m slow`` runs many more, with fresh sweep stores (a Dask cluster
-each).
+so that an example takes about a second. The default suite runs 200 examples of
+the plain draws, and 300 more (``test_many_command_lines``, marked ``slow``)
+that may also draw fresh sweep stores (a Dask cluster each).
 """
 
 from __future__ import annotations
@@ -491,7 +491,9 @@ def test_any_command_line_exits_0_or_2_and_loses_nothing(
 
 
 @pytest.mark.slow
-@settings(PROPERTIES, max_examples=600)
+# 300, not 600: a compare draw with --failure-angles 1 is ~25 s of reach ascents, and no
+# example database is kept, so every run of the suite draws 300 new command lines anyway
+@settings(PROPERTIES, max_examples=300)
 @given(argv=command_lines(slow=True))
 def test_many_command_lines(argv: list[str], base: Path, prepared: Path) -> None:
     check_run(argv, base, prepared)
