@@ -147,7 +147,15 @@ def test_the_committed_archives_restore_into_stores_of_the_documented_rankings(
     store = tmp_path / f"{name}.sqlite"
     count = restore(folder, store)
     with SweepStore.read(store) as s:
-        designs, params = s.designs(), params_from_json(s.params)
+        params = params_from_json(s.params)
+    # the columns checked, read straight from the table: decoding every row's measures and
+    # screens (s.designs()) was a fifth of the test's time, and none of them is checked here
+    conn = sqlite3.connect(store)
+    try:
+        rows = conn.execute('SELECT "order", seed, dh FROM designs ORDER BY "order"').fetchall()
+    finally:
+        conn.close()
+    designs = [{"order": o, "seed": seed, "dh": dh} for o, seed, dh in rows]
     assert count == len(designs) >= 2
     assert params.jacobian_sha256 == jacobian_digest(jac)
     assert (params.samples, params.screen_samples, params.refine_samples) == (20000, 1000, (4000,))
@@ -157,7 +165,7 @@ def test_the_committed_archives_restore_into_stores_of_the_documented_rankings(
         here = synthesize(jac, d["order"]).dh.to_json_rows()
         # equal on the machine that ran the ranking; on a CPU whose BLAS kernels round
         # otherwise, the synthesis differs in the last bits only (the check design --best makes)
-        assert same_dh(d["dh"], here)
+        assert same_dh(json.loads(d["dh"]), here)
 
 
 def test_a_store_upgraded_while_archived_keeps_one_archive(tmp_path: Path) -> None:
