@@ -73,12 +73,17 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
 def random_realizable_jacobian(
     rng: np.random.Generator, n: int = 7, scale: float = 1.0
 ) -> np.ndarray:
-    """Random axis lines: unit w_i, points p_i; columns [p_i x w_i; w_i]."""
+    """Random axis lines: unit w_i, points p_i; columns [p_i x w_i; w_i].
+
+    C-ordered, as every Jacobian of the toolkit is: a Fortran-ordered one would
+    make numba compile every K kernel once more, for that layout only, in the
+    tests (no command calls them so; ``ftrobot compile`` has not).
+    """
     w = rng.normal(size=(n, 3))
     w /= np.linalg.norm(w, axis=1, keepdims=True)
     p = scale * rng.normal(size=(n, 3))
     v = np.cross(p, w)
-    return np.vstack([v.T, w.T])
+    return np.ascontiguousarray(np.vstack([v.T, w.T]))
 
 
 def finite_difference_jacobian(arm: ArmModel, q: np.ndarray, h: float = 1e-6) -> np.ndarray:

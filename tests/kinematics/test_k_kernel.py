@@ -75,7 +75,8 @@ def test_k_above_decides_k_against_svd(task: str) -> None:
         if i % 10 == 0:
             jac[:, 5] = jac[:, 1]  # K = 0: two equal columns
         k_ref = post_failure_sigmas(jac[rows.first : rows.first + rows.m]).min()
-        for c in (0.0, 1e-6, 0.2, k_ref * 0.999, k_ref * 1.001, k_ref + 0.05, max(k_ref - 0.05, 0)):
+        low = max(k_ref - 0.05, 0.0)  # a float, as every caller passes c
+        for c in (0.0, 1e-6, 0.2, k_ref * 0.999, k_ref * 1.001, k_ref + 0.05, low):
             if abs(k_ref - c) <= 1e-9:
                 continue  # within rounding of the threshold: either answer is right
             got = k_above(jac, rows, c, kb)
