@@ -162,8 +162,9 @@ def limits_client(scheduler: str | None, workers: int | None, quiet: bool) -> It
 
 def run(args: argparse.Namespace) -> int:
     import sys
+    from dataclasses import replace
 
-    from ftrobot.failure.limits import LimitsOptions, limits_study
+    from ftrobot.failure.limits import limits_study
     from ftrobot.failure.limits_urdf import limits_urdf
 
     from .common import (
@@ -206,21 +207,8 @@ def run(args: argparse.Namespace) -> int:
             f"the 6-D task traces self-motion loops and needs 7 joints; {arm.name} has "
             f"{arm.n}: use --task position"
         )
-    options = LimitsOptions(
-        tasks=tasks,
-        samples=args.samples,
-        seed=args.seed,
-        validation_seed=args.validation_seed,
-        restarts=args.restarts,
-        starts=args.starts,
-        angle_count=args.angles,
-        resolution=math.radians(args.resolution),
-        points=args.loop_points,
-        reach_samples=args.reach_samples,
-        centre=args.centre,
-        objective=args.objective,
-        region=region,
-        failures=args.failures,
+    options = replace(
+        study_options(args, tasks), objective=args.objective, region=region, failures=args.failures
     )
     plots = [f"{arm.name}_limits_tradeoff.png"]
     if args.failures == 1:  # two failures keep no per-sample masks
@@ -267,6 +255,26 @@ def run(args: argparse.Namespace) -> int:
         if slice_tasks(study):  # none: two failures, or units resumed from before the masks
             wrote(plot_limits_slice(study, f"{args.plot}/{arm.name}_limits_slice.png"))
     return 0
+
+
+def study_options(args: argparse.Namespace, tasks: tuple[str, ...]) -> Any:
+    """The :class:`~ftrobot.failure.limits.LimitsOptions` of the command line, the volume
+    objective and one failure (the one-arm study replaces those it is given)."""
+    from ftrobot.failure.limits import LimitsOptions
+
+    return LimitsOptions(
+        tasks=tasks,
+        samples=args.samples,
+        seed=args.seed,
+        validation_seed=args.validation_seed,
+        restarts=args.restarts,
+        starts=args.starts,
+        angle_count=args.angles,
+        resolution=math.radians(args.resolution),
+        points=args.loop_points,
+        reach_samples=args.reach_samples,
+        centre=args.centre,
+    )
 
 
 def add_front_options(p: Any) -> None:
@@ -321,7 +329,6 @@ def run_front(args: argparse.Namespace) -> int:
     import time
     from dataclasses import replace
 
-    from ftrobot.failure.limits import LimitsOptions
     from ftrobot.files import check_output_folder
     from ftrobot.jacobian.files import load_jacobian
     from ftrobot.sweep.codesign import (
@@ -375,19 +382,7 @@ def run_front(args: argparse.Namespace) -> int:
         raise InvalidOptionError("--resume needs --store DIR, the store to resume")
     task = args.limits_task or "pose"
     jacobian = args.jacobian or "paper"
-    full = LimitsOptions(
-        tasks=("position", "pose") if task == "both" else (task,),
-        samples=args.samples,
-        seed=args.seed,
-        validation_seed=args.validation_seed,
-        restarts=args.restarts,
-        starts=args.starts,
-        angle_count=args.angles,
-        resolution=math.radians(args.resolution),
-        points=args.loop_points,
-        reach_samples=args.reach_samples,
-        centre=args.centre,
-    )
+    full = study_options(args, ("position", "pose") if task == "both" else (task,))
     check_paths(
         {"--json": args.json},
         {"--front": args.front, "--jacobian": jacobian_file(jacobian), "--store": args.store},
