@@ -12,6 +12,7 @@ from ftrobot import validate
 from ftrobot.exceptions import InvalidOptionError
 
 from .common import add_options, add_robot_options
+from .sweep import MAX_TOP
 
 #: ``--task`` choices.
 TASK_CHOICES = ("position", "pose", "both")
@@ -315,7 +316,7 @@ def add_front_options(p: Any) -> None:
     )
     p.add_argument(
         "--top",
-        type=validate.count_arg(minimum=1, maximum=10_000),
+        type=validate.count_arg(minimum=1, maximum=MAX_TOP),  # as sweep's --top
         default=None,
         metavar="K",
         help="designs of the screen that are run again at the full counts (default 5)",
