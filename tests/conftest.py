@@ -5,11 +5,19 @@ from __future__ import annotations
 import contextlib
 import http.server
 import math
+import os
 import re
 import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+# pytest -n auto runs one process per core and each runs numba's OpenMP thread
+# pool of one thread per core: the cores are oversubscribed, and GNU OpenMP's
+# threads spin at every barrier for the time slices of the others (about 60 s
+# of the suite's CPU time on 2 cores). Passive threads sleep instead. Set before
+# libgomp loads; subprocesses (the CLI, notebooks, Dask workers) inherit it.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
 import pinocchio as pin
