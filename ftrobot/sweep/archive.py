@@ -24,13 +24,15 @@ overwrites another and a restore never overwrites a store.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import lzma
 import os
 import re
 import sqlite3
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -80,8 +82,36 @@ def same_sweep(a: dict[str, Any], b: dict[str, Any]) -> bool:
     return {**a, "format": None} == {**b, "format": None}
 
 
+@contextlib.contextmanager
+def _gc_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off in the block (and back on after, if it was on).
+
+    Thousands of parsed rows are kept at once, and none holds a cycle; the collections
+    their containers set off would walk all of them again and again (a third of a
+    restore's time).
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def read_part(path: Path) -> tuple[dict[str, Any], dict[str, str]]:
     """``(meta, order -> row line)`` of one part (the lines as :func:`_row_line` has them).
+
+    Raises:
+        FileFormatError: Not an LZMA file of the archive's JSON lines.
+    """
+    meta, rows = _read_rows(path)
+    return meta, {o: _row_line(r) for o, r in rows.items()}
+
+
+def _read_rows(path: Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """``(meta, order -> row)`` of one part, each row its line parsed (once: a restore
+    encodes its columns for the store from it, :func:`write_part` its line to compare).
 
     Raises:
         FileFormatError: Not an LZMA file of the archive's JSON lines.
@@ -92,18 +122,18 @@ def read_part(path: Path) -> tuple[dict[str, Any], dict[str, str]]:
         head = json.loads(lines[0]) if lines else None
         if not isinstance(head, dict) or head.get("archive") != ARCHIVE_FORMAT:
             raise ValueError(f"the first line is not an archive header of format {ARCHIVE_FORMAT}")
-        rows = {str(r["order"]): _row_line(r) for r in map(json.loads, lines[1:])}
+        rows: dict[str, dict[str, Any]] = {str(r["order"]): r for r in map(json.loads, lines[1:])}
     except (OSError, lzma.LZMAError, UnicodeDecodeError, ValueError, KeyError, TypeError) as e:
         raise FileFormatError(f"{path} is not a sweep archive part ({e})") from e
     return dict(head["meta"]), rows
 
 
-def _read_all(paths: Iterable[Path]) -> tuple[dict[str, Any] | None, dict[str, str]]:
-    """The meta of the last part (its store's format is the newest) and every row."""
+def _read_all(paths: Iterable[Path]) -> tuple[dict[str, Any] | None, dict[str, dict[str, Any]]]:
+    """The meta of the last part (its store's format is the newest) and every row, parsed."""
     meta: dict[str, Any] | None = None
-    rows: dict[str, str] = {}
+    rows: dict[str, dict[str, Any]] = {}
     for path in paths:
-        m, r = read_part(path)
+        m, r = _read_rows(path)
         if meta is not None and not same_sweep(m, meta):
             raise FileFormatError(
                 f"{path} was archived from another sweep than the parts before it (other "
@@ -131,13 +161,16 @@ def write_part(store: SweepStore, folder: str | Path) -> Path | None:
     """
     out = Path(folder)
     existing = parts(out)
-    meta, have = _read_all(existing)
-    if meta is not None and not same_sweep(meta, store.meta):
-        raise FileFormatError(
-            f"archive {out} holds another store's parts (other parameters or code version); "
-            "archive this store into another folder"
-        )
-    lines = [(str(r["order"]), _row_line(r)) for r in store.rows()]
+    with _gc_paused():
+        meta, archived = _read_all(existing)
+        if meta is not None and not same_sweep(meta, store.meta):
+            raise FileFormatError(
+                f"archive {out} holds another store's parts (other parameters or code version); "
+                "archive this store into another folder"
+            )
+        have = {o: _row_line(r) for o, r in archived.items()}
+        del archived
+        lines = [(str(r["order"]), _row_line(r)) for r in store.rows()]
     new = [line for o, line in lines if have.get(o) != line]
     if not new and (meta is None or meta == store.meta):
         return None
@@ -176,12 +209,21 @@ def restore(folder: str | Path, store_path: str | Path) -> int:
     found = parts(folder)
     if not found:
         raise FileFormatError(f"archive {folder} has no part-*.jsonl.xz to restore")
-    meta, rows = _read_all(found)
-    assert meta is not None
+    with _gc_paused():
+        meta, rows = _read_all(found)
+        assert meta is not None
+        _create(target, folder, meta, [rows[o] for o in sorted(rows)])
+    return len(rows)
+
+
+def _create(
+    target: Path, folder: str | Path, meta: dict[str, Any], rows: list[dict[str, Any]]
+) -> None:
+    """The store of ``meta`` and ``rows`` at ``target``, written beside it and renamed there."""
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     try:
-        SweepStore.create_from(Path(tmp), meta, [json.loads(rows[o]) for o in sorted(rows)])
+        SweepStore.create_from(Path(tmp), meta, rows)
         os.replace(tmp, target)
     except (sqlite3.Error, KeyError, TypeError) as e:
         raise StoreError(f"cannot restore {folder} into {target}: {e}") from e
@@ -189,4 +231,3 @@ def restore(folder: str | Path, store_path: str | Path) -> int:
         for leftover in (tmp, f"{tmp}-wal", f"{tmp}-shm"):
             if os.path.exists(leftover):
                 os.unlink(leftover)
-    return len(rows)
