@@ -117,9 +117,11 @@ def dask_pair(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
             c.wait_for_workers(2, timeout=60)
         yield address
     finally:
+        # The worker first, while its scheduler still answers: each worker process then
+        # closes in well under a second. Stopped together, a worker process whose scheduler
+        # went away as its nanny asked it to close hung until the nanny killed it, 8 s later.
         for p in (worker, sched):
             p.terminate()
-        for p in (worker, sched):
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
