@@ -36,7 +36,7 @@ meshcat, selenium and matplotlib are imported only when they are used.
 
 from ftrobot.viewer.arm_viewer import ArmViewer, LockResult
 from ftrobot.viewer.billboards import colorbar_png, text_png
-from ftrobot.viewer.browser import find_chromium, screenshot_url
+from ftrobot.viewer.browser import Chromium, find_chromium, screenshot_url
 from ftrobot.viewer.loop_animation import LoopAnimation
 from ftrobot.viewer.scene import BACKGROUND, CAMERA_FOV_DEG, LOCKED_RGBA
 from ftrobot.viewer.server import DEFAULT_PORT
@@ -48,6 +48,7 @@ __all__ = [
     "DEFAULT_PORT",
     "LOCKED_RGBA",
     "ArmViewer",
+    "Chromium",
     "LockResult",
     "LoopAnimation",
     "WorkspacePoints",

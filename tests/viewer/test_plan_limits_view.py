@@ -16,7 +16,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from test_loop_animation import animation_clips, page_commands
-from test_viewer import assert_arm_drawn, chromium  # noqa: F401 (a fixture)
+from test_viewer import (  # noqa: F401 (fixtures)
+    assert_arm_drawn,
+    chromium,
+    open_chromium,
+    shared_chromium,
+)
 
 from ftrobot.arm.model import ArmModel
 from ftrobot.kinematics.engine import BatchEngine
@@ -305,7 +310,7 @@ def _green(img: np.ndarray) -> int:
 
 
 @pytest.mark.browser
-@pytest.mark.usefixtures("chromium")
+@pytest.mark.usefixtures("shared_chromium")
 def test_screenshot_shows_the_locked_joint_red(
     plan_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -329,7 +334,7 @@ def test_screenshot_shows_the_locked_joint_red(
 
 
 @pytest.mark.browser
-@pytest.mark.usefixtures("chromium")
+@pytest.mark.usefixtures("shared_chromium")
 def test_screenshot_shows_the_box_green(
     limits_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -14,7 +14,12 @@ from ftrobot.arm.model import load_arm
 from ftrobot.arm.robots import example_robot_data_share, mesh_dirs
 from ftrobot.cli import main
 from ftrobot.viewer.skeleton import JOINT_RGBA, skeleton_geometry
-from tests.viewer.test_viewer import CHROMIUM, assert_arm_drawn
+from tests.viewer.test_viewer import (  # noqa: F401 (fixtures)
+    assert_arm_drawn,
+    chromium,
+    open_chromium,
+    shared_chromium,
+)
 
 BAXTER = example_robot_data_share() / "robots" / "baxter_description" / "urdf" / "baxter.urdf"
 
@@ -60,14 +65,10 @@ def test_mesh_folders_follow_the_options_then_ros_package_path(
 
 
 @pytest.mark.browser
+@pytest.mark.usefixtures("shared_chromium")
 def test_view_without_meshes_warns_once_and_draws_the_skeleton(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    if not (Path(CHROMIUM).is_file() or shutil.which("chromium")):
-        pytest.skip(f"headless Chromium not found at {CHROMIUM}: apt-get install chromium")
-    for var in ("TMPDIR", "XDG_CONFIG_HOME", "XDG_CACHE_HOME"):
-        (tmp_path / var.lower()).mkdir()
-        monkeypatch.setenv(var, str(tmp_path / var.lower()))
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
     copy = tmp_path / "alone" / "baxter.urdf"  # the file without its package around it
     copy.parent.mkdir()

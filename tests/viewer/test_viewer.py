@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import contextlib
+import importlib.util
 import json
-import os
 import shutil
 import socket
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -19,7 +16,7 @@ from ftrobot.arm.model import ArmModel
 from ftrobot.arm.self_motion import self_motion
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError, ViewerError
-from ftrobot.viewer import BACKGROUND, ArmViewer, screenshot_url
+from ftrobot.viewer import BACKGROUND, ArmViewer, Chromium, screenshot_url
 
 CHROMIUM = "/usr/bin/chromium"
 
@@ -39,6 +36,39 @@ def chromium(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         folder = tmp_path / var.lower()
         folder.mkdir()
         monkeypatch.setenv(var, str(folder))
+
+
+@pytest.fixture(scope="module")
+def open_chromium() -> Iterator[Chromium | None]:
+    """One headless Chromium for a module's screenshots (None without selenium or chromedriver)."""
+    found = Path(CHROMIUM).is_file() or shutil.which("chromium")
+    if (
+        not found
+        or importlib.util.find_spec("selenium") is None
+        or not shutil.which("chromedriver")
+    ):
+        yield None
+        return
+    browser = Chromium()
+    try:
+        yield browser
+    finally:
+        browser.close()
+
+
+@pytest.fixture
+def shared_chromium(chromium: None, open_chromium: Chromium | None) -> Iterator[Chromium | None]:
+    """The module's Chromium renders the test's screenshots (the CLI's too): one start a module.
+
+    Without selenium or chromedriver it is None and each screenshot runs Chromium's one-shot
+    ``--screenshot`` as before.
+    """
+    if open_chromium is None:
+        yield None
+        return
+    with open_chromium.in_use():
+        yield open_chromium
+    open_chromium.driver.get("about:blank")
 
 
 def workspace_file(path: Path, robot: str, n: int = 50) -> Path:
@@ -84,7 +114,9 @@ def assert_arm_drawn(png: Path) -> None:
 
 
 @pytest.mark.browser
-def test_live_page_shows_the_arm(viewer: ArmViewer, chromium: None, tmp_path: Path) -> None:
+def test_live_page_shows_the_arm(
+    viewer: ArmViewer, shared_chromium: Chromium | None, tmp_path: Path
+) -> None:
     viewer.unlock()
     viewer.show(viewer.arm.design_q)
     assert viewer.url().startswith("http://127.0.0.1:")
@@ -221,7 +253,7 @@ def test_self_motion_keeps_the_tool_still(robot1: ArmModel) -> None:
     assert path == pytest.approx(0.5, rel=0.05)
 
 
-def test_workspace_from_a_real_analysis(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_workspace_from_a_real_analysis(tmp_path: Path) -> None:
     """`ftrobot analyze --json` writes null K where the design-point IK failed."""
     from ftrobot import VolumeOptions, analyze, load_robot
     from ftrobot.viewer import load_workspace
@@ -298,45 +330,19 @@ return out;
 """
 
 
-@contextlib.contextmanager
-def page_driver() -> Iterator[Any]:
-    """A headless Chromium under selenium (skips without selenium or chromedriver).
-
-    Its profile and temporary files go to a short-named temporary folder (Chromium's
-    singleton socket path must stay under 108 characters), removed afterwards.
-    """
-    webdriver = pytest.importorskip("selenium.webdriver")
-    from selenium.webdriver.chrome.service import Service
-
-    driver = shutil.which("chromedriver")
-    if driver is None:
-        pytest.skip("chromedriver not found: apt-get install chromium-driver")
-    real = Path("/usr/lib/chromium/chromium")
-    with tempfile.TemporaryDirectory(prefix="ftrobot-t-", dir="/tmp") as tmp:
-        env = dict(os.environ, TMPDIR=tmp, XDG_CONFIG_HOME=tmp, XDG_CACHE_HOME=tmp)
-        options = webdriver.ChromeOptions()
-        options.binary_location = str(real) if real.is_file() else (shutil.which("chromium") or "")
-        for flag in (
-            "--headless=new",
-            "--no-sandbox",
-            "--use-angle=swiftshader",
-            "--enable-unsafe-swiftshader",
-            "--window-size=800,600",
-            f"--user-data-dir={tmp}/profile",
-        ):
-            options.add_argument(flag)
-        browser = webdriver.Chrome(options=options, service=Service(driver, env=env))
-        try:
-            yield browser
-        finally:
-            browser.quit()
-
-
 @pytest.mark.browser
 def test_self_motion_page_replays_the_loop(
-    robot1: ArmModel, chromium: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    robot1: ArmModel,
+    shared_chromium: Chromium | None,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """The standalone page plays the loop: K colours, pointer, tool held still, arm moving."""
+    """The standalone page plays the loop: K colours, pointer, tool held still, arm moving.
+
+    The page is read and then rendered in the module's Chromium: screenshot_url starts no
+    other inside :meth:`Chromium.in_use`.
+    """
     import time
 
     import pinocchio as pin
@@ -354,15 +360,17 @@ def test_self_motion_page_replays_the_loop(
     obj = geom.geometryObjects[len(geom.geometryObjects) - 1]
     link = f"/meshcat/arm/visuals/{obj.name}"
     frames = [0, 1, len(anim.k) // 3, len(anim.k) // 2, len(anim.k) - 2]
-    with page_driver() as browser:
-        browser.get(html.resolve().as_uri())
-        deadline = time.monotonic() + 60
-        while not browser.execute_script(
-            "return typeof viewer !== 'undefined' && viewer.animator.actions.length > 0"
-        ):
-            assert time.monotonic() < deadline, "the page did not load its animation"
-            time.sleep(0.2)
-        got = browser.execute_script(_SEEK_JS, [i / anim.fps for i in frames], link)
+    if shared_chromium is None:
+        pytest.skip("selenium or chromedriver not found: apt-get install chromium-driver")
+    browser = shared_chromium.driver
+    browser.get(html.resolve().as_uri())
+    deadline = time.monotonic() + 60
+    while not browser.execute_script(
+        "return typeof viewer !== 'undefined' && viewer.animator.actions.length > 0"
+    ):
+        assert time.monotonic() < deadline, "the page did not load its animation"
+        time.sleep(0.2)
+    got = browser.execute_script(_SEEK_JS, [i / anim.fps for i in frames], link)
     assert got["playing"] and got["duration"] == pytest.approx(anim.duration, rel=1e-6)
     data, gdata = model.createData(), pin.GeometryData(geom)
     tool0 = np.array(got["frames"][0]["tool"]).reshape(4, 4).T
@@ -382,13 +390,19 @@ def test_self_motion_page_replays_the_loop(
         np.testing.assert_allclose(
             (np.linalg.inv(tool) @ body)[:3, 3], relative.translation, atol=1e-5
         )
+    import ftrobot.viewer.browser as browser_module
+
+    def no_new_chromium(*args: object) -> None:
+        raise AssertionError("screenshot_url started a Chromium of its own")
+
+    monkeypatch.setattr(browser_module, "_start", no_new_chromium)
     png = screenshot_url(html.resolve().as_uri(), tmp_path / "loop.png")
     assert_arm_drawn(png)
 
 
 @pytest.mark.browser
 def test_self_motion_screenshot_from_the_cli(
-    chromium: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    shared_chromium: Chromium | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     png = tmp_path / "still.png"
     assert main(["view", "robot1", "--best", "--self-motion", "--screenshot", str(png)]) == 0
