@@ -508,7 +508,7 @@ def test_k_scales_with_the_jacobian_and_ignores_column_order() -> None:
         _k2, _w2, sig2 = k_sigmas(scale * jac)
         np.testing.assert_allclose(sig2, scale * sig, rtol=1e-12, atol=BOUND_C * EPS * scale)
         perm = rng.permutation(7)
-        _k3, _w3, sig3 = k_sigmas(jac[:, perm])
+        _k3, _w3, sig3 = k_sigmas(np.ascontiguousarray(jac[:, perm]))  # C, as the toolkit passes
         np.testing.assert_allclose(sig3, sig[perm], rtol=1e-12, atol=BOUND_C * EPS)
 
 
