@@ -149,12 +149,14 @@ def geometry_placements(viz: Any, q: FloatArray) -> list[Placement]:
     pin.updateGeometryPlacements(model, data, geom, gdata)
     out: list[Placement] = []
     for i, obj in enumerate(geom.geometryObjects):
-        scale = np.asarray(obj.meshScale, dtype=float)
+        scale = [float(s) for s in obj.meshScale]
+        # np.allclose(scale, 1.0), without its cost at every frame of an animation
+        unit = all(abs(s - 1.0) <= 1e-8 + 1e-5 for s in scale)
         out.append(
             (
                 viz.getViewerNodeName(obj, pin.GeometryType.VISUAL),
                 np.asarray(gdata.oMg[i].homogeneous),
-                None if np.allclose(scale, 1.0) else scale.tolist(),
+                None if unit else scale,
             )
         )
     return out

@@ -9,17 +9,17 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from ftrobot.arm.model import load_arm
-from ftrobot.arm.robots import example_robot_data_share, mesh_dirs
-from ftrobot.cli import main
-from ftrobot.viewer.skeleton import JOINT_RGBA, skeleton_geometry
-from tests.viewer.test_viewer import (  # noqa: F401 (fixtures)
+from test_viewer import (  # noqa: F401 (fixtures)
     assert_arm_drawn,
     chromium,
     open_chromium,
     shared_chromium,
 )
+
+from ftrobot.arm.model import load_arm
+from ftrobot.arm.robots import example_robot_data_share, mesh_dirs
+from ftrobot.cli import main
+from ftrobot.viewer.skeleton import JOINT_RGBA, skeleton_geometry
 
 BAXTER = example_robot_data_share() / "robots" / "baxter_description" / "urdf" / "baxter.urdf"
 

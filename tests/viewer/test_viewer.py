@@ -38,9 +38,17 @@ def chromium(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         monkeypatch.setenv(var, str(folder))
 
 
-@pytest.fixture(scope="module")
+# The Chromium of open_chromium: the fixture is imported by the other viewer test modules,
+# and pytest keeps a value for each module that holds it; they share this one.
+_OPEN_CHROMIUM: list[Chromium] = []
+
+
+@pytest.fixture(scope="session")
 def open_chromium() -> Iterator[Chromium | None]:
-    """One headless Chromium for a module's screenshots (None without selenium or chromedriver)."""
+    """One headless Chromium for the screenshots of the session's viewer tests.
+
+    None without selenium or chromedriver. Between tests it shows a blank page.
+    """
     found = Path(CHROMIUM).is_file() or shutil.which("chromium")
     if (
         not found
@@ -49,16 +57,16 @@ def open_chromium() -> Iterator[Chromium | None]:
     ):
         yield None
         return
-    browser = Chromium()
-    try:
-        yield browser
-    finally:
-        browser.close()
+    if not _OPEN_CHROMIUM:
+        _OPEN_CHROMIUM.append(Chromium())
+    yield _OPEN_CHROMIUM[0]
+    if _OPEN_CHROMIUM:
+        _OPEN_CHROMIUM.pop().close()
 
 
 @pytest.fixture
 def shared_chromium(chromium: None, open_chromium: Chromium | None) -> Iterator[Chromium | None]:
-    """The module's Chromium renders the test's screenshots (the CLI's too): one start a module.
+    """The shared Chromium renders the test's screenshots (the CLI's too): it starts once.
 
     Without selenium or chromedriver it is None and each screenshot runs Chromium's one-shot
     ``--screenshot`` as before.
