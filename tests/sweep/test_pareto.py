@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from sweep_shared import one_worker_cluster, paper_full_store
 
 from ftrobot import PAPER_JACOBIAN, load_robot
 from ftrobot.cli import main
@@ -26,9 +28,8 @@ from ftrobot.sweep.report import named_designs, ranking_csv
 from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
 from ftrobot.sweep.store import SweepStore
 
-from conftest import assert_nontrivial_png, small_full_sweep_params
+from conftest import assert_nontrivial_png
 
-ORDERS = ["1234567", "7642315", "2654137"]
 #: Keys of the JSON export that the store does not hold.
 EXPORT_ONLY = ("status", "dropped_by", "pareto", "certified", "rivals")
 
@@ -72,14 +73,9 @@ def test_best_certified_is_the_maximin_over_the_certified_front() -> None:
 
 @pytest.fixture(scope="module")
 def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A full-measure store of three designs at small counts, written without Dask."""
-    tmp = tmp_path_factory.mktemp("pareto")
-    p = small_full_sweep_params()
-    path = tmp / "full.sqlite"
-    with SweepStore.open(path, p.to_json()) as s:
-        for order in ORDERS:
-            s.add(evaluate_design(PAPER_JACOBIAN, [int(c) for c in order], p, tmp))
-    return path
+    """A full-measure store of three designs at small counts, written without Dask (the
+    designs of test_pool.py's store of Eq. (6), computed once)."""
+    return paper_full_store(tmp_path_factory, tmp_path_factory.mktemp("pareto") / "full.sqlite")
 
 
 def test_report_pareto_json_and_plot(store: Path, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
@@ -298,8 +294,15 @@ def test_screened_store_from_other_parameters_is_refused_untouched(tmp_path: Pat
     assert sha(store) == before
 
 
+@pytest.fixture(scope="module")
+def scheduler() -> Iterator[str]:
+    """The one worker that `--workers 1` starts for each command, for all of the module's."""
+    with one_worker_cluster() as address:
+        yield address
+
+
 @pytest.mark.slow
-def test_screened_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_screened_sweep_end_to_end(scheduler: str, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     """Screen every order, measure the kept ones in rounds; the rerun computes nothing and the
     report accounts for every design (full + dropped + pending = all, nothing pending)."""
     store, out = tmp_path / "screen.sqlite", tmp_path / "s.json"
@@ -307,7 +310,8 @@ def test_screened_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ign
     argv = ["sweep", "--measures", "full", "--orders", orders, "--store", str(store)]
     argv += ["--samples", "300", "--screen-samples", "100", "--failure-angles", "1"]
     argv += ["--screen-angles", "1", "--reach-samples", "1000", "--round", "2"]
-    argv += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    argv += ["--batch-size", "1", "--scheduler", scheduler, "--loop-cache", f"{store}.loops"]
+    argv += ["--no-progress"]
     # --screen-only: every design screened, none measured in full; the same store goes on
     assert main([*argv, "--screen-only"]) == 0
     assert "full measures of" not in capsys.readouterr().out

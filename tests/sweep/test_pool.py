@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sweep_shared import ORDERS, paper_full_store
 
-from ftrobot import PAPER_JACOBIAN
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError, StoreError
 from ftrobot.jacobian.files import load_jacobian
@@ -28,7 +28,6 @@ from ftrobot.sweep.store import SweepStore
 
 from conftest import REPO, assert_nontrivial_png, small_full_sweep_params
 
-ORDERS = ["1234567", "7642315", "2654137"]
 OPTIMIZED = load_jacobian(REPO / "docs" / "data" / "jacobian_optimized.csv")
 
 
@@ -36,21 +35,24 @@ def sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _sweep(path: Path, jacobian: np.ndarray, **change: object) -> Path:
+def _sweep(path: Path, jacobian: np.ndarray, count: int = 3, **change: object) -> Path:
+    """A full-measure store of the first ``count`` of :data:`ORDERS`."""
     p = dataclasses.replace(
         small_full_sweep_params(), jacobian_sha256=jacobian_digest(jacobian), **change
     )
     with SweepStore.open(path, p.to_json()) as s:
-        for order in ORDERS:
+        for order in ORDERS[:count]:
             s.add(evaluate_design(jacobian, [int(c) for c in order], p, path.parent))
     return path
 
 
 @pytest.fixture(scope="module")
 def stores(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """Full-measure stores of the paper's and the optimised Jacobian, three orders each."""
+    """Full-measure stores of the paper's and the optimised Jacobian, three orders each (the
+    paper's is test_pareto.py's store, computed once)."""
     tmp = tmp_path_factory.mktemp("pool")
-    return _sweep(tmp / "paper.sqlite", PAPER_JACOBIAN), _sweep(tmp / "opt.sqlite", OPTIMIZED)
+    paper = paper_full_store(tmp_path_factory, tmp / "paper.sqlite")
+    return paper, _sweep(tmp / "opt.sqlite", OPTIMIZED)
 
 
 def _rankings(*paths: Path) -> list[Ranking]:
@@ -138,8 +140,8 @@ def test_pool_bad_input(stores: tuple[Path, Path], tmp_path: Path, capsys) -> No
     twin = tmp_path / "twin.sqlite"
     twin.write_bytes(Path(a).read_bytes())
     _refused(["sweep", "--report", a, "--pool", str(twin), "--pareto"], capsys, "same Jacobian")
-    # other counts are not comparable
-    other = _sweep(tmp_path / "other.sqlite", OPTIMIZED, samples=200)
+    # other counts are not comparable (one design is enough to be compared)
+    other = _sweep(tmp_path / "other.sqlite", OPTIMIZED, count=1, samples=200)
     _refused(
         ["sweep", "--report", a, "--pool", str(other), "--pareto"], capsys, "differ in samples"
     )

@@ -10,11 +10,13 @@ every stage, and the store keeps one committed block per stage, once.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
+from sweep_shared import one_worker_cluster
 
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError, StoreError
@@ -154,21 +156,33 @@ def test_format_2_store_gains_the_refine_column_on_resume(tmp_path: Path) -> Non
         assert s.add_refine({"order": "1234567", "level": 0, "refine": {"r": 0}}) == 1
 
 
+@pytest.fixture(scope="module")
+def scheduler() -> Iterator[str]:
+    """The one worker that `--workers 1` starts for each command, for all of the module's."""
+    with one_worker_cluster() as address:
+        yield address
+
+
+def _store(path: Path) -> list[str]:
+    """``--store PATH`` and the loop cache `--workers 1` would give it (``PATH.loops``)."""
+    return ["--store", str(path), "--loop-cache", f"{path}.loops"]
+
+
 @pytest.mark.slow
-def test_refined_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_refined_sweep_end_to_end(scheduler: str, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     """Every design measured in full went through the refining stage first; each refining
     block is, bit for bit, the screen block of a sweep screened at its count; a rerun
     computes nothing."""
     orders = "1234567,7642315,2654137,6127543,5127463,3157264"
     common = ["sweep", "--measures", "full", "--orders", orders, "--samples", "300"]
     common += ["--failure-angles", "1", "--screen-angles", "1", "--reach-samples", "1000"]
-    common += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    common += ["--batch-size", "1", "--scheduler", scheduler, "--no-progress"]
     store, at_200 = tmp_path / "refined.sqlite", tmp_path / "screen200.sqlite"
     argv = [*common, "--screen-samples", "100", "--refine-samples", "200", "--round", "2"]
-    assert main([*argv, "--store", str(store)]) == 0
+    assert main([*argv, *_store(store)]) == 0
     out = capsys.readouterr().out
     assert "full measures of" in out
-    assert main([*common, "--screen-samples", "200", "--screen-only", "--store", str(at_200)]) == 0
+    assert main([*common, "--screen-samples", "200", "--screen-only", *_store(at_200)]) == 0
     with SweepStore.read(store) as s:
         designs = s.designs()
     with SweepStore.read(at_200) as s:
@@ -183,7 +197,7 @@ def test_refined_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: igno
         assert block == other
     state = screen_state(designs, 0.05, 7, levels=2)
     assert not state.pending
-    assert main([*argv, "--store", str(store), "--pareto"]) == 0
+    assert main([*argv, *_store(store), "--pareto"]) == 0
     text = capsys.readouterr().out
     assert "all 6 designs already in" in text and "full measures of" not in text
     assert "refining stage 1 (200 samples)" in text
@@ -191,21 +205,24 @@ def test_refined_sweep_end_to_end(tmp_path: Path, capsys) -> None:  # type: igno
         assert s.designs() == designs
 
 
-def test_a_later_stage_with_another_r_max_is_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_a_later_stage_with_another_r_max_is_refused(
+    scheduler: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """A refining or full row whose R_max is not the screen's is not committed."""
     import sqlite3
 
     common = ["sweep", "--measures", "full", "--orders", "1234567,7642315", "--samples", "300"]
     common += ["--failure-angles", "1", "--screen-angles", "1", "--reach-samples", "1000"]
-    common += ["--batch-size", "1", "--workers", "1", "--no-progress", "--screen-samples", "100"]
+    common += ["--batch-size", "1", "--scheduler", scheduler, "--no-progress"]
+    common += ["--screen-samples", "100"]
     store = tmp_path / "s.sqlite"
-    assert main([*common, "--screen-only", "--store", str(store)]) == 0
+    assert main([*common, "--screen-only", *_store(store)]) == 0
     conn = sqlite3.connect(store)
     with conn:
         conn.execute('UPDATE designs SET r_max_m = r_max_m + 1 WHERE "order" = ?', ("1234567",))
     conn.close()
     capsys.readouterr()
-    assert main([*common, "--store", str(store)]) != 0
+    assert main([*common, *_store(store)]) != 0
     err = capsys.readouterr().err
     assert "design 1234567: R_max" in err and "in the screen" in err
     with SweepStore.read(store) as s:
