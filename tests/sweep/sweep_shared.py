@@ -17,6 +17,7 @@ import pytest
 ORDERS = ["1234567", "7642315", "2654137"]
 
 _made: dict[str, Path] = {}
+_scheduler: list[str] = []
 
 
 @contextlib.contextmanager
@@ -35,6 +36,25 @@ def one_worker_cluster() -> Iterator[str]:
         yield str(cluster.scheduler_address)
     finally:
         cluster.close(timeout=10)
+
+
+def shared_scheduler(config: pytest.Config) -> str:
+    """The address of a :func:`one_worker_cluster` of the test process: started at the
+    first call, closed when the test session ends (``config.add_cleanup``).
+
+    Its worker starts and loads the kernels once for the sweeps of every module that
+    asks (about 4 s each time on 2 cores).
+    """
+    if not _scheduler:
+        stack = contextlib.ExitStack()
+        _scheduler.append(stack.enter_context(one_worker_cluster()))
+
+        def close() -> None:
+            _scheduler.clear()
+            stack.close()
+
+        config.add_cleanup(close)
+    return _scheduler[0]
 
 
 def paper_full_store(tmp_path_factory: pytest.TempPathFactory, path: Path) -> Path:

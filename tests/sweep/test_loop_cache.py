@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from sweep_shared import shared_scheduler
 
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.arm.model import load_arm
@@ -301,15 +302,22 @@ def test_analyze_with_an_earlier_volume_run_gives_its_numbers(runs) -> None:  # 
         analyze(arm, opts, reach_samples=999, reach=plain.reach)
 
 
-def test_cli_sweep_with_its_default_cache_leaves_no_folder(tmp_path: Path) -> None:
-    """The rows of a sweep with the cache are those of one without; the folder goes at the end."""
+def test_cli_sweep_with_its_default_cache_leaves_no_folder(
+    tmp_path: Path, pytestconfig: pytest.Config
+) -> None:
+    """The rows of a sweep with the cache are those of one without; the folder goes at the end.
+
+    The sweep without runs on the test process's worker (as `--workers 1` starts one); the
+    one with the default cache on its own `--workers 1`, as the default is for local workers.
+    """
     common = ["sweep", "--measures", "full", "--orders", "7642315,1234567", "--samples", "300"]
     common += ["--failure-angles", "1", "--reach-samples", "1000", "--self-motion"]
     common += ["--failure-method", "loops", "--screen-samples", "100", "--refine-samples", "200"]
-    common += ["--batch-size", "1", "--workers", "1", "--no-progress"]
+    common += ["--batch-size", "1", "--no-progress"]
     cached, plain = tmp_path / "cached.sqlite", tmp_path / "plain.sqlite"
-    assert main([*common, "--store", str(cached)]) == 0
-    assert main([*common, "--store", str(plain), "--loop-cache", "none"]) == 0
+    assert main([*common, "--workers", "1", "--store", str(cached)]) == 0
+    on_worker = ["--scheduler", shared_scheduler(pytestconfig), "--loop-cache", "none"]
+    assert main([*common, *on_worker, "--store", str(plain)]) == 0
     assert not Path(f"{cached}.loops").exists() and not Path(f"{plain}.loops").exists()
 
     def rows(path: Path) -> list[Any]:

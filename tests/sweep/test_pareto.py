@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from sweep_shared import one_worker_cluster, paper_full_store
+from sweep_shared import paper_full_store, shared_scheduler
 
 from ftrobot import PAPER_JACOBIAN, load_robot
 from ftrobot.cli import main
@@ -295,10 +294,9 @@ def test_screened_store_from_other_parameters_is_refused_untouched(tmp_path: Pat
 
 
 @pytest.fixture(scope="module")
-def scheduler() -> Iterator[str]:
-    """The one worker that `--workers 1` starts for each command, for all of the module's."""
-    with one_worker_cluster() as address:
-        yield address
+def scheduler(pytestconfig: pytest.Config) -> str:
+    """One worker as `--workers 1` starts for each command, for all of them (and others')."""
+    return shared_scheduler(pytestconfig)
 
 
 @pytest.mark.slow

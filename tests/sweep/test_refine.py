@@ -10,13 +10,12 @@ every stage, and the store keeps one committed block per stage, once.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
-from sweep_shared import one_worker_cluster
+from sweep_shared import shared_scheduler
 
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError, StoreError
@@ -157,10 +156,9 @@ def test_format_2_store_gains_the_refine_column_on_resume(tmp_path: Path) -> Non
 
 
 @pytest.fixture(scope="module")
-def scheduler() -> Iterator[str]:
-    """The one worker that `--workers 1` starts for each command, for all of the module's."""
-    with one_worker_cluster() as address:
-        yield address
+def scheduler(pytestconfig: pytest.Config) -> str:
+    """One worker as `--workers 1` starts for each command, for all of them (and others')."""
+    return shared_scheduler(pytestconfig)
 
 
 def _store(path: Path) -> list[str]:
