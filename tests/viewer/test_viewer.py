@@ -140,8 +140,18 @@ def test_html_page_from_file_shows_the_arm(
     assert main(["view", "robot1", "--html", str(html)]) == 0
     assert f"wrote {html}" in capsys.readouterr().out
     assert "MeshCat.Viewer" in html.read_text()
+    # outside Chromium.in_use: screenshot_url starts and quits a Chromium of its own
     png = screenshot_url(html.resolve().as_uri(), tmp_path / "static.png")
     assert_arm_drawn(png)
+
+
+def test_a_shared_chromium_needs_chromedriver(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ftrobot.viewer.browser as browser_module
+
+    monkeypatch.setattr(browser_module, "find_chromium", lambda: CHROMIUM)
+    monkeypatch.setattr(browser_module, "_chromedriver", lambda: None)
+    with pytest.raises(ViewerError, match="needs selenium and chromedriver"):
+        Chromium()
 
 
 def test_lock_reports_post_failure_sigma(viewer: ArmViewer) -> None:
