@@ -541,7 +541,7 @@ def _evaluate_bands(chain, tb, kb, summary, params):
         and _band(summary[S_K_MIN_RECORDED], params) > 0
     )
     if watch:
-        det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
+        tangent_signs(tb.jac, tb.ta, kb)
     else:  # only the sign _orientation reads (crossings no longer matter, nor do the others)
         f_top = 0
         for i in range(n):
@@ -967,7 +967,10 @@ def _evaluate(chain, tb, kb, summary, start, params):
     k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
     sigma1 = math.sqrt(max(kb.k.w[5], 0.0))
     rank = math.sqrt(max(kb.k.w[0], 0.0)) / sigma1 if sigma1 > 0.0 else 0.0
-    det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
+    if start:  # no tangent yet
+        det_signs(tb.jac, POSE_ROWS, kb.work, kb.signs)
+    else:
+        tangent_signs(tb.jac, tb.ta, kb)
     for i in range(n):
         tb.qw[i] = tb.qa[i]
     project_limits(tb.qw, chain)
@@ -1027,6 +1030,36 @@ def _reverse(pts, lo, hi):
         _swap_rows(pts, i, j)
         i += 1
         j -= 1
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def tangent_signs(jac, t, kb):
+    """The signs of the ``n`` post-failure determinants ``det(^f J)`` into ``kb.signs``.
+
+    ``t`` is a unit null vector of ``J`` (the tangent at the point). The minors
+    ``c_f = (-1)^f det(^f J)`` form a null vector of ``J`` (see
+    :func:`_orientation`), so ``c = det([J; t^T]) t`` and ``sign(det(^f J)) =
+    (-1)^f o sign(t_f)``, ``o`` the sign of ``det([J; t^T])``. ``o`` comes from
+    one determinant, that of the joint ``f`` of largest ``|t_f|`` (the one
+    :func:`_orientation` reads, and which it keeps as computed), instead of
+    ``n`` determinants (:func:`~ftrobot.kinematics.k_kernel.det_signs`,
+    about 1.1 us more per point). Both ways the sign is exact unless ``^f J`` is
+    within rounding of singular, where either is decided by rounding (and the
+    crossings count only sigmas above ``SIGMA_FLOOR``);
+    ``tests/kinematics/test_self_motion.py`` checks the recorded signs against
+    numpy's determinants at every traced point.
+    """
+    n = t.shape[0]
+    f_top = 0
+    for i in range(n):
+        if abs(t[i]) > abs(t[f_top]):
+            f_top = i
+    s_top = det_sign(jac, POSE_ROWS, kb.work, f_top)
+    o = (1 if t[f_top] > 0.0 else -1) * (1 if f_top % 2 == 0 else -1) * s_top
+    for f in range(n):
+        parity = 1 if f % 2 == 0 else -1
+        kb.signs[f] = o * parity * (1 if t[f] > 0.0 else (-1 if t[f] < 0.0 else 0))
+    kb.signs[f_top] = s_top
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

@@ -157,6 +157,34 @@ def test_det_signs_of_a_zero_column() -> None:
     assert expected[3] != 0
 
 
+def test_tangent_signs_are_the_determinants_signs() -> None:
+    """The tracer's signs from a null vector and one determinant equal all n determinants'.
+
+    Random Jacobians with either sign of their unit null vector, one with a
+    column nearly dependent on another (a small ``det(^f J)``), one with a zero
+    column (every ``^f J`` that keeps it has determinant 0, its null vector is
+    that joint's axis).
+    """
+    from ftrobot.kinematics.trace_kernel import tangent_signs
+
+    rng = np.random.default_rng(7)
+    kb = new_track_buffers(7)
+    work, ref = np.empty((6, 6)), np.empty(7, np.int64)
+    jacs = [random_realizable_jacobian(rng) for _ in range(300)]
+    near = random_realizable_jacobian(rng)
+    near[:, 5] = near[:, 1] + 1e-9 * rng.normal(size=6)
+    zero = random_realizable_jacobian(rng)
+    zero[:, 3] = 0.0
+    axis = np.zeros(7)
+    axis[3] = 1.0  # the zero column's null vector, exactly (the SVD's has round-off elsewhere)
+    for jac in [*jacs, near, zero]:
+        t = axis if jac is zero else np.ascontiguousarray(np.linalg.svd(jac)[2][-1])
+        det_signs(jac, ROWS["pose"], work, ref)
+        for sign in (1.0, -1.0):
+            tangent_signs(jac, sign * t, kb)
+            np.testing.assert_array_equal(kb.signs, ref)
+
+
 def test_track_step_follows_k_along_a_path() -> None:
     """The watch against numpy at every point of a joint-space path of Robot 1.
 
