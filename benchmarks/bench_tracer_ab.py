@@ -75,6 +75,20 @@ def tracing_loop(kernel: ModuleType):
     return run
 
 
+def same_points(kernels, qs, chain, params, tb, kb, capacity) -> bool:
+    """Whether both tracers record the same points, loop by loop (the rows each one wrote)."""
+    for q in qs:
+        got = []
+        for kernel in kernels.values():
+            pts = tk.new_trace_points(capacity, q.shape[0])
+            summary = np.zeros(tk.SUMMARY_SIZE)
+            count = kernel.trace_loop(q, chain, params, tb, kb, pts, summary)
+            got.append([np.array(field[:count]) for field in pts])
+        if not all(np.array_equal(a, b, equal_nan=True) for a, b in zip(*got, strict=True)):
+            return False
+    return True
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--old", default="d0ef63c", help="git revision of the old tracer")
@@ -107,7 +121,8 @@ def main() -> None:
     )
     tb, kb = tk.new_trace_buffers(arm.n), k_kernel.new_track_buffers(arm.n)
     with tempfile.TemporaryDirectory() as folder:
-        runs = {"old": tracing_loop(old_tracer(args.old, Path(folder))), "new": tracing_loop(tk)}
+        kernels = {"old": old_tracer(args.old, Path(folder)), "new": tk}
+        runs = {key: tracing_loop(kernel) for key, kernel in kernels.items()}
         t0 = time.perf_counter()
         for run in runs.values():
             small = np.zeros((2, tk.SUMMARY_SIZE))
@@ -120,7 +135,6 @@ def main() -> None:
             for label, p in modes.items():
                 best = dict.fromkeys(runs, np.inf)
                 outs: dict[str, np.ndarray] = {}
-                points: dict[str, tk.TracePoints] = {}
                 for _ in range(args.repeat):
                     for key, run in runs.items():
                         pts = tk.new_trace_points(capacity, arm.n)
@@ -129,12 +143,11 @@ def main() -> None:
                         t = time.process_time()
                         run(qs, chain, p, tb, kb, pts, summary, out)
                         best[key] = min(best[key], time.process_time() - t)
-                        outs[key], points[key] = out, pts
+                        outs[key] = out
                 steps = outs["old"][:, tk.S_STEPS].sum()
-                same = np.array_equal(outs["old"], outs["new"], equal_nan=True) and all(
-                    np.array_equal(a, b, equal_nan=True)
-                    for a, b in zip(points["old"], points["new"], strict=True)
-                )
+                same = np.array_equal(outs["old"], outs["new"], equal_nan=True)
+                if capacity:
+                    same = same and same_points(kernels, qs, chain, p, tb, kb, capacity)
                 print(
                     f"{'recorded' if capacity else 'none':<9} {label:<17} "
                     f"{1e6 * best['old'] / steps:11.2f} {1e6 * best['new'] / steps:11.2f} "
