@@ -91,7 +91,9 @@ POOLS: dict[str, tuple[list[str], list[str]]] = {
     "workers": pools(["1"], [*HOSTILE, "1025"]),
     "batch_size": pools(["1", "24"], HOSTILE),
     "top": pools(["1", "5", "100"], HOSTILE),
-    "starts": pools(["1", "2"], [*HOSTILE, "1001"]),
+    # above every command's largest: limits 64, tool-offset 1000, optimize-jacobian 10^4
+    # (1001 was a valid optimize-jacobian run of minutes)
+    "starts": pools(["1", "2"], [*HOSTILE, "10001"]),
     "maxiter": pools(["1", "5"], [*HOSTILE, "1e7"]),
     "seed": pools(["0", "1", "3", str(2**63 - 1)], [*HOSTILE, str(2**63)]),
     "k_min": pools(["0", "0.2", "0.5", "1.4"], ["2", "1e4", "-0.1", "nan", "x", ""]),

@@ -30,10 +30,13 @@ def test_dashboard_address_spells_out_the_host(monkeypatch: pytest.MonkeyPatch) 
 def test_local_cluster_listens_on_loopback_only() -> None:
     me = psutil.Process()
     before = listening(me)
+    # children of this test process from before (a shared Chromium's chromedriver, a
+    # shared worker of the sweep tests) are not this cluster's
+    older = {p.pid for p in me.children(recursive=True)}
     with sweep_client(workers=1, quiet=True) as client:
         assert client.scheduler.address.startswith(f"tcp://{LOCAL_HOST}:")
         mine = listening(me) - before
-        children = [listening(p) for p in me.children(recursive=True)]
+        children = [listening(p) for p in me.children(recursive=True) if p.pid not in older]
         sockets = mine.union(*children)
         # The scheduler and its HTTP server here, the worker and its nanny in the children.
         assert len(mine) >= 2 and any(children), (mine, children)
