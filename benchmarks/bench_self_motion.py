@@ -30,6 +30,7 @@ from ftrobot import load_robot
 from ftrobot.kinematics import fk, k_kernel
 from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
+from ftrobot.kinematics.kernel_cache import stamp_kernels
 from ftrobot.kinematics.self_motion import TraceOptions
 
 
@@ -71,13 +72,19 @@ def _signs(tb, kb, reps):
         k_kernel.det_signs(tb.jac, tk.POSE_ROWS, kb.work, kb.signs)
 
 
-def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+def _best(fn, repeat: int) -> float:
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+# The loops above are cached with ftrobot's kernels linked into them: tie their cache to
+# the kernels' sources as ftrobot's own modules do, or an edit of the tracer would be
+# timed with the tracer of this file's first run.
+stamp_kernels(globals())
 
 
 def main() -> None:
