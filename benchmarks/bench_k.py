@@ -23,10 +23,7 @@ docstring), on the first ``--check`` Jacobians.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,40 +31,26 @@ from types import ModuleType
 
 import numba as nb
 import numpy as np
+from old_source import module_at
 
 from ftrobot import load_robot
 from ftrobot.kinematics import k_kernel
 from ftrobot.kinematics.k_kernel import TaskRows
 
-ROOT = Path(__file__).resolve().parent.parent
 TASKS = {"pose": TaskRows(0, 6), "position": TaskRows(0, 3)}
 EPS = float(np.finfo(float).eps)
 
 
 def old_kernel(rev: str, folder: Path) -> ModuleType:
     """``ftrobot/kinematics/k_kernel.py`` at git revision ``rev``, imported from ``folder``."""
-    source = subprocess.run(
-        ["git", "show", f"{rev}:ftrobot/kinematics/k_kernel.py"],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    path = folder / f"k_kernel_{rev}.py"
-    path.write_text(source, encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[path.stem] = module
-    spec.loader.exec_module(module)
-    return module
+    return module_at(rev, "ftrobot/kinematics/k_kernel.py", folder)
 
 
-def timing_loop(kernel: ModuleType):  # type: ignore[no-untyped-def]
+def timing_loop(kernel: ModuleType):
     """A compiled loop of ``kernel.k_measure`` over a stack of Jacobians."""
 
     @nb.njit(cache=False)
-    def run(jacs, task, out, sig):  # type: ignore[no-untyped-def]
+    def run(jacs, task, out, sig):
         kb = kernel.new_k_buffers(jacs.shape[2])
         for s in range(jacs.shape[0]):
             out[s], _w = kernel.k_measure(jacs[s], task, kb)

@@ -35,7 +35,7 @@ from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.analysis import analyze
 
 
-def _times(fn, repeat: int = 5) -> float:  # type: ignore[no-untyped-def]
+def _times(fn, repeat: int = 5) -> float:
     best = math.inf
     for _ in range(repeat):
         t0 = time.perf_counter()

@@ -21,10 +21,7 @@ is a temporary file.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,6 +29,7 @@ from types import ModuleType
 
 import numba as nb
 import numpy as np
+from old_source import module_at
 
 from ftrobot import load_robot
 from ftrobot.kinematics import k_kernel
@@ -39,26 +37,10 @@ from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.self_motion import TraceOptions
 
-ROOT = Path(__file__).resolve().parent.parent
-
 
 def old_tracer(rev: str, folder: Path) -> ModuleType:
     """``ftrobot/kinematics/trace_kernel.py`` at git revision ``rev``, imported from ``folder``."""
-    source = subprocess.run(
-        ["git", "show", f"{rev}:ftrobot/kinematics/trace_kernel.py"],
-        cwd=ROOT,
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    path = folder / f"trace_kernel_{rev}.py"
-    path.write_text(source, encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[path.stem] = module
-    spec.loader.exec_module(module)
-    return module
+    return module_at(rev, "ftrobot/kinematics/trace_kernel.py", folder)
 
 
 def tracing_loop(kernel: ModuleType):
