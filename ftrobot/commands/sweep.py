@@ -293,7 +293,7 @@ def _check_k_min(args: argparse.Namespace, n: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ftrobot.files import check_output_file
-    from ftrobot.sweep.store import SweepStore
+    from ftrobot.sweep.store import SweepStore, gc_paused
 
     from .common import check_paths, store_files
 
@@ -302,13 +302,14 @@ def run(args: argparse.Namespace) -> int:
     if args.archive is not None and args.report is None:
         raise InvalidOptionError("--archive DIR goes with --report STORE (the store to archive)")
     if args.pool is not None:
-        return _pooled(args)
+        with gc_paused():
+            return _pooled(args)
     if args.restore is not None:
         return _restore(args)
     if args.report is not None:
         inputs = {k.replace("--store", "--report"): v for k, v in store_files(args.report).items()}
         check_paths(outputs, inputs, folders=plots)
-        with SweepStore.read(args.report) as store:
+        with SweepStore.read(args.report) as store, gc_paused():
             _outputs(args, store)
         return 0
 

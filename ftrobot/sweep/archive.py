@@ -24,21 +24,19 @@ overwrites another and a restore never overwrites a store.
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import json
 import lzma
 import os
 import re
 import sqlite3
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from ftrobot.exceptions import FileFormatError, OutputPathError, StoreError
 from ftrobot.files import atomic_write_bytes
-from ftrobot.sweep.store import SweepStore
+from ftrobot.sweep.store import SweepStore, gc_paused
 
 #: Format of the parts (the ``archive`` key of the first line).
 ARCHIVE_FORMAT = 1
@@ -80,23 +78,6 @@ def same_sweep(a: dict[str, Any], b: dict[str, Any]) -> bool:
     """Whether two stores' meta are of one sweep: equal but for the store format (an
     older store gains columns when it is resumed, :func:`ftrobot.sweep.store._upgrade`)."""
     return {**a, "format": None} == {**b, "format": None}
-
-
-@contextlib.contextmanager
-def _gc_paused() -> Iterator[None]:
-    """Python's cyclic garbage collector off in the block (and back on after, if it was on).
-
-    Thousands of parsed rows are kept at once, and none holds a cycle; the collections
-    their containers set off would walk all of them again and again (a third of a
-    restore's time).
-    """
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
 
 
 def read_part(path: Path) -> tuple[dict[str, Any], dict[str, str]]:
@@ -161,7 +142,7 @@ def write_part(store: SweepStore, folder: str | Path) -> Path | None:
     """
     out = Path(folder)
     existing = parts(out)
-    with _gc_paused():
+    with gc_paused():
         meta, archived = _read_all(existing)
         if meta is not None and not same_sweep(meta, store.meta):
             raise FileFormatError(
@@ -209,7 +190,7 @@ def restore(folder: str | Path, store_path: str | Path) -> int:
     found = parts(folder)
     if not found:
         raise FileFormatError(f"archive {folder} has no part-*.jsonl.xz to restore")
-    with _gc_paused():
+    with gc_paused():
         meta, rows = _read_all(found)
         assert meta is not None
         _create(target, folder, meta, [rows[o] for o in sorted(rows)])

@@ -252,3 +252,23 @@ def test_a_corrupt_row_is_one_store_error(tmp_path: Path) -> None:
     conn.close()
     with SweepStore.read(path) as store, pytest.raises(StoreError, match="corrupt row for order"):
         store.designs()
+
+
+def test_gc_paused_restores_the_collector_as_it_was() -> None:
+    """Off inside the block, back on after it (also after an error), and left off if it was."""
+    import gc
+
+    from ftrobot.sweep.store import gc_paused
+
+    assert gc.isenabled()
+    with pytest.raises(RuntimeError), gc_paused():
+        assert not gc.isenabled()
+        raise RuntimeError("inside")
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with gc_paused():
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
