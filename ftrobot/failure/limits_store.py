@@ -80,6 +80,7 @@ from ftrobot.files import make_folder
 from ftrobot.workspace.analysis import Analysis, run_params
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.run_store import RunStore, check_holds_only, params_sha256
+from ftrobot.workspace.volumes import share_on_cluster
 
 #: Version of the units' layout and meaning (a store of another version is refused).
 UNITS_VERSION = 1
@@ -308,14 +309,15 @@ class Runner:
 
         client: Any = self.client
         run = uuid.uuid4().hex[:12]
-        scattered: dict[int, Any] = {}
+        shared_futures: dict[int, Any] = {}
         for job in todo:
-            if id(job.shared) not in scattered:
-                [scattered[id(job.shared)]] = client.scatter([job.shared], broadcast=True)
+            if id(job.shared) not in shared_futures:
+                name = f"ftrobot-limits-shared-{len(shared_futures)}-{run}"
+                shared_futures[id(job.shared)] = share_on_cluster(client, job.shared, name)
         futures = {
             client.submit(
                 job.fn,
-                scattered[id(job.shared)],
+                shared_futures[id(job.shared)],
                 *job.args,
                 pure=False,
                 key=f"ftrobot-limits-{job.name}-{run}",
@@ -337,7 +339,7 @@ class Runner:
         finally:
             for fut in futures:
                 fut.release()
-            for shared in scattered.values():
+            for shared in shared_futures.values():
                 shared.release()
 
 

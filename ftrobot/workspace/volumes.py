@@ -147,6 +147,32 @@ def current_executor() -> Any | None:
     return _EXECUTOR.get()
 
 
+def _held(value: Any) -> Any:
+    """The task :func:`share_on_cluster` runs: its argument, as the task's result."""
+    return value
+
+
+def share_on_cluster(client: Any, value: Any, name: str) -> Any:
+    """``value`` on a Dask cluster as the result of a task, for many tasks to depend on.
+
+    Not ``client.scatter(value, broadcast=True)``: scattered data cannot be
+    recomputed. The scheduler's active memory manager drops the replicas that
+    no waiting task needs, so near the end of a run one worker may hold the
+    only copy; if that worker dies the data is forgotten and every task that
+    needs it is cancelled ("already forgotten"). A task's result is computed
+    again from its spec (``value`` pickled in it) on another worker.
+
+    Args:
+        client: A ``distributed.Client``.
+        value: Any picklable object.
+        name: The task's key, unique on the scheduler (a run id in it).
+
+    Returns:
+        The task's future; release it when the dependent tasks are done.
+    """
+    return client.submit(_held, value, pure=False, key=name)
+
+
 def run_volumes(
     engine: BatchEngine,
     r_max: float,
@@ -218,7 +244,7 @@ def _run_on_cluster(
     if not todo:
         return {}
     run = uuid.uuid4().hex[:12]
-    [shared] = client.scatter([job], broadcast=True)
+    shared = share_on_cluster(client, job, f"ftrobot-job-{run}")
     futures = {
         client.submit(
             classify_chunk,

@@ -16,6 +16,7 @@ import socket
 import subprocess
 import sys
 import time
+import uuid
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,7 @@ from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.workspace.options import VolumeOptions
 from ftrobot.workspace.reach import max_reach
 from ftrobot.workspace.results import FIELDS, SampleResults
-from ftrobot.workspace.volumes import run_volumes
+from ftrobot.workspace.volumes import run_volumes, share_on_cluster
 
 pytest.importorskip("distributed")
 
@@ -197,6 +198,56 @@ def test_a_worker_killed_mid_run_is_survived(scheduler: str) -> None:
     assert killed["after"] > 0
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(remote, field), getattr(local, field))
+
+
+def only_on(address: str, key: str) -> Any:
+    """Scheduler function: drop every replica of ``key`` but the one on ``address``.
+
+    What the active memory manager does to the replicas no waiting task needs.
+    """
+
+    def drop(dask_scheduler: Any) -> list[str]:
+        ts = dask_scheduler.tasks[key]
+        for ws in list(ts.who_has or ()):
+            if ws.address != address:
+                dask_scheduler.request_remove_replicas(ws.address, [key], stimulus_id="test")
+        return sorted(ws.address for ws in ts.who_has or ())
+
+    return drop
+
+
+def test_the_shared_value_outlives_the_worker_with_its_last_copy(scheduler: str) -> None:
+    """A worker holding the only copy of the value every chunk needs dies: it is made again.
+
+    A value scattered with ``client.scatter`` would be forgotten and every task
+    needing it cancelled (``FutureCancelledError: ... already forgotten``), which
+    is how a run lost a chunk when its worker was killed near the end.
+    """
+    from distributed import Client
+
+    extra = start_worker(scheduler)
+    value = np.arange(1000.0)
+    try:
+        with Client(scheduler, timeout=30) as client:
+            client.wait_for_workers(3, timeout=60)
+            victim = next(a for a, pid in client.run(os.getpid).items() if pid == extra.pid)
+            shared = share_on_cluster(client, value, f"ftrobot-test-{uuid.uuid4().hex[:12]}")
+            # A replica on the victim, then none elsewhere.
+            client.submit(len, shared, workers=[victim], allow_other_workers=False).result(30)
+            deadline = time.monotonic() + 30
+            while client.run_on_scheduler(only_on(victim, shared.key)) != [victim]:
+                assert time.monotonic() < deadline, "the other replicas were not dropped"
+                time.sleep(0.05)
+            extra.kill()
+            deadline = time.monotonic() + 30
+            while victim in client.scheduler_info()["workers"]:
+                assert time.monotonic() < deadline, "the scheduler did not lose the worker"
+                time.sleep(0.05)
+            total = client.submit(np.sum, shared, pure=False).result(30)
+            shared.release()
+    finally:
+        stop([extra])
+    assert total == value.sum()
 
 
 def test_an_unreachable_scheduler_fails_fast(
