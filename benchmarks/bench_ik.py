@@ -5,7 +5,8 @@ vectors of Robot 1. Every method starts from the design point and is timed in
 CPU time on one thread:
 
 * one search each: the batched engine (``BatchEngine.ik``, with the classic
-  and with the adaptive step rule of :class:`ftrobot.arm.ik.IKOptions`), the per-sample
+  and with the adaptive step rule of :class:`ftrobot.arm.ik.IKOptions`, on
+  lanes of SIMD and one target at a time), the per-sample
   Pinocchio loop in Python (``ftrobot.arm.ik.solve_ik``, at most 400 targets)
   and Robotics Toolbox for Python's C++ ``ETS.ik_LM`` (``slimit=1``);
 * with restarts: the batched engine with up to 20 random restarts for the
@@ -137,16 +138,20 @@ def bench_ik(targets: int, seed: int) -> list[Row]:
         label = "one search" if restarts == 0 else f"<= {restarts} restarts"
         for rule in ("classic", "adaptive"):
             engine.options = IKOptions(adaptive=rule == "adaptive")
-            dt, q, ok, steps = _batched(engine, pos, rots, restarts, seed)
-            rows.append(
-                Row(
-                    f"ftrobot BatchEngine.ik ({rule} rule), {label}",
-                    dt / targets * 1e6,
-                    float(ok.mean()),
-                    rate(q, targets),
-                    steps / targets,
+            for lanes in (True, False):
+                engine.lanes = lanes
+                dt, q, ok, steps = _batched(engine, pos, rots, restarts, seed)
+                way = "lanes" if lanes else "one at a time"
+                rows.append(
+                    Row(
+                        f"ftrobot BatchEngine.ik ({rule} rule, {way}), {label}",
+                        dt / targets * 1e6,
+                        float(ok.mean()),
+                        rate(q, targets),
+                        steps / targets,
+                    )
                 )
-            )
+            engine.lanes = True
         t = time.process_time()
         sols = [
             solve_ik(arm, poses[i], restarts=restarts, rng=np.random.default_rng(i))
@@ -199,17 +204,14 @@ def print_rows(rows: list[Row]) -> None:
             f"{row.name:<72} {row.us:>9.2f} {row.success:>8.4f} {row.verified:>9.4f} "
             f"{row.steps:>6.1f}"
         )
-    ours = {
-        row.name.split(", ")[1]: row.us
-        for row in rows
-        if row.name.startswith("ftrobot") and "adaptive" in row.name
-    }
+    base_name = "ftrobot BatchEngine.ik (adaptive rule, lanes)"
+    ours = {row.name.split(", ")[-1]: row.us for row in rows if row.name.startswith(base_name)}
     for row in rows:
-        if "adaptive" in row.name:
+        if row.name.startswith(base_name):
             continue
         one = "one search" in row.name or "1 search" in row.name
         base = ours["one search"] if one else ours[f"<= {RESTARTS} restarts"]
-        print(f"ratio {row.name} / ftrobot adaptive: {row.us / base:.2f}x")
+        print(f"ratio {row.name} / ftrobot adaptive on lanes: {row.us / base:.2f}x")
 
 
 def main() -> None:

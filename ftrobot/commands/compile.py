@@ -3,7 +3,8 @@
 The installation step that spares the first real run its compile time: it
 runs ``analyze`` (with and without ``--self-motion``), ``failure`` (one and
 two failures), ``limits``, ``plan`` (both tasks), ``compare`` and a
-one-design ``sweep`` on the smallest inputs, in this
+one-design ``sweep`` on the smallest inputs, and the one-at-a-time IK that no
+command uses (``BatchEngine(lanes=False)``, the reference of the lanes), in this
 process and in a temporary folder, so that every kernel is compiled for the
 argument types of the real commands. Later processes load the kernels from the cache (numba's
 ``__pycache__`` folders next to the sources, or ``NUMBA_CACHE_DIR``). Run it
@@ -118,6 +119,19 @@ def tiny_runs(work: Path) -> dict[str, list[str]]:
     }
 
 
+def one_at_a_time_ik() -> None:
+    """``BatchEngine(..., lanes=False).ik`` in both tasks, on one target."""
+    import numpy as np
+
+    from ftrobot import load_robot
+    from ftrobot.kinematics.engine import BatchEngine
+
+    engine = BatchEngine(load_robot("robot1"), lanes=False)
+    rots, pos, _ = engine.fk_jacobian(engine.arm.design_q[None, :])
+    engine.ik(pos + 0.1, mode="position")
+    engine.ik(pos + 0.1, np.ascontiguousarray(rots), mode="pose")
+
+
 def run(args: argparse.Namespace) -> int:
     from ftrobot.cli import main
 
@@ -140,5 +154,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"ftrobot compile: {name} failed: {err.getvalue().strip()}", file=sys.stderr)
                 return status
             print(f"{name:<22} {time.perf_counter() - t:6.1f} s", flush=True)
+    t = time.perf_counter()
+    one_at_a_time_ik()
+    print(f"{'ik one at a time':<22} {time.perf_counter() - t:6.1f} s", flush=True)
     print(f"kernels compiled into numba's cache in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -29,11 +29,15 @@ from ftrobot.kinematics.ik_kernel import (
     ik_solve,
     new_ik_buffers,
 )
+from ftrobot.kinematics.ik_lanes import LANES, ik_lanes
 from ftrobot.kinematics.k_kernel import TaskRows, k_measure, new_k_buffers, new_track_buffers
 from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.threads import run_strided
 
 #: Rows per parallel task.
 TASK = 64
+#: Rows per parallel task of :func:`batch_ik_lanes` (its lanes refill from them).
+LANE_TASK = 16 * LANES
 
 
 class FKBatch(NamedTuple):
@@ -173,6 +177,27 @@ def batch_ik(starts, targets, chain, params, out):
     """
     for t in nb.prange(task_count(starts.shape[0])):
         _ik_task(t, starts, targets, chain, params, out)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy")
+def _ik_lanes_stride(first, stride, starts, targets, chain, params, out):
+    """Tasks ``first, first + stride, ...`` of :func:`batch_ik_lanes` (:data:`LANE_TASK` rows)."""
+    count = starts.shape[0]
+    for t in range(first, (count + LANE_TASK - 1) // LANE_TASK, stride):
+        lo, hi = t * LANE_TASK, min(count, (t + 1) * LANE_TASK)
+        ik_lanes(lo, hi, starts, targets, chain, params, out)
+
+
+def batch_ik_lanes(starts, targets, chain, params, out):
+    """:func:`batch_ik` on lanes of SIMD (:func:`~ftrobot.kinematics.ik_lanes.ik_lanes`).
+
+    Tasks of :data:`LANE_TASK` rows on numba's thread count
+    (:func:`~ftrobot.kinematics.threads.run_strided`, not a ``prange``: a
+    cheaper compile); each row's solve depends on its own inputs only, so the
+    results do not depend on the tasks or the threads.
+    """
+    tasks = (starts.shape[0] + LANE_TASK - 1) // LANE_TASK
+    run_strided(_ik_lanes_stride, tasks, starts, targets, chain, params, out)
 
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).

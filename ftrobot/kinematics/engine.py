@@ -26,6 +26,7 @@ from ftrobot.kinematics.dispatch import (
     batch_fk_jac,
     batch_fk_position,
     batch_ik,
+    batch_ik_lanes,
     batch_k,
 )
 from ftrobot.kinematics.ik_kernel import (
@@ -83,15 +84,25 @@ class BatchEngine:
         arm: The arm (its chain, limits and design point are used).
         options: IK options.
         length_scale: Length [m] weighing position against orientation in IK.
+        lanes: Solve :meth:`ik` on lanes of SIMD
+            (:func:`~ftrobot.kinematics.dispatch.batch_ik_lanes`, about twice as
+            fast); ``False``: one target at a time
+            (:func:`~ftrobot.kinematics.dispatch.batch_ik`). The two follow the
+            same iterates to a few units of rounding.
     """
 
     def __init__(
-        self, arm: ArmModel, options: IKOptions | None = None, length_scale: float | None = None
+        self,
+        arm: ArmModel,
+        options: IKOptions | None = None,
+        length_scale: float | None = None,
+        lanes: bool = True,
     ) -> None:
         self.arm = arm
         self.chain: Chain = chain_from_arm(arm)
         self.options = options or IKOptions()
         self.length_scale = float(length_scale or self.chain.length_scale)
+        self.lanes = lanes
 
     @property
     def n(self) -> int:
@@ -162,20 +173,22 @@ class BatchEngine:
             q0: Start configuration(s): one ``n``-vector or ``k x n`` (default: design point).
             mode: ``"pose"`` or ``"position"``.
         """
-        tp = np.ascontiguousarray(np.atleast_2d(np.asarray(targets_p, dtype=float)))
+        # copies throughout: a view may be read-only (a broadcast one is), another type for
+        # the kernels and another compile
+        tp = np.array(np.atleast_2d(np.asarray(targets_p, dtype=float)), order="C")
         count = tp.shape[0]
         if tp.shape != (count, 3):
             raise InvalidOptionError(f"target positions must be k x 3, got {tp.shape}")
         if mode == "pose":
             if targets_r is None:
                 raise InvalidOptionError("pose IK needs target rotations")
-            tr = np.ascontiguousarray(np.asarray(targets_r, dtype=float).reshape(count, 3, 3))
+            tr = np.array(np.asarray(targets_r, dtype=float).reshape(count, 3, 3), order="C")
         elif mode == "position":
             tr = np.broadcast_to(np.eye(3), (count, 3, 3)).copy()
         else:
             raise InvalidOptionError(f"mode must be 'pose' or 'position', got {mode!r}")
         start = self.arm.design_q if q0 is None else np.asarray(q0, dtype=float)
-        starts = np.ascontiguousarray(np.broadcast_to(start, (count, self.n)), dtype=float)
+        starts = np.array(np.broadcast_to(start, (count, self.n)), dtype=float, order="C")
         targets = IKTarget(tp, tr, POSE if mode == "pose" else POSITION)
         out = IKBatch(
             q=np.empty((count, self.n)),
@@ -184,7 +197,8 @@ class BatchEngine:
             position_error=np.empty(count),
             orientation_error=np.empty(count),
         )
-        batch_ik(starts, targets, self.chain.arrays, self.options.params(self.length_scale), out)
+        solve = batch_ik_lanes if self.lanes else batch_ik
+        solve(starts, targets, self.chain.arrays, self.options.params(self.length_scale), out)
         return BatchIKResult(
             out.q,
             out.status == CONVERGED,
