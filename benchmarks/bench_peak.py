@@ -13,7 +13,7 @@ about x, as Robot 1):
 
 * ``fk_jac``: 883 per configuration (7 joints x 109: placement 36, axis 15,
   ``sincos`` 40, turn 18; the tip's placement 36; 7 cross products 12);
-* ``fk_jac_lanes``: the same 883 per configuration, 32 side by side;
+* ``fk_jac_lanes``: the same 883 per configuration, :data:`LANES` side by side;
 * an IK step (``ik_solve``, one at a time): 1,660 (FK 883, error 120,
   normal matrix 315, Cholesky and solves 172, joint step 112, update 58),
   timed as whole solves over their steps;

@@ -36,8 +36,9 @@ from ftrobot.kinematics.threads import run_strided
 
 #: Rows per parallel task.
 TASK = 64
-#: Rows per parallel task of :func:`batch_ik_lanes` (its lanes refill from them).
-LANE_TASK = 16 * LANES
+#: Rows per parallel task of :func:`batch_ik_lanes` (its lanes refill from them; small
+#: enough that a few hundred rows still make a task per thread).
+LANE_TASK = 4 * LANES
 
 
 class FKBatch(NamedTuple):

@@ -55,8 +55,9 @@ from ftrobot.kinematics.ik_kernel import (
 )
 from ftrobot.kinematics.kernel_cache import stamp_kernels
 
-#: Solves side by side.
-LANES = 32
+#: Solves side by side (measured, Robot 1 pose IK per solve: 16 lanes 1.4, 32 lanes 1.1, 128
+#: lanes 1.01 times the time of 64).
+LANES = 64
 
 # Lane states.
 _EMPTY = 0
