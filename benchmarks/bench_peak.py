@@ -88,7 +88,7 @@ def _fk_lanes_loop(blocks, chain, reps):
     s = 0.0
     for _ in range(reps):
         for b in range(blocks.shape[0]):
-            fk_jac_lanes(blocks[b], chain, fr, fp, jac)
+            fk_jac_lanes(blocks[b], chain, fr, fp, jac, lanes)
             s += jac[0, 0, 0]
     return s
 

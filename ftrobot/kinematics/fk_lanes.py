@@ -26,8 +26,8 @@ from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def fk_jac_lanes(q, chain, fr, fp, jac):
-    """Tip poses and Jacobians of ``L`` configurations, lane ``l`` in column ``l``.
+def fk_jac_lanes(q, chain, fr, fp, jac, width):
+    """Tip poses and Jacobians of the configurations in lanes ``0 .. width - 1``.
 
     Args:
         q: ``n x L`` joint angles [rad], configuration ``l`` in column ``l``.
@@ -35,10 +35,11 @@ def fk_jac_lanes(q, chain, fr, fp, jac):
         fr: ``9 x L`` out: the tip rotations, row-major (``fr[3 i + j, l] = R_l[i, j]``).
         fp: ``3 x L`` out: the tip positions [m].
         jac: ``6 x n x L`` out: the Jacobians ``[w_i x (p - o_i); w_i]``.
+        width: The lanes computed (the others are left as they are), at most ``L``.
     """
     rot, trans, axes, kinds = chain.rot, chain.trans, chain.axes, chain.kinds
     n = axes.shape[0]
-    lanes = q.shape[1]
+    lanes = width
     r0, r1, r2, r3, r4, r5, r6, r7, r8 = (
         fr[0],
         fr[1],

@@ -66,7 +66,7 @@ _STEPPING = 2
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _normal6_lanes(jac, inv_len, acc):
+def _normal6_lanes(jac, inv_len, acc, width):
     """Per lane the 6 x 6 normal matrix ``J_w J_w^T`` (lower triangle, row by row) into ``acc``.
 
     Summed column by column of ``J`` in the order of ``ik_kernel._solve6``;
@@ -76,7 +76,7 @@ def _normal6_lanes(jac, inv_len, acc):
         acc[i] = 0.0
     for k in range(jac.shape[1]):
         x0, x1, x2, x3, x4, x5 = jac[0, k], jac[1, k], jac[2, k], jac[3, k], jac[4, k], jac[5, k]
-        for lane in range(LANES):
+        for lane in range(width):
             j0, j1, j2 = x0[lane] * inv_len, x1[lane] * inv_len, x2[lane] * inv_len
             j3, j4, j5 = x3[lane], x4[lane], x5[lane]
             acc[0 * LANES + lane] += j0 * j0
@@ -103,7 +103,7 @@ def _normal6_lanes(jac, inv_len, acc):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _normal3_lanes(jac, inv_len, acc):
+def _normal3_lanes(jac, inv_len, acc, width):
     """Per lane the 3 x 3 normal matrix ``J_w J_w^T`` (lower triangle, row by row) into ``acc``.
 
     Summed column by column of ``J`` in the order of ``ik_kernel._solve3``;
@@ -113,7 +113,7 @@ def _normal3_lanes(jac, inv_len, acc):
         acc[i] = 0.0
     for k in range(jac.shape[1]):
         x0, x1, x2 = jac[0, k], jac[1, k], jac[2, k]
-        for lane in range(LANES):
+        for lane in range(width):
             j0, j1, j2 = x0[lane] * inv_len, x1[lane] * inv_len, x2[lane] * inv_len
             acc[0 * LANES + lane] += j0 * j0
             acc[1 * LANES + lane] += j1 * j0
@@ -124,14 +124,14 @@ def _normal3_lanes(jac, inv_len, acc):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _solve6_lanes(acc, lams, e, y, ok):
+def _solve6_lanes(acc, lams, e, y, ok, width):
     """``ik_kernel._solve6`` on every lane, from the normal matrices ``acc``.
 
     The same statements, in one loop over the lanes (straight-line code: the
     compiler makes it vector instructions); ``ok[l]`` is 0 where the matrix
     is not positive definite (then ``y[i * LANES + l]`` is not used).
     """
-    for lane in range(LANES):
+    for lane in range(width):
         (
             a00,
             a10,
@@ -242,14 +242,14 @@ def _solve6_lanes(acc, lams, e, y, ok):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _solve3_lanes(acc, lams, e, y, ok):
+def _solve3_lanes(acc, lams, e, y, ok, width):
     """``ik_kernel._solve3`` on every lane, from the normal matrices ``acc``.
 
     The same statements, in one loop over the lanes (straight-line code: the
     compiler makes it vector instructions); ``ok[l]`` is 0 where the matrix
     is not positive definite (then ``y[i * LANES + l]`` is not used).
     """
-    for lane in range(LANES):
+    for lane in range(width):
         a00, a10, a11, a20, a21, a22 = (
             acc[0 * LANES + lane],
             acc[1 * LANES + lane],
@@ -286,10 +286,10 @@ def _solve3_lanes(acc, lams, e, y, ok):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _joint_steps(jac, m, inv_len, y, dq, big):
+def _joint_steps(jac, m, inv_len, y, dq, big, width):
     """Per lane ``dq = J_w^T y`` and ``big = max |dq_i|`` (``ik_kernel._joint_step``)."""
     n = jac.shape[1]
-    lanes = jac.shape[2]
+    lanes = width
     for lane in range(lanes):
         big[lane] = 0.0
     for k in range(n):
@@ -306,7 +306,7 @@ def _joint_steps(jac, m, inv_len, y, dq, big):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _errors(mode, tp, tr, fp, fr, inv_len, e2, err2, pos, rot, w):
+def _errors(mode, tp, tr, fp, fr, inv_len, e2, err2, pos, rot, w, width):
     """Per lane the error ``e2`` of the trial pose ``(fr, fp)`` and ``|e|^2``, ``|e_pos|``, angle.
 
     :func:`~ftrobot.kinematics.ik_kernel._error` and
@@ -316,7 +316,7 @@ def _errors(mode, tp, tr, fp, fr, inv_len, e2, err2, pos, rot, w):
     ``tp``, ``tr`` are the lanes' targets (``3 x L``, ``9 x L`` row-major),
     ``w`` scratch of ``5 x L``.
     """
-    lanes = fp.shape[1]
+    lanes = width
     for lane in range(lanes):
         e0 = (tp[0, lane] - fp[0, lane]) * inv_len
         e1 = (tp[1, lane] - fp[1, lane]) * inv_len
@@ -357,16 +357,16 @@ def _errors(mode, tp, tr, fp, fr, inv_len, e2, err2, pos, rot, w):
         err2[lane] += theta * theta
         near_pi |= not theta < math.pi - 1e-4
     if near_pi:
-        _errors_near_pi(tr, fr, e2, rot)
+        _errors_near_pi(tr, fr, e2, rot, width)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _errors_near_pi(tr, fr, e2, rot):
+def _errors_near_pi(tr, fr, e2, rot, width):
     """:func:`_errors`' lanes whose rotation error is within 1e-4 rad of pi: ``log3_error``."""
     rt = np.empty((3, 3))
     r = np.empty((3, 3))
     v = np.empty(3)
-    for lane in range(fr.shape[1]):
+    for lane in range(width):
         if rot[lane] < math.pi - 1e-4:
             continue
         for i in range(3):
@@ -506,6 +506,46 @@ def _end(lane, status, nxt, hi, starts, targets, chain, params, ls, out):
     return 0
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _move(src, dst, ls):
+    """Move lane ``src``'s solve into lane ``dst`` (between iterations); ``src`` is then empty."""
+    for k in range(ls.q.shape[0]):
+        ls.q[k, dst] = ls.q[k, src]
+        ls.q2[k, dst] = ls.q2[k, src]
+        for i in range(6):
+            ls.jac[i, k, dst] = ls.jac[i, k, src]
+    for i in range(6):
+        ls.e[i * LANES + dst] = ls.e[i * LANES + src]
+    for i in range(3):
+        ls.tp[i, dst] = ls.tp[i, src]
+    for i in range(9):
+        ls.tr[i, dst] = ls.tr[i, src]
+    ls.err2[dst], ls.pos[dst], ls.rot[dst] = ls.err2[src], ls.pos[src], ls.rot[src]
+    ls.mu[dst], ls.nu[dst], ls.bound[dst] = ls.mu[src], ls.nu[src], ls.bound[src]
+    ls.it[dst], ls.stall[dst], ls.row[dst] = ls.it[src], ls.stall[src], ls.row[src]
+    ls.state[dst] = ls.state[src]
+    ls.state[src] = _EMPTY
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _compact(width, ls):
+    """Move the busy lanes of ``0 .. width - 1`` to the front; returns how many there are.
+
+    Once the targets run out, lanes empty one by one while the slowest solves
+    go on; without this every iteration would still compute all
+    :data:`LANES` of them.
+    """
+    lane = 0
+    while lane < width:
+        if ls.state[lane] != _EMPTY:
+            lane += 1
+            continue
+        width -= 1
+        if lane < width:
+            _move(width, lane, ls)
+    return width
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def ik_lanes(lo, hi, starts, targets, chain, params, out):
     """IK of rows ``lo .. hi - 1`` of ``targets`` from ``starts``, into the ``IKBatch`` ``out``.
@@ -549,14 +589,15 @@ def ik_lanes(lo, hi, starts, targets, chain, params, out):
     )  # fmt: skip
     nxt = lo
     busy = 0
-    for lane in range(LANES):
+    width = LANES  # lanes 0 .. width - 1 are in use (the others empty: see _compact)
+    for lane in range(width):
         if nxt < hi:
             _take(lane, nxt, starts, targets, chain, params, ls)
             nxt += 1
             busy += 1
     while busy > 0:
         # 1. each stepping lane stops, or takes a damped step to a trial configuration
-        for lane in range(LANES):
+        for lane in range(width):
             take[lane] = 0.0
             if state[lane] != _STEPPING:
                 continue
@@ -573,19 +614,19 @@ def ik_lanes(lo, hi, starts, targets, chain, params, out):
             lam[lane] = mu[lane] * err2[lane] + lam0
             take[lane] = 1.0
         if m == 6:
-            _normal6_lanes(jac, inv_len, acc)
-            _solve6_lanes(acc, lam, e, y, ok)
+            _normal6_lanes(jac, inv_len, acc, width)
+            _solve6_lanes(acc, lam, e, y, ok, width)
         else:
-            _normal3_lanes(jac, inv_len, acc)
-            _solve3_lanes(acc, lam, e, y, ok)
-        _joint_steps(jac, m, inv_len, y, dq, big)
+            _normal3_lanes(jac, inv_len, acc, width)
+            _solve3_lanes(acc, lam, e, y, ok, width)
+        _joint_steps(jac, m, inv_len, y, dq, big, width)
         for k in range(n):
             qk, q2k, dqk = q[k], q2[k], dq[k]
-            for lane in range(LANES):
+            for lane in range(width):
                 sc = bound[lane] / big[lane] if big[lane] > bound[lane] else 1.0
                 scale[lane] = sc
                 q2k[lane] = qk[lane] + sc * dqk[lane] if take[lane] != 0.0 else q2k[lane]
-        for lane in range(LANES):
+        for lane in range(width):
             if take[lane] == 0.0:
                 continue
             if ok[lane] == 0.0:
@@ -600,10 +641,10 @@ def ik_lanes(lo, hi, starts, targets, chain, params, out):
         if busy == 0:
             break
         # 2. every trial's pose, Jacobian and error
-        fk_jac_lanes(q2, chain, fr, fp, jac2)
-        _errors(mode, tp, tr, fp, fr, inv_len, e2, err2t, pos_t, rot_t, w)
+        fk_jac_lanes(q2, chain, fr, fp, jac2, width)
+        _errors(mode, tp, tr, fp, fr, inv_len, e2, err2t, pos_t, rot_t, w, width)
         # 3. a trial that lowers |e|^2 is accepted (a new target's start always)
-        for lane in range(LANES):
+        for lane in range(width):
             take[lane] = 0.0
             if state[lane] == _EMPTY:
                 continue
@@ -646,17 +687,17 @@ def ik_lanes(lo, hi, starts, targets, chain, params, out):
         for i in range(6):
             for k in range(n):
                 jk, j2k = jac[i, k], jac2[i, k]
-                for lane in range(LANES):
+                for lane in range(width):
                     jk[lane] = j2k[lane] if take[lane] != 0.0 else jk[lane]
         for i in range(m):
             ei, e2i = e[i * LANES : (i + 1) * LANES], e2[i * LANES : (i + 1) * LANES]
-            for lane in range(LANES):
+            for lane in range(width):
                 ei[lane] = e2i[lane] if take[lane] != 0.0 else ei[lane]
         for k in range(n):
             qk, q2k = q[k], q2[k]
-            for lane in range(LANES):
+            for lane in range(width):
                 qk[lane] = q2k[lane] if take[lane] != 0.0 else qk[lane]
-        for lane in range(LANES):
+        for lane in range(width):
             if state[lane] == _FRESH:
                 state[lane] = _STEPPING
             elif state[lane] == _STEPPING and (
@@ -664,6 +705,8 @@ def ik_lanes(lo, hi, starts, targets, chain, params, out):
             ):
                 busy += _end(lane, STAGNATED, nxt, hi, starts, targets, chain, params, ls, out) - 1
                 nxt = min(nxt + 1, hi)
+        if busy < width:  # the targets ran out: the loops run over the busy lanes only
+            width = _compact(width, ls)
 
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).

@@ -36,7 +36,7 @@ def lanes_fk(arm: ArmModel, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     """:func:`fk_jac_lanes` of ``qs`` (k x n, as k lanes): rotations, positions, Jacobians."""
     k = qs.shape[0]
     fr, fp, jac = np.empty((9, k)), np.empty((3, k)), np.empty((6, arm.n, k))
-    fk_jac_lanes(np.ascontiguousarray(qs.T), chain_from_arm(arm).arrays, fr, fp, jac)
+    fk_jac_lanes(np.ascontiguousarray(qs.T), chain_from_arm(arm).arrays, fr, fp, jac, k)
     return fr.T.reshape(k, 3, 3), fp.T, np.moveaxis(jac, 2, 0)
 
 
