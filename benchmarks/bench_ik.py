@@ -2,7 +2,9 @@
 
 The targets are the forward kinematics of ``--targets`` seeded random joint
 vectors of Robot 1. Every method starts from the design point and is timed in
-CPU time on one thread:
+CPU time on one thread, the best of several passes (5 for the batched engine,
+3 for the others: the machines are shared, and a single pass of the others
+would weigh their noise against ftrobot's best):
 
 * one search each: the batched engine (``BatchEngine.ik``, with the classic
   and with the adaptive step rule of :class:`ftrobot.arm.ik.IKOptions`, on
@@ -44,6 +46,8 @@ POS_TOL = 1e-4  # [m] the common check of every method's successes
 ROT_TOL = 1e-4  # [rad]
 RESTARTS = 20  # random restarts for the failures (ik_LM makes up to 100 searches)
 PINOCCHIO_TARGETS = 400  # the Python loop is slow: at most this many targets
+#: Timed passes of the Pinocchio loop and of ik_LM, the best kept (the batched engine: 5).
+PASSES = 3
 
 
 @dataclass(frozen=True)
@@ -152,12 +156,14 @@ def bench_ik(targets: int, seed: int) -> list[Row]:
                     )
                 )
             engine.lanes = True
-        t = time.process_time()
-        sols = [
-            solve_ik(arm, poses[i], restarts=restarts, rng=np.random.default_rng(i))
-            for i in range(count)
-        ]
-        dt = time.process_time() - t
+        dt = np.inf
+        for _ in range(PASSES):
+            t = time.process_time()
+            sols = [
+                solve_ik(arm, poses[i], restarts=restarts, rng=np.random.default_rng(i))
+                for i in range(count)
+            ]
+            dt = min(dt, time.process_time() - t)
         rows.append(
             Row(
                 f"Pinocchio loop in Python (ftrobot.arm.ik), {label} ({count} targets)",
@@ -173,14 +179,16 @@ def bench_ik(targets: int, seed: int) -> list[Row]:
         ets.ik_LM(poses[0].homogeneous, q0=arm.design_q)  # load the extension
         # tol bounds E = 0.5 |e|^2: 1e-6 (the default) allows ~1.4 mm, 1e-10 ~14 um.
         for tol in (1e-6, 1e-10):
+            dt = np.inf
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                t = time.process_time()
-                out = [
-                    ets.ik_LM(p.homogeneous, q0=arm.design_q, tol=tol, slimit=searches)
-                    for p in poses
-                ]
-                dt = time.process_time() - t
+                for _ in range(PASSES):
+                    t = time.process_time()
+                    out = [
+                        ets.ik_LM(p.homogeneous, q0=arm.design_q, tol=tol, slimit=searches)
+                        for p in poses
+                    ]
+                    dt = min(dt, time.process_time() - t)
             rows.append(
                 Row(
                     f"Robotics Toolbox ETS.ik_LM (C++), {searches} search(es), tol {tol:g}",

@@ -3,7 +3,9 @@
 The peak is measured, not taken from a data sheet: a compiled loop of fused
 multiply-adds on 16 independent accumulators of 4 doubles (the most AVX2
 with FMA can keep in flight), whose rate is what one core of this machine
-gives numba-compiled code. Then, on one thread, each kernel's time per call
+gives numba-compiled code; the best of a measurement before the kernels and
+one after (the shared host's speed drifts: 26-45 GFlop/s in runs an hour
+apart). Then, on one thread, each kernel's time per call
 on seeded inputs (best of ``--repeat`` passes), with its floating-point
 operations per call counted from the source (a multiply, add, subtract,
 divide or square root is one; a fused multiply-add two; ``sincos`` 40;
@@ -132,7 +134,11 @@ def main() -> None:
     x = rng.uniform(0.5, 1.0, 64)
     reps = 2_000_000
     _fma_peak(x, 10)
-    peak = 16 * 4 * 2 * reps / best_of(args.repeat, lambda: _fma_peak(x, reps))
+
+    def peak_rate() -> float:
+        return 16 * 4 * 2 * reps / best_of(args.repeat, lambda: _fma_peak(x, reps))
+
+    peak = peak_rate()
 
     qs = np.ascontiguousarray(arm.random_configurations(32 * LANES, rng))
     blocks = np.ascontiguousarray(qs.reshape(32, LANES, arm.n).transpose(0, 2, 1))
@@ -155,16 +161,13 @@ def main() -> None:
         engine.options = IKOptions()
         steps = int(engine.ik(pos, rots).iterations.sum())
         seconds[name] = best_of(args.repeat, lambda: engine.ik(pos, rots)) / steps
-    print(f"peak of one core (FMA loop): {peak / 1e9:.1f} GFlop/s")
+    peak = max(peak, peak_rate())  # before and after the kernels: the best of both
+    print(f"peak of one core (FMA loop, best before and after): {peak / 1e9:.1f} GFlop/s")
     print(f"{'kernel':<24} {'flops':>6} {'ns/call':>8} {'GFlop/s':>8} {'of peak':>8}")
     for name, s in seconds.items():
         rate = FLOPS[name] / s
-        print(
-            f"{name:<24} {FLOPS[name]:>6} {s * 1e9:>8.1f} {rate / 1e9:>8.2f} {rate / peak:>8.1%}"
-        )
-    print(
-        "load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg())
-    )
+        print(f"{name:<24} {FLOPS[name]:>6} {s * 1e9:>8.1f} {rate / 1e9:>8.2f} {rate / peak:>8.1%}")
+    print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 
 if __name__ == "__main__":
