@@ -25,6 +25,23 @@ from ftrobot.kinematics.fk import _axis_rotation, sincos
 from ftrobot.kinematics.kernel_cache import stamp_kernels
 
 
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+def _turn_lanes(a0, b0, a1, b1, a2, b2, qi, lanes):
+    """Columns ``a`` and ``b`` (rows ``a0 b0``, ``a1 b1``, ``a2 b2``) turned by ``qi`` per lane.
+
+    ``fk._turn`` on every lane: ``(c a + s b, -s a + c b)``, ``(c, s)`` the
+    cos and sin of the lane's angle.
+    """
+    for lane in range(lanes):
+        c, s = sincos(qi[lane])
+        a, b = a0[lane], b0[lane]
+        a0[lane], b0[lane] = c * a + s * b, -s * a + c * b
+        a, b = a1[lane], b1[lane]
+        a1[lane], b1[lane] = c * a + s * b, -s * a + c * b
+        a, b = a2[lane], b2[lane]
+        a2[lane], b2[lane] = c * a + s * b, -s * a + c * b
+
+
 @nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def fk_jac_lanes(q, chain, fr, fp, jac, width):
     """Tip poses and Jacobians of the configurations in lanes ``0 .. width - 1``.
@@ -115,32 +132,11 @@ def fk_jac_lanes(q, chain, fr, fp, jac, width):
         qi = q[i]
         kind = kinds[i]
         if kind == 2:  # about z: the x and y columns turn
-            for lane in range(lanes):
-                c, s = sincos(qi[lane])
-                a, b = r0[lane], r1[lane]
-                r0[lane], r1[lane] = c * a + s * b, -s * a + c * b
-                a, b = r3[lane], r4[lane]
-                r3[lane], r4[lane] = c * a + s * b, -s * a + c * b
-                a, b = r6[lane], r7[lane]
-                r6[lane], r7[lane] = c * a + s * b, -s * a + c * b
+            _turn_lanes(r0, r1, r3, r4, r6, r7, qi, lanes)
         elif kind == 0:  # about x: y and z
-            for lane in range(lanes):
-                c, s = sincos(qi[lane])
-                a, b = r1[lane], r2[lane]
-                r1[lane], r2[lane] = c * a + s * b, -s * a + c * b
-                a, b = r4[lane], r5[lane]
-                r4[lane], r5[lane] = c * a + s * b, -s * a + c * b
-                a, b = r7[lane], r8[lane]
-                r7[lane], r8[lane] = c * a + s * b, -s * a + c * b
+            _turn_lanes(r1, r2, r4, r5, r7, r8, qi, lanes)
         elif kind == 1:  # about y: z and x
-            for lane in range(lanes):
-                c, s = sincos(qi[lane])
-                a, b = r2[lane], r0[lane]
-                r2[lane], r0[lane] = c * a + s * b, -s * a + c * b
-                a, b = r5[lane], r3[lane]
-                r5[lane], r3[lane] = c * a + s * b, -s * a + c * b
-                a, b = r8[lane], r6[lane]
-                r8[lane], r6[lane] = c * a + s * b, -s * a + c * b
+            _turn_lanes(r2, r0, r5, r3, r8, r6, qi, lanes)
         else:  # about a general unit axis
             k = axes[i]
             for lane in range(lanes):
