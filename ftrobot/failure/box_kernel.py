@@ -14,14 +14,14 @@ import math
 import numba as nb
 import numpy as np
 
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 #: numba's on-disk cache, by name so this file stays outside the shared kernel
 #: stamp (:mod:`ftrobot.failure.loop_points` says why).
 _CACHE = True
 
 
-@nb.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@nb.njit(cache=_CACHE, nogil=True, error_model="numpy", **BORROW)
 def loops_in_box(q, count, active, lower, width, wraps, tol, out):
     """Per loop: one of its first ``count`` configurations lies in the box, into ``out``.
 

@@ -37,7 +37,7 @@ from ftrobot.kinematics import trace_kernel as tk
 from ftrobot.kinematics.dispatch import task_bounds, task_count
 from ftrobot.kinematics.engine import BatchEngine, task_rows_of
 from ftrobot.kinematics.k_kernel import new_track_buffers
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.self_motion import TraceOptions
 from ftrobot.kinematics.threads import run_strided
 from ftrobot.workspace.classify import ASK_ALL, POSE_ANY, Plan, Samples
@@ -125,7 +125,7 @@ def _slots(sample: np.ndarray) -> np.ndarray:
     return np.arange(sample.size) - starts
 
 
-@nb.njit(cache=_CACHE, nogil=True, error_model="numpy")
+@nb.njit(cache=_CACHE, nogil=True, error_model="numpy", **BORROW)
 def _keep_points(pts, recorded, lower, wraps, out_q, out_count):
     """Copy ``out_q.shape[0]`` of the first ``recorded`` rows of ``pts.q``, evenly spread."""
     m = out_q.shape[0]

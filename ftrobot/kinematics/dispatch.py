@@ -31,7 +31,7 @@ from ftrobot.kinematics.ik_kernel import (
 )
 from ftrobot.kinematics.ik_lanes import LANES, ik_lanes
 from ftrobot.kinematics.k_kernel import TaskRows, k_measure, new_k_buffers, new_track_buffers
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.threads import run_strided
 
 #: Rows per parallel task.
@@ -99,7 +99,7 @@ def task_bounds(t, count):
     return t * TASK, min(count, (t + 1) * TASK)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _fk_jac_task(t, qs, chain, out):
     lo, hi = task_bounds(t, qs.shape[0])
     for s in range(lo, hi):
@@ -116,7 +116,7 @@ def batch_fk_jac(qs, chain, out):
         _fk_jac_task(t, qs, chain, out)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _fk_position_task(t, qs, chain, out_p):
     lo, hi = task_bounds(t, qs.shape[0])
     for s in range(lo, hi):

@@ -22,7 +22,7 @@ import math
 
 import numba as nb
 
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 _ORIGIN = (0.0, 0.0, 0.0)
@@ -172,7 +172,7 @@ def _store_pose(r, p, out_r, out_p):
     out_r[2, 0], out_r[2, 1], out_r[2, 2] = r[6], r[7], r[8]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def fk_jac(q, chain, out_r, out_p, jac):
     """Tip pose (``out_r`` 3 x 3, ``out_p`` [m]) and the 6 x n Jacobian ``jac`` at ``q`` [rad].
 
@@ -202,7 +202,7 @@ def fk_jac(q, chain, out_r, out_p, jac):
         jac[2, i] = wx * dy - wy * dx
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def fk_position(q, chain, out_p):
     """Tip position ``out_p`` [m] at ``q`` [rad] only (no rotation, no Jacobian)."""
     rot, trans, axes, kinds = chain.rot, chain.trans, chain.axes, chain.kinds
@@ -246,7 +246,7 @@ def _axis_near_pi(m):
     return ux, uy, uz, math.sqrt(ux * ux + uy * uy + uz * uz)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def log3_error(rt, r, out, offset):
     """``out[offset:offset+3] = log3(rt @ r.T)``, a rotation vector [rad]; returns its angle [rad].
 

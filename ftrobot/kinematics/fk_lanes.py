@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba as nb
 
 from ftrobot.kinematics.fk import _axis_rotation, sincos
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
@@ -42,7 +42,7 @@ def _turn_lanes(a0, b0, a1, b1, a2, b2, qi, lanes):
         a2[lane], b2[lane] = c * a + s * b, -s * a + c * b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def fk_jac_lanes(q, chain, fr, fp, jac, width):
     """Tip poses and Jacobians of the configurations in lanes ``0 .. width - 1``.
 

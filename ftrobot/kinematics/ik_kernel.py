@@ -33,7 +33,7 @@ import numpy as np
 
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.k_kernel import TaskRows, TrackBuffers, is_square, track_start, track_step
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 #: Target modes (:attr:`IKTarget.mode`): match the tip position, or the whole pose.
 POSITION = 0
@@ -160,7 +160,7 @@ def new_ik_buffers(n):
     )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def project_limits(q, chain):
     """Bring ``q`` [rad] within the chain's joint limits in place; values within them are unchanged.
 
@@ -363,7 +363,7 @@ def _gain_ratio(e, y, m, scale, lam, err2, err2_new):
     return (err2 - err2_new) / predicted if predicted > 0.0 else 0.0
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def ik_solve(q, target, chain, params, buffers, watch):
     """Damped-least-squares IK from ``q`` [rad] (modified in place) to ``target``.
 

@@ -53,7 +53,7 @@ from ftrobot.kinematics.ik_kernel import (
     STAGNATED,
     project_limits,
 )
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 #: Solves side by side (measured, Robot 1 pose IK per solve: 16 lanes 1.4, 32 lanes 1.1, 128
 #: lanes 1.01 times the time of 64).
@@ -65,7 +65,7 @@ _FRESH = 1  # a new target: its start is the trial configuration
 _STEPPING = 2
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def _normal6_lanes(jac, inv_len, acc, width):
     """Per lane the 6 x 6 normal matrix ``J_w J_w^T`` (lower triangle, row by row) into ``acc``.
 
@@ -102,7 +102,7 @@ def _normal6_lanes(jac, inv_len, acc, width):
             acc[20 * LANES + lane] += j5 * j5
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def _normal3_lanes(jac, inv_len, acc, width):
     """Per lane the 3 x 3 normal matrix ``J_w J_w^T`` (lower triangle, row by row) into ``acc``.
 
@@ -123,7 +123,7 @@ def _normal3_lanes(jac, inv_len, acc, width):
             acc[5 * LANES + lane] += j2 * j2
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def _solve6_lanes(acc, lams, e, y, ok, width):
     """``ik_kernel._solve6`` on every lane, from the normal matrices ``acc``.
 
@@ -241,7 +241,7 @@ def _solve6_lanes(acc, lams, e, y, ok, width):
         ok[lane] = good
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def _solve3_lanes(acc, lams, e, y, ok, width):
     """``ik_kernel._solve3`` on every lane, from the normal matrices ``acc``.
 
@@ -285,7 +285,7 @@ def _solve3_lanes(acc, lams, e, y, ok, width):
         ok[lane] = good
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"}, **BORROW)
 def _joint_steps(jac, m, inv_len, y, dq, big, width):
     """Per lane ``dq = J_w^T y`` and ``big = max |dq_i|`` (``ik_kernel._joint_step``)."""
     n = jac.shape[1]

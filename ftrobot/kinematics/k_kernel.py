@@ -82,7 +82,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 
 class TaskRows(NamedTuple):
@@ -185,7 +185,7 @@ def new_track_buffers(n):
     )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _lq(jac, row0, m, n, kb):
     """Householder LQ of the ``task`` rows (m <= n): ``J P_0 ... P_{m-1} = [L 0]``.
 
@@ -228,7 +228,7 @@ def _lq(jac, row0, m, n, kb):
             low[i, r] = 0.0
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _joint_coordinates(m, n, kb):
     """``kb.qt = Q^T`` from the LQ reflectors and ``kb.z2[f] = |Q^T e_f|^2`` below row m.
 
@@ -264,7 +264,7 @@ def _joint_coordinates(m, n, kb):
             z2[f] += qt[k, f] * qt[k, f]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _gram_of_l(m, kb):
     """``kb.a = L^T L`` (``L`` in ``kb.u``, lower triangular): the eigenvalues of ``J J^T``."""
     low, a = kb.u, kb.a
@@ -277,7 +277,7 @@ def _gram_of_l(m, kb):
             a[j, i] = s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _gram_of_rows(jac, row0, m, n, kb):
     """``kb.a = J J^T`` of the ``task`` rows."""
     a = kb.a
@@ -290,7 +290,7 @@ def _gram_of_rows(jac, row0, m, n, kb):
             a[j, i] = s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _tridiagonalize(m, n, kb, coordinates):
     """``kb.a := H^T a H``, tridiagonal (Householder); ``q_f := H^T q_f`` if ``coordinates``.
 
@@ -350,7 +350,7 @@ def _tridiagonalize(m, n, kb, coordinates):
                 qt[i, f] -= t[f] * hi
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _laguerre_step(m, x, p, dp, ddp):
     """Laguerre's step towards the eigenvalue of ``T`` next to ``x`` (``p = det(T - x I)``)."""
     g = dp / p
@@ -361,7 +361,7 @@ def _laguerre_step(m, x, p, dp, ddp):
     return m / den
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _extreme_eigenvalues(m, kb):
     """The least and the largest eigenvalue of the tridiagonal ``T``: ``kb.w[0]``, ``kb.w[m-1]``.
 
@@ -421,7 +421,7 @@ def _extreme_eigenvalues(m, kb):
     w[m - 1] = xh
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _post_failure_minima(jac, row0, m, n, kb):
     """``kb.sig[f] = ^f sigma_m`` for every joint: the secular equations, all joints at once.
 
@@ -509,7 +509,7 @@ def _post_failure_minima(jac, row0, m, n, kb):
         sig[f] = math.sqrt(r) if r > 0.0 else 0.0
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _k_of_rows(jac, row0, m, n, kb):
     """:func:`k_measure` on rows ``row0 .. row0 + m - 1`` of ``jac`` (``n`` columns)."""
     sig = kb.sig
@@ -536,7 +536,7 @@ def _k_of_rows(jac, row0, m, n, kb):
     return best, worst
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def k_measure(jac, task, kb):
     """K of Eq. (3) for the ``task`` rows (:class:`TaskRows`) of ``jac``.
 
@@ -561,7 +561,7 @@ def k_measure(jac, task, kb):
     return _k_of_rows(jac, row0, m, n, kb)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _shifted_cholesky(jac, task, shift, a):
     """Lower Cholesky factor of ``J J^T - shift I`` (``task`` rows) into ``a``; False if not PD."""
     row0, m = task.first, task.m
@@ -576,7 +576,7 @@ def _shifted_cholesky(jac, task, shift, a):
     return cholesky_in_place(a, m)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def cholesky_in_place(a, m):
     """Lower Cholesky factor of ``a[:m, :m]`` (its lower triangle is read) in place.
 
@@ -598,7 +598,7 @@ def cholesky_in_place(a, m):
     return True
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def k_above(jac, task, c, kb):
     """Whether K of Eq. (3) exceeds ``c >= 0``, without computing K.
 
@@ -635,7 +635,7 @@ def k_above(jac, task, c, kb):
 RANK_CERTIFY_MIN = 1e-7
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def rank_above(jac, task, ratio, kb):
     """A cheap certificate that ``sigma_m / sigma_1`` of the ``task`` rows exceeds ``ratio``.
 
@@ -660,7 +660,7 @@ def rank_above(jac, task, ratio, kb):
     return _shifted_cholesky(jac, task, 4.0 * ratio * ratio * tr, kb.a)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _determinant(work, m):
     """Determinant of ``work[:m, :m]`` by Gaussian elimination, partial pivoting (overwrites it)."""
     det = 1.0
@@ -685,7 +685,7 @@ def _determinant(work, m):
     return det
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def det_signs(jac, task, work, signs):
     """Signs (+1, -1, 0) of the n determinants of the m x m post-failure Jacobians (n = m + 1).
 
@@ -697,7 +697,7 @@ def det_signs(jac, task, work, signs):
         signs[f] = det_sign(jac, task, work, f)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def det_sign(jac, task, work, f):
     """Sign (+1, -1, 0) of ``det(^f J)``: one entry of :func:`det_signs`, computed alike."""
     row0, m = task.first, task.m
@@ -713,13 +713,13 @@ def det_sign(jac, task, work, f):
     return 1 if det > 0 else (-1 if det < 0 else 0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def is_square(jac, task):
     """True when the post-failure Jacobians of the ``task`` rows are square (m = n - 1)."""
     return task.m == jac.shape[1] - 1
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def track_start(jac, task, tb):
     """K and the post-failure determinant signs at the start of a path, into ``tb``.
 
@@ -732,7 +732,7 @@ def track_start(jac, task, tb):
         det_signs(jac, task, tb.work, tb.signs0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def track_step(jac, task, tb, kmin, crossed):
     """Update the least K along a path, ``kmin``, after a step that reached ``jac``.
 

@@ -25,11 +25,16 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from ftrobot.exceptions import FtrobotError
+
 #: The package's root folder (``ftrobot/``).
 PACKAGE = Path(__file__).resolve().parent.parent
 #: A module is a kernel module when its source holds one of these texts (numba's
 #: on-disk cache, or the stamp call itself, whatever way it passes the cache flag).
 CACHE_MARKS = ("cache=True", "stamp_kernels(globals())")
+#: numba options of a kernel that borrows its arrays: no reference counting
+#: (module docstring). ``@nb.njit(cache=True, ..., **BORROW)``.
+BORROW: dict[str, Any] = {"_nrt": False}
 
 
 def kernel_sources(package: Path = PACKAGE) -> list[Path]:
@@ -66,11 +71,46 @@ def cached_dispatchers(namespace: Mapping[str, Any]) -> list[Any]:
     return out
 
 
+class BorrowingKernelError(FtrobotError, TypeError):
+    """A kernel compiled without reference counting (``_nrt=False``) returns an array."""
+
+
+def check_borrowing(dispatcher: Any) -> bool:
+    """Refuse overloads of a ``_nrt=False`` kernel whose return type holds an array.
+
+    Such a kernel takes no reference to what it returns, so its caller would
+    release one it never had (a use after free). Wraps the dispatcher's
+    ``add_overload``, which every compile and every cache load goes through.
+    Returns whether the dispatcher is a ``_nrt=False`` kernel. Idempotent.
+    """
+    if dispatcher.targetoptions.get("_nrt", True):
+        return False
+    if getattr(dispatcher, "_borrowing_checked", False):
+        return True
+    add = dispatcher.add_overload
+    models = dispatcher.targetctx.data_model_manager
+
+    def add_overload(cres: Any) -> None:
+        returned = cres.signature.return_type
+        if models[returned].contains_nrt_meminfo():
+            raise BorrowingKernelError(
+                f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__name__} is compiled "
+                f"with _nrt=False but returns {returned}, which holds an array: return "
+                "scalars, write into an array argument, or compile it with reference counting"
+            )
+        add(cres)
+
+    dispatcher.add_overload = add_overload
+    dispatcher._borrowing_checked = True
+    return True
+
+
 def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     """Tie the cache of every kernel in ``namespace`` to the sources of all kernel modules.
 
     Call it at the end of a kernel module: ``stamp_kernels(globals())``.
-    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled` if asked.
+    It also installs :func:`~ftrobot.kinematics.linking.link_as_compiled` if asked,
+    and :func:`check_borrowing` on every kernel compiled with ``_nrt=False``.
     Idempotent. Returns the number of dispatchers stamped. It uses numba's
     cache index internals (``Dispatcher._cache._cache_file._source_stamp``,
     numba 0.5x-0.6x); a dispatcher without them is left as it is.
@@ -87,6 +127,7 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     digest = sources_digest(package) + ("+linked-as-compiled" if linked else "")
     count = 0
     for dispatcher in cached_dispatchers(namespace):
+        check_borrowing(dispatcher)
         cache_file = dispatcher._cache._cache_file
         stamp = cache_file._source_stamp
         if isinstance(stamp, tuple) and len(stamp) == 2 and stamp[1] == digest:
@@ -98,4 +139,12 @@ def stamp_kernels(namespace: Mapping[str, Any], package: Path = PACKAGE) -> int:
     return count
 
 
-__all__ = ["cached_dispatchers", "kernel_sources", "sources_digest", "stamp_kernels"]
+__all__ = [
+    "BORROW",
+    "BorrowingKernelError",
+    "cached_dispatchers",
+    "check_borrowing",
+    "kernel_sources",
+    "sources_digest",
+    "stamp_kernels",
+]

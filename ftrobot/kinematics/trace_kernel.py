@@ -95,7 +95,7 @@ from ftrobot.kinematics.k_kernel import (
     k_measure,
     rank_above,
 )
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 #: The 6-D task: every row of the ``[v; w]`` Jacobian.
 POSE_ROWS = TaskRows(0, 6)
@@ -329,7 +329,7 @@ def new_trace_points(capacity: int, n: int) -> TracePoints:
     )
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _factor(jac, inv_len, a):
     """Cholesky factor (lower, in place) of ``Jw Jw^T``; False if not positive definite."""
     n = jac.shape[1]
@@ -345,7 +345,7 @@ def _factor(jac, inv_len, a):
     return cholesky_in_place(a, 6)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _min_norm(jac, inv_len, a, rhs, y, out):
     """``out = Jw^T (Jw Jw^T)^{-1} rhs`` with ``a`` from :func:`_factor`; ``y`` is scratch."""
     n = jac.shape[1]
@@ -366,7 +366,7 @@ def _min_norm(jac, inv_len, a, rhs, y, out):
         out[k] = s
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _null_projection(jac, inv_len, a, v, e, y, out):
     """``out = (I - Jw^+ Jw) v`` normalized; returns the norm before normalizing."""
     n = jac.shape[1]
@@ -387,7 +387,7 @@ def _null_projection(jac, inv_len, a, v, e, y, out):
     return norm
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def set_target(q, chain, tb):
     """Hold the tool pose of ``q``: ``tb.tp``, ``tb.tr`` (and ``tb.jac`` at ``q``)."""
     fk_jac(q, chain, tb.r, tb.p, tb.jac)
@@ -397,7 +397,7 @@ def set_target(q, chain, tb):
             tb.tr[i, j] = tb.r[i, j]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def correct(x, h, chain, params, tb):
     """Newton corrections of ``x`` (in place) back onto the pose ``tb.tp``, ``tb.tr``.
 
@@ -440,7 +440,7 @@ def correct(x, h, chain, params, tb):
     return _SLOW, max_newton
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _distance_to_start(q, q0, wraps, delta):
     """``|q0 - q|`` with full-turn joints compared modulo 2 pi; ``delta`` gets the difference."""
     two_pi = 2.0 * math.pi
@@ -454,7 +454,7 @@ def _distance_to_start(q, q0, wraps, delta):
     return math.sqrt(d2)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _widen(v, f, lo, hi):
     if v < lo[f]:
         lo[f] = v
@@ -462,7 +462,7 @@ def _widen(v, f, lo, hi):
         hi[f] = v
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _hermite_extremes(qa, ma, qb, mb, ds, f, lo, hi):
     """Widen ``[lo[f], hi[f]]`` by the cubic Hermite arc of joint ``f`` over one step.
 
@@ -491,14 +491,14 @@ def _hermite_extremes(qa, ma, qb, mb, ds, f, lo, hi):
             _widen(qa + u * (c1 + u * (c2 + u * c3)), f, lo, hi)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _copy_jac(src, dst):
     for i in range(src.shape[0]):
         for k in range(src.shape[1]):
             dst[i, k] = src[i, k]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _band(x, params):
     """How many of the threshold mode's K thresholds ``x`` exceeds."""
     b = 0
@@ -508,7 +508,7 @@ def _band(x, params):
     return b
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _update_extremes(k, tb, summary):
     """Widen the K extremes of the summary by K at ``tb.qw`` (and keep the configurations)."""
     n = tb.qw.shape[0]
@@ -522,7 +522,7 @@ def _update_extremes(k, tb, summary):
             tb.q_kmin[i] = tb.qw[i]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _evaluate_bands(chain, tb, kb, summary, params):
     """:func:`_evaluate` at an accepted point in threshold mode (module docstring).
 
@@ -595,7 +595,7 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     return k, worst, rank
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _weyl(jac, jac_prev):
     """``|J - J_prev|_F``, a bound of the spectral norm ``|J - J_prev|_2``.
 
@@ -610,7 +610,7 @@ def _weyl(jac, jac_prev):
     return math.sqrt(s)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _push(oq, ot, hs, bound, ds, rev, q, t, k, sig, tb):
     """Shift the peak refinement's window: a step from ``oq`` along ``ot`` (length ``hs``) to ``q``.
 
@@ -646,7 +646,7 @@ def _push(oq, ot, hs, bound, ds, rev, q, t, k, sig, tb):
     tb.pk[2] = k
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _offer(k, q, chain, tb, summary):
     """Widen the K extremes by K at the loop point ``q`` (kept within the limits)."""
     for i in range(q.shape[0]):
@@ -655,7 +655,7 @@ def _offer(k, q, chain, tb, summary):
     _update_extremes(k, tb, summary)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _window_k(r, chain, tb, kb, summary):
     """K at point ``r`` of the window, computed (and offered to the extremes) if not known."""
     if math.isnan(tb.pk[r]):
@@ -668,7 +668,7 @@ def _window_k(r, chain, tb, kb, summary):
     return tb.pk[r]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _critical(sig):
     """The failed joint of least post-failure sigma (K's critical joint)."""
     w = 0
@@ -678,7 +678,7 @@ def _critical(sig):
     return w
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _loop_value(j, h, sign, chain, params, tb, kb):
     """``sign`` times K at the loop point of step ``j`` of the window at predictor length ``h``.
 
@@ -695,7 +695,7 @@ def _loop_value(j, h, sign, chain, params, tb, kb):
     return sign * k
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _keep(f, best, tb):
     """The better of ``f`` and ``best``; the point ``tb.x`` goes into ``tb.qbest`` if ``f``."""
     if f > best:
@@ -705,7 +705,7 @@ def _keep(f, best, tb):
     return best
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _golden(j, lo, hi, sign, smooth, best, chain, params, tb, kb):
     """Golden-section search of ``sign`` K over ``[lo, hi]`` (predictor lengths of step ``j``).
 
@@ -748,7 +748,7 @@ def _golden(j, lo, hi, sign, smooth, best, chain, params, tb, kb):
     return best, evals
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _kink(j, lo, hi, a, b, gl, gh, best, chain, params, tb, kb):
     """The largest K on a kink: where ``^a sigma = ^b sigma`` in ``[lo, hi]`` (Illinois method).
 
@@ -790,7 +790,7 @@ def _kink(j, lo, hi, a, b, gl, gh, best, chain, params, tb, kb):
     return best, evals, True, lo, hi
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _refine(j, sign, chain, params, tb, kb, summary):
     """Search step ``j`` of the window for a larger (``sign`` 1) or smaller (-1) K; offer it.
 
@@ -829,7 +829,7 @@ def _refine(j, sign, chain, params, tb, kb, summary):
         _offer(sign * best, tb.qbest, chain, tb, summary)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _k_above_at(r, c, chain, tb, kb):
     """Whether K at point ``r`` of the window exceeds ``c`` (:func:`k_above`; True if ``c < 0``)."""
     if not math.isnan(tb.pk[r]):
@@ -840,7 +840,7 @@ def _k_above_at(r, c, chain, tb, kb):
     return k_above(tb.jac, POSE_ROWS, c, kb.k)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _model_bound(j, side, tb):
     """The chord bound of K on step ``j`` of the window: largest (``side`` 1) or least (-1).
 
@@ -882,7 +882,7 @@ def _model_bound(j, side, tb):
     return top + margin
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _refine_extremes(side, target, chain, params, tb, kb, summary):
     """Refine the steps beside the window's middle point if it is a local extreme of K.
 
@@ -910,7 +910,7 @@ def _refine_extremes(side, target, chain, params, tb, kb, summary):
                 target = min(target, summary[S_K_MIN_RECORDED])
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _extreme(pk, low):
     """Whether the window's middle K is a local maximum (or, with ``low``, minimum)."""
     if pk[1] >= pk[0] and pk[1] >= pk[2]:
@@ -918,7 +918,7 @@ def _extreme(pk, low):
     return low and pk[1] <= pk[0] and pk[1] <= pk[2]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _examine(chain, params, tb, kb, summary):
     """Peak refinement at the window's middle point (module docstring, ``docs/self_motion.md``).
 
@@ -953,7 +953,7 @@ def _examine(chain, params, tb, kb, summary):
                 _refine_extremes(-1, c, chain, params, tb, kb, summary)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _evaluate(chain, tb, kb, summary, start, params):
     """K, critical joint, determinant signs and crossings at ``tb.qa`` (``tb.jac`` there).
 
@@ -998,7 +998,7 @@ def _evaluate(chain, tb, kb, summary, start, params):
     return k, worst, rank
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _record(idx, s, k, worst, tb, kb, pts):
     """Store the point ``tb.qw`` as row ``idx`` of ``pts`` if there is room."""
     if idx >= pts.q.shape[0]:
@@ -1011,7 +1011,7 @@ def _record(idx, s, k, worst, tb, kb, pts):
     pts.worst[idx] = worst
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _swap_rows(pts, i, j):
     n = pts.q.shape[1]
     for c in range(n):
@@ -1022,7 +1022,7 @@ def _swap_rows(pts, i, j):
     pts.worst[i], pts.worst[j] = pts.worst[j], pts.worst[i]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _reverse(pts, lo, hi):
     """Reverse rows ``lo .. hi - 1`` of ``pts`` in place."""
     i, j = lo, hi - 1
@@ -1032,7 +1032,7 @@ def _reverse(pts, lo, hi):
         j -= 1
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def tangent_signs(jac, t, kb):
     """The signs of the ``n`` post-failure determinants ``det(^f J)`` into ``kb.signs``.
 
@@ -1062,7 +1062,7 @@ def tangent_signs(jac, t, kb):
     kb.signs[f_top] = s_top
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _orientation(t, signs):
     """Sign of ``det([J; t^T])`` from the signs of the post-failure determinants.
 
@@ -1081,7 +1081,7 @@ def _orientation(t, signs):
     return (1 if t[f] > 0.0 else -1) * parity * signs[f]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _mark_limit(x, chain, limit):
     """Set the :data:`AT_LOWER` / :data:`AT_UPPER` bit of the one joint ``x`` has beyond its limits.
 
@@ -1108,7 +1108,7 @@ def _mark_limit(x, chain, limit):
         limit[beyond] |= bit
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
     """Follow the loop from ``tb.q0`` along ``sign * tb.t0``; returns ``(stop code, idx)``.
 
@@ -1253,7 +1253,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
             h = min(h * GROW, h_max)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def initial_tangent(tb, inv_len):
     """The unit null vector of ``J`` at the start into ``tb.t0`` (``tb.jac``, ``tb.a`` there).
 
@@ -1278,7 +1278,7 @@ def initial_tangent(tb, inv_len):
     return _null_projection(tb.jac, inv_len, tb.a, tb.dq, tb.e, tb.y, tb.t0)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def trace_loop(q0, chain, params, tb, kb, pts, summary):
     """Trace the self-motion through ``q0`` (an n = 7 arm, 6-D pose); returns the point count.
 
@@ -1366,7 +1366,7 @@ def trace_loop(q0, chain, params, tb, kb, pts, summary):
     return count
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def point_on_loop(qa, ta, h, chain, params, tb, kb):
     """The loop point a predictor step ``h`` along ``ta`` from the loop point ``qa`` leads to.
 

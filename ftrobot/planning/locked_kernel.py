@@ -43,7 +43,7 @@ import numba as nb
 import numpy as np
 
 from ftrobot.kinematics.fk import fk_jac, log3_error
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.threads import run_strided
 
 #: numba keywords of every kernel here: cached on disk (see the module docstring).
@@ -131,7 +131,7 @@ def new_buffers(n):
     )
 
 
-@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK, **BORROW)
 def _error(m, tp, tr, bufs, inv_len):
     """The weighted error into ``bufs.e``; returns ``(position error [m], angle [rad])``."""
     e, p = bufs.e, bufs.p
@@ -144,7 +144,7 @@ def _error(m, tp, tr, bufs, inv_len):
     return pos, angle
 
 
-@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK, **BORROW)
 def _min_norm_step(m, inv_len, bufs):
     """``dq = J_w^T (J_w J_w^T)^{-1} e`` over the joints not ``bufs.frozen``; the pivot ratio.
 
@@ -200,7 +200,7 @@ def _min_norm_step(m, inv_len, bufs):
     return least / big
 
 
-@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK, **BORROW)
 def correct(q, f, m, tp, tr, chain, prm, bufs):
     """Newton corrections of ``q`` (in place) onto the waypoint ``(tp, tr)``.
 
@@ -265,7 +265,7 @@ def correct(q, f, m, tp, tr, chain, prm, bufs):
     return STEP_BOUND if capped else NOT_CONVERGED
 
 
-@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK, **BORROW)
 def settle(q, prev, chain, bound):
     """Wrap full-turn joints, check limits and the step from ``prev``; a status."""
     lower, upper, wraps = chain.lower, chain.upper, chain.wraps
@@ -284,7 +284,7 @@ def settle(q, prev, chain, bound):
     return status
 
 
-@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK)
+@nb.njit(nogil=True, error_model="numpy", fastmath={"contract"}, **_DISK, **BORROW)
 def follow(q, f, k0, tps, trs, m, chain, prm, bufs, path):
     """Follow waypoints ``k0 + 1 ..`` from ``q`` at waypoint ``k0`` (``q`` updated in place).
 

@@ -13,13 +13,13 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
 _DISK: dict[str, Any] = {"cache": True}
 TWO_PI = 2.0 * math.pi
 
 
-@nb.njit(nogil=True, error_model="numpy", **_DISK)
+@nb.njit(nogil=True, error_model="numpy", **_DISK, **BORROW)
 def _diff(a, b, wrap):
     d = a - b
     if wrap:

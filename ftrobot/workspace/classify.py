@@ -59,7 +59,7 @@ from ftrobot.kinematics.k_kernel import (
     new_track_buffers,
     track_start,
 )
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.threads import run_strided
 
 #: Bit flags of :attr:`SampleArrays.flags`.
@@ -159,7 +159,7 @@ class _Work(NamedTuple):
     watch_design: PathWatch
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def wrist_unreachable(tp, tr, chain, cuts):
     """True when no configuration reaches the tip pose ``(tp, tr)``: the wrist test.
 
@@ -227,7 +227,7 @@ def _set_start(q, attempt, restarts, q_design, q_pos, mode):
         q[k] = start[k]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _attempts(s, mode, samples, plan, work):
     """IK attempts of sample ``s`` in ``mode`` until one converges.
 
@@ -251,7 +251,7 @@ def _attempts(s, mode, samples, plan, work):
     return -1, steps, np.nan, -1
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _classify(s, samples, cuts, plan, work, out):
     """Flags, K and IK steps of sample ``s`` into ``out`` (:class:`SampleArrays`)."""
     out.k_design[s] = np.nan
@@ -272,7 +272,8 @@ def _classify(s, samples, cuts, plan, work, out):
     attempt, iters, _kmin, _crossed = _attempts(s, POSITION, samples, plan, work)
     if attempt >= 0:
         flags |= POS_ANY | (POS_DESIGN if attempt == 0 else 0)
-        work.q_pos[:] = work.q
+        for k in range(work.q.shape[0]):
+            work.q_pos[k] = work.q[k]
         if not asks & ASK_POSE:
             pass
         elif wrist_unreachable(tp, samples.rotations[s], plan.chain, cuts):

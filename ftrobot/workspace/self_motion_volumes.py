@@ -84,7 +84,7 @@ from ftrobot.kinematics.ik_kernel import (
     new_ik_buffers,
 )
 from ftrobot.kinematics.k_kernel import new_track_buffers
-from ftrobot.kinematics.kernel_cache import stamp_kernels
+from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.self_motion import TraceOptions
 from ftrobot.kinematics.threads import run_strided
 from ftrobot.workspace.classify import (
@@ -225,7 +225,7 @@ class _Found(NamedTuple):
     loop: np.ndarray
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def on_loop(q, pts, count, bound, wraps):
     """True when ``q`` is within ``bound`` [rad] of one of the first ``count`` points of ``pts``.
 
@@ -250,7 +250,7 @@ def on_loop(q, pts, count, bound, wraps):
     return False
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def joint_intervals(tb, chain, lo, hi):
     """Each joint's interval of values on the loop just traced into ``lo``, ``hi`` [rad].
 
@@ -279,7 +279,7 @@ def joint_intervals(tb, chain, lo, hi):
             hi[f] = chain.upper[f]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _more_solutions(s, first, samples, plan, work, found):
     """Run the pose attempts after ``first`` and store each converged ``q`` in ``found``.
 
@@ -300,7 +300,7 @@ def _more_solutions(s, first, samples, plan, work, found):
     return count
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _loop_sample(s, samples, plan, flags, iterations, params, every, work, found, tr, out):
     """Rerun sample ``s``'s attempts, trace the loops through its distinct solutions, into ``out``.
 

@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numba as nb
 import pytest
 
 from ftrobot.kinematics import kernel_cache
@@ -107,3 +108,49 @@ def test_every_ftrobot_kernel_is_stamped() -> None:
         for d in own:
             stamp = d._cache._cache_file._source_stamp
             assert isinstance(stamp, tuple) and stamp[1] == digest, (module.__name__, d)
+
+
+def test_a_kernel_without_reference_counting_may_not_return_an_array() -> None:
+    """check_borrowing refuses an ``_nrt=False`` overload that returns an array, at compile time."""
+    import numpy as np
+
+    @nb.njit(_nrt=False)
+    def returns_it(a):
+        # numba refuses a new view here itself ("Only accept returning of array passed
+        # into the function as argument"), but not the argument: with no reference taken
+        return a
+
+    @nb.njit(_nrt=False)
+    def first(a):
+        return a[0, 0]
+
+    @nb.njit
+    def counted(a):
+        return a[0]
+
+    assert kernel_cache.check_borrowing(returns_it)
+    assert kernel_cache.check_borrowing(first)
+    assert not kernel_cache.check_borrowing(counted)  # reference counted: nothing to check
+    a = np.arange(6.0).reshape(2, 3)
+    with pytest.raises(kernel_cache.BorrowingKernelError, match=r"returns_it.*_nrt=False.*array"):
+        returns_it(a)
+    assert first(a) == 0.0  # a scalar is fine
+    assert counted(a).tolist() == [0.0, 1.0, 2.0]
+    assert not returns_it.overloads  # refused, not kept
+
+
+def test_every_borrowing_ftrobot_kernel_is_checked() -> None:
+    """Each ``_nrt=False`` kernel of ftrobot has the return check installed at import."""
+    import importlib
+
+    borrowing = 0
+    for path in kernel_cache.kernel_sources():
+        if path.name in ("kernel_cache.py", "linking.py"):
+            continue
+        rel = path.relative_to(kernel_cache.PACKAGE.parent).with_suffix("")
+        module = importlib.import_module(".".join(rel.parts))
+        for d in kernel_cache.cached_dispatchers(vars(module)):
+            if d.__module__ == module.__name__ and not d.targetoptions.get("_nrt", True):
+                assert getattr(d, "_borrowing_checked", False), (module.__name__, d)
+                borrowing += 1
+    assert borrowing >= 50  # the tracer, K, the IK and the volume kernels
