@@ -566,6 +566,15 @@ def _shifted_cholesky(jac, task, shift, a):
     """Lower Cholesky factor of ``J J^T - shift I`` (``task`` rows) into ``a``; False if not PD."""
     row0, m = task.first, task.m
     n = jac.shape[1]
+    if m == 6 and n == 7:  # the pose task of a 7-joint arm: the same sums, sizes known
+        for i in range(6):
+            for j in range(i + 1):
+                s = 0.0
+                for k in range(7):
+                    s += jac[row0 + i, k] * jac[row0 + j, k]
+                a[i, j] = s
+            a[i, i] -= shift
+        return cholesky6(a)
     for i in range(m):
         for j in range(i + 1):
             s = 0.0
@@ -591,6 +600,26 @@ def cholesky_in_place(a, m):
         d = math.sqrt(s)
         a[j, j] = d
         for i in range(j + 1, m):
+            s = a[i, j]
+            for k in range(j):
+                s -= a[i, k] * a[j, k]
+            a[i, j] = s / d
+    return True
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def cholesky6(a):
+    """:func:`cholesky_in_place` ``(a, 6)``: the same operations in the same order, so the
+    same bits, with the size known to the compiler (it unrolls the loops)."""
+    for j in range(6):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        a[j, j] = d
+        for i in range(j + 1, 6):
             s = a[i, j]
             for k in range(j):
                 s -= a[i, k] * a[j, k]
@@ -686,6 +715,31 @@ def _determinant(work, m):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _determinant6(work):
+    """:func:`_determinant` ``(work, 6)``, the same operations, with the size known."""
+    det = 1.0
+    for col in range(6):
+        piv = col
+        best = abs(work[col, col])
+        for r in range(col + 1, 6):
+            if abs(work[r, col]) > best:
+                best = abs(work[r, col])
+                piv = r
+        if best == 0.0:
+            return 0.0
+        if piv != col:
+            for k in range(6):
+                work[col, k], work[piv, k] = work[piv, k], work[col, k]
+            det = -det
+        det *= work[col, col]
+        for r in range(col + 1, 6):
+            factor = work[r, col] / work[col, col]
+            for k in range(col + 1, 6):
+                work[r, k] -= factor * work[col, k]
+    return det
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def det_signs(jac, task, work, signs):
     """Signs (+1, -1, 0) of the n determinants of the m x m post-failure Jacobians (n = m + 1).
 
@@ -709,7 +763,7 @@ def det_sign(jac, task, work, f):
         for i in range(m):
             work[i, c] = jac[row0 + i, k]
         c += 1
-    det = _determinant(work, m)
+    det = _determinant6(work) if m == 6 else _determinant(work, m)
     return 1 if det > 0 else (-1 if det < 0 else 0)
 
 

@@ -88,7 +88,7 @@ from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.ik_kernel import project_limits
 from ftrobot.kinematics.k_kernel import (
     TaskRows,
-    cholesky_in_place,
+    cholesky6,
     det_sign,
     det_signs,
     k_above,
@@ -200,8 +200,9 @@ class TraceBuffers(NamedTuple):
     ``st``, ``sv`` (the two steps between them: origin, tangent, predictor
     length, Weyl bound, origin-is-later flag, arc length), ``fq``, ``fsig``,
     ``fv`` (the first forward step's end, its sigmas, its K, predictor
-    length, bound, whether it exists and arc length), ``jlast`` (the
-    Jacobian at the newest point) and ``qbest`` (a search's best point).
+    length, bound, whether it exists and arc length), ``jlast`` and
+    ``jmid`` (the Jacobians at the window's newest and middle points) and
+    ``qbest`` (a search's best point).
     ``limit[f]`` says which limit of a joint that does not turn fully a
     direction that stopped with ``JOINT_LIMIT`` reached:
     :data:`AT_LOWER` and / or :data:`AT_UPPER` (bits), when that joint alone
@@ -251,6 +252,7 @@ class TraceBuffers(NamedTuple):
     fv: np.ndarray
     jlast: np.ndarray
     qbest: np.ndarray
+    jmid: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -297,6 +299,7 @@ def new_trace_buffers(n):
         np.zeros(5),
         np.empty((6, n)),
         np.empty(n),
+        np.empty((6, n)),
     )
 
 
@@ -333,6 +336,17 @@ def new_trace_points(capacity: int, n: int) -> TracePoints:
 def _factor(jac, inv_len, a):
     """Cholesky factor (lower, in place) of ``Jw Jw^T``; False if not positive definite."""
     n = jac.shape[1]
+    if n == 7:  # the same sums with the size known to the compiler (it unrolls them)
+        for i in range(6):
+            si = inv_len if i < 3 else 1.0
+            for j in range(i, 6):
+                sj = inv_len if j < 3 else 1.0
+                s = 0.0
+                for k in range(7):
+                    s += jac[i, k] * jac[j, k]
+                a[i, j] = s * si * sj
+                a[j, i] = a[i, j]
+        return cholesky6(a)
     for i in range(6):
         si = inv_len if i < 3 else 1.0
         for j in range(i, 6):
@@ -342,7 +356,7 @@ def _factor(jac, inv_len, a):
                 s += jac[i, k] * jac[j, k]
             a[i, j] = s * si * sj
             a[j, i] = a[i, j]
-    return cholesky_in_place(a, 6)
+    return cholesky6(a)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
@@ -836,6 +850,8 @@ def _k_above_at(r, c, chain, tb, kb):
         return tb.pk[r] > c
     if c < 0.0:
         return True
+    if r == 1:  # the middle point's Jacobian is kept (the same bits as its FK again)
+        return k_above(tb.jmid, POSE_ROWS, c, kb.k)
     fk_jac(tb.pq[r], chain, tb.r, tb.p, tb.jac)
     return k_above(tb.jac, POSE_ROWS, c, kb.k)
 
@@ -1217,6 +1233,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         summary[S_STEPS] += 1
         if refine:
             bound = WEYL_MARGIN * _weyl(tb.jac, tb.jlast)
+            _copy_jac(tb.jlast, tb.jmid)  # the newest point becomes the middle one
             _copy_jac(tb.jac, tb.jlast)
             _push(tb.pq[2], tb.pt[2], hs, bound, ds, 0.0, tb.qa, tb.ta, k, kb.k.sig, tb)
             if sign > 0.0 and tb.fv[3] == 0.0:  # the forward direction's first step
@@ -1241,6 +1258,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
             if refine and sign > 0.0 and tb.fv[3] > 0.0 and window >= 2:
                 # the closing point is the start: its next step is the first one
                 f = tb.fv
+                _copy_jac(tb.jlast, tb.jmid)
                 _push(tb.q0, tb.t0, f[1], f[2], f[4], 0.0, tb.fq, tb.t0, f[0], tb.fsig, tb)
                 _examine(chain, params, tb, kb, summary)
             return CLOSED, idx
