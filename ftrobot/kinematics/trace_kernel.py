@@ -536,7 +536,7 @@ def _update_extremes(k, tb, summary):
             tb.q_kmin[i] = tb.qw[i]
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _evaluate_bands(chain, tb, kb, summary, params):
     """:func:`_evaluate` at an accepted point in threshold mode (module docstring).
 
@@ -624,7 +624,7 @@ def _weyl(jac, jac_prev):
     return math.sqrt(s)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
 def _push(oq, ot, hs, bound, ds, rev, q, t, k, sig, tb):
     """Shift the peak refinement's window: a step from ``oq`` along ``ot`` (length ``hs``) to ``q``.
 
@@ -844,16 +844,42 @@ def _refine(j, sign, chain, params, tb, kb, summary):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
-def _k_above_at(r, c, chain, tb, kb):
-    """Whether K at point ``r`` of the window exceeds ``c`` (:func:`k_above`; True if ``c < 0``)."""
-    if not math.isnan(tb.pk[r]):
-        return tb.pk[r] > c
+def _band_target(side, params, summary, pk, sv, jmid, kbk):
+    """The threshold mode's test at the window's middle point, before any search (:func:`_examine`).
+
+    ``side`` 1: the next threshold ``c`` above the largest K, if K at the
+    middle point exceeds ``c - D / 2``; ``side`` -1 (while the least K is
+    followed): the threshold below the least K, if K there is not above
+    ``c + D / 2``. Otherwise NaN. K is :func:`k_above` on the middle point's
+    kept Jacobian ``jmid`` when not known. Its arguments are the few arrays it
+    reads, as it runs at every step: a call passes named tuples by value.
+    """
+    count = int(params[P_K_COUNT])
+    half = 0.5 * max(sv[0, 1], sv[1, 1])
+    if side > 0:
+        b = _band(max(summary[S_K_MAX], params[P_K_KNOWN]), params)
+        if b < count:
+            c = params[N_PARAMS + b]
+            if _k_above_mid(c - half, pk, jmid, kbk):
+                return c
+        return np.nan
+    if params[P_WATCH_MIN] > 0.0 and summary[S_CROSSINGS] == 0:
+        low = _band(summary[S_K_MIN_RECORDED], params) - 1
+        if low >= 0:
+            c = params[N_PARAMS + low]
+            if not _k_above_mid(c + half, pk, jmid, kbk):
+                return c
+    return np.nan
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _k_above_mid(c, pk, jmid, kbk):
+    """Whether K at the window's middle point exceeds ``c`` (True if ``c < 0``)."""
+    if not math.isnan(pk[1]):
+        return pk[1] > c
     if c < 0.0:
         return True
-    if r == 1:  # the middle point's Jacobian is kept (the same bits as its FK again)
-        return k_above(tb.jmid, POSE_ROWS, c, kb.k)
-    fk_jac(tb.pq[r], chain, tb.r, tb.p, tb.jac)
-    return k_above(tb.jac, POSE_ROWS, c, kb.k)
+    return k_above(jmid, POSE_ROWS, c, kbk)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
@@ -955,18 +981,10 @@ def _examine(chain, params, tb, kb, summary):
         if summary[S_CROSSINGS] == 0:
             _refine_extremes(-1, summary[S_K_MIN_RECORDED], chain, params, tb, kb, summary)
         return
-    half = 0.5 * max(tb.sv[0, 1], tb.sv[1, 1])
-    b = _band(max(summary[S_K_MAX], params[P_K_KNOWN]), params)
-    if b < count:
-        c = params[N_PARAMS + b]
-        if _k_above_at(1, c - half, chain, tb, kb):
-            _refine_extremes(1, c, chain, params, tb, kb, summary)
-    if params[P_WATCH_MIN] > 0.0 and summary[S_CROSSINGS] == 0:
-        low = _band(summary[S_K_MIN_RECORDED], params) - 1
-        if low >= 0:
-            c = params[N_PARAMS + low]
-            if not _k_above_at(1, c + half, chain, tb, kb):
-                _refine_extremes(-1, c, chain, params, tb, kb, summary)
+    for side in (1, -1):
+        c = _band_target(side, params, summary, tb.pk, tb.sv, tb.jmid, kb.k)
+        if not math.isnan(c):
+            _refine_extremes(side, c, chain, params, tb, kb, summary)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
@@ -975,10 +993,8 @@ def _evaluate(chain, tb, kb, summary, start, params):
 
     Updates the K extremes, the crossing count and ``tb.qw`` (``qa`` within the
     limits). Returns ``(K, critical joint, sigma_6 / sigma_1 of J)``. Past the
-    start in threshold mode: :func:`_evaluate_bands`.
+    start in threshold mode, :func:`_trace_direction` calls :func:`_evaluate_bands`.
     """
-    if not start and params[P_K_COUNT] > 0:
-        return _evaluate_bands(chain, tb, kb, summary, params)
     n = tb.qa.shape[0]
     k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
     sigma1 = math.sqrt(max(kb.k.w[5], 0.0))
@@ -1227,7 +1243,10 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
         for i in range(n):
             tb.qa[i] = tb.x[i]
             tb.ta[i] = tb.t2[i]
-        k, worst, rank = _evaluate(chain, tb, kb, summary, False, params)
+        if banded:
+            k, worst, rank = _evaluate_bands(chain, tb, kb, summary, params)
+        else:
+            k, worst, rank = _evaluate(chain, tb, kb, summary, False, params)
         _record(idx, sign * s, k, worst, tb, kb, pts)
         idx += 1
         summary[S_STEPS] += 1
@@ -1246,7 +1265,12 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
                 tb.fv[3] = 1.0
                 tb.fv[4] = ds
             window = min(window + 1, 3)
-            if window == 3 and (banded or _extreme(tb.pk, summary[S_CROSSINGS] == 0)):
+            if window == 3 and banded:  # _examine's threshold mode, its tests first
+                for side in (1, -1):
+                    c = _band_target(side, params, summary, tb.pk, tb.sv, tb.jmid, kb.k)
+                    if not math.isnan(c):
+                        _refine_extremes(side, c, chain, params, tb, kb, summary)
+            elif window == 3 and _extreme(tb.pk, summary[S_CROSSINGS] == 0):
                 _examine(chain, params, tb, kb, summary)
         o = _orientation(tb.ta, kb.signs)
         if rank <= rank_tol or (o != 0 and orient != 0 and o != orient):
