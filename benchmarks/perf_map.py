@@ -98,7 +98,8 @@ def write_perf_map(path: Path | None = None) -> Path:
 
     path = path or Path(f"/tmp/perf-{os.getpid()}.map")
     rows = []
-    for disp in [o for o in gc.get_objects() if isinstance(o, CPUDispatcher)]:
+    # type(), not isinstance(): isinstance() of a dead weak proxy raises ReferenceError
+    for disp in [o for o in gc.get_objects() if issubclass(type(o), CPUDispatcher)]:
         cres: Any
         for cres in list(disp.overloads.values()):
             lib = cres.library

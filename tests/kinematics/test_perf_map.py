@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import sys
+import weakref
 from pathlib import Path
 
 import numba as nb
@@ -23,6 +24,12 @@ def test_the_map_covers_a_kernel_entry_point_with_its_name(tmp_path: Path) -> No
             s += 2.0 * x
         return s
 
+    class Gone:
+        pass
+
+    gone = Gone()
+    dead = weakref.proxy(gone)  # among the objects the map walks, as other tests leave them
+    del gone
     assert scaled_sum_for_the_map(np.arange(4.0)) == 12.0
     cres = next(iter(scaled_sum_for_the_map.overloads.values()))
     entry = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
@@ -33,6 +40,7 @@ def test_the_map_covers_a_kernel_entry_point_with_its_name(tmp_path: Path) -> No
         rows.append((int(start, 16), int(size, 16), name))
     hit = [name for start, size, name in rows if start <= entry < start + size]
     assert len(hit) == 1 and "scaled_sum_for_the_map" in hit[0], hit
+    assert dead is not None
     # rows do not overlap (each address names one function)
     rows.sort()
     assert all(a[0] + a[1] <= b[0] for a, b in itertools.pairwise(rows))
