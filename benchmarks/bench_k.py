@@ -13,6 +13,10 @@ the figure is the best CPU time of ``--repeat`` passes over all of them:
   (3 rows) task;
 * Robot 1's Jacobians at seeded random configurations, both tasks.
 
+The third column is :func:`ftrobot.kinematics.k_lanes.k_lanes`, the same K on
+lanes of SIMD (many Jacobians side by side, what ``BatchEngine.fault_tolerance``
+runs), with whether its every ``^f sigma_m`` equals ``k_measure``'s bit for bit.
+
 It also prints, per set, the largest error of each kernel against numpy's SVD
 of every ``^f J`` in units of ``eps sigma_1`` (the bound of the kernel's
 docstring), on the first ``--check`` Jacobians.
@@ -36,6 +40,7 @@ from old_source import module_at
 from ftrobot import load_robot
 from ftrobot.kinematics import k_kernel
 from ftrobot.kinematics.k_kernel import TaskRows
+from ftrobot.kinematics.k_lanes import k_lanes, new_k_lane_buffers
 
 TASKS = {"pose": TaskRows(0, 6), "position": TaskRows(0, 3)}
 EPS = float(np.finfo(float).eps)
@@ -58,6 +63,13 @@ def timing_loop(kernel: ModuleType):
                 sig[s, f] = kb.sig[f]
 
     return run
+
+
+def lanes_run(jacs: np.ndarray, task: TaskRows, out: np.ndarray, sig: np.ndarray) -> None:
+    """:func:`k_lanes` over the stack (its own buffers, as ``batch_k``'s tasks have)."""
+    worst = np.empty(len(jacs), np.int64)
+    buffers = new_k_lane_buffers(jacs.shape[2])
+    k_lanes(jacs, 0, len(jacs), task.first, task.m, buffers, out, worst, sig)
 
 
 def random_jacobians(count: int, seed: int) -> np.ndarray:
@@ -109,9 +121,10 @@ def main() -> None:
     }
     with tempfile.TemporaryDirectory() as folder:
         old = old_kernel(args.old, Path(folder))
-        runs = {"old": timing_loop(old), "new": timing_loop(k_kernel)}
+        runs = {"old": timing_loop(old), "new": timing_loop(k_kernel), "lanes": lanes_run}
         print(
             f"{'set':<8} {'task':<9} {'old us/K':>9} {'new us/K':>9} {'ratio':>6}"
+            f" {'lanes us/K':>10} {'new/lanes':>9} {'same bits':>9}"
             f"   {'old err':>9} {'new err':>9}  (err: max |sigma - svd| / (eps sigma_1))"
         )
         for name, jacs in sets.items():
@@ -129,9 +142,12 @@ def main() -> None:
                 us = {key: 1e6 * best[key] / len(jacs) for key in runs}
                 check = slice(0, min(args.check, len(jacs)))
                 err = {key: svd_error(jacs[check], task, sig[key][check]) for key in runs}
+                same = np.array_equal(sig["lanes"].view(np.int64), sig["new"].view(np.int64))
                 print(
                     f"{name:<8} {task_name:<9} {us['old']:9.3f} {us['new']:9.3f} "
-                    f"{us['old'] / us['new']:6.2f}   {err['old']:9.3g} {err['new']:9.3g}"
+                    f"{us['old'] / us['new']:6.2f} {us['lanes']:10.3f} "
+                    f"{us['new'] / us['lanes']:9.2f} {same!s:>9}   "
+                    f"{err['old']:9.3g} {err['new']:9.3g}"
                 )
     print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 

@@ -31,6 +31,7 @@ from ftrobot.kinematics.ik_kernel import (
 )
 from ftrobot.kinematics.ik_lanes import LANES, ik_lanes
 from ftrobot.kinematics.k_kernel import TaskRows, k_measure, new_k_buffers, new_track_buffers
+from ftrobot.kinematics.k_lanes import k_lanes, new_k_lane_buffers
 from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.threads import run_strided
 
@@ -133,7 +134,11 @@ def batch_fk_position(qs, chain, out_p):
 @nb.njit(cache=True, nogil=True, error_model="numpy")
 def _k_task(t, jacs, task, out):
     lo, hi = task_bounds(t, jacs.shape[0])
-    kb = new_k_buffers(jacs.shape[2])
+    n = jacs.shape[2]
+    if n > task.m:  # on lanes of SIMD: k_measure's bits (ftrobot.kinematics.k_lanes)
+        k_lanes(jacs, lo, hi, task.first, task.m, new_k_lane_buffers(n), out.k, out.worst, out.sig)
+        return
+    kb = new_k_buffers(n)
     for s in range(lo, hi):
         out.k[s], out.worst[s] = k_measure(jacs[s], task, kb)
         out.sig[s, :] = kb.sig
@@ -143,7 +148,9 @@ def _k_task(t, jacs, task, out):
 def batch_k(jacs, task, out):
     """K of Eq. (3) of every ``k x 6 x n`` Jacobian for the ``task`` rows, into a :class:`KBatch`.
 
-    ``task`` is a :class:`~ftrobot.kinematics.k_kernel.TaskRows`.
+    ``task`` is a :class:`~ftrobot.kinematics.k_kernel.TaskRows`. Each task of
+    :data:`TASK` rows runs on :func:`~ftrobot.kinematics.k_lanes.k_lanes`
+    (``k_measure``'s bits, faster), or on ``k_measure`` when ``n <= m``.
     """
     for t in nb.prange(task_count(jacs.shape[0])):
         _k_task(t, jacs, task, out)
