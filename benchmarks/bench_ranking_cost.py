@@ -15,8 +15,11 @@ stage's mean times the ranking's count of that stage::
         [--archive docs/data/stores/ranking_optimized] \\
         [--jacobian docs/data/jacobian_optimized.csv] [--designs 8] [--seed 0]
 
-Run it with one numba thread, as a sweep worker runs. It also prints how
-many of the new rows equal the archived ones in every cell but the cost.
+Run it with one numba thread, as a sweep worker runs. It also compares each
+new block with the archived one, every cell but the cost, as
+``reproduce/remeasure_check.py`` does: SAME (every cell), ROUNDING (every
+integer equal, the other numbers within 1e-9 relative: another platform's
+last bits) or DIFFERENT, with the percentages that moved.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ import numpy as np
 
 from ftrobot.jacobian.files import load_jacobian
 from ftrobot.sweep.archive import _read_all, parts
-from ftrobot.sweep.measures import without_cost
+from ftrobot.sweep.measures import rounding_only, without_cost
 from ftrobot.sweep.run import Stage, evaluate_design, jacobian_digest, params_from_json
 
 STAGES: tuple[Stage, ...] = ("screen", "refine", "full")
@@ -51,6 +54,22 @@ def stored(row: dict[str, Any], stage: str) -> dict[str, Any]:
     """The archived block of ``stage`` (the first refining stage's for ``refine``)."""
     block = row[COLUMN[stage]]
     return block[0] if stage == "refine" else block
+
+
+def compare(new: dict[str, Any], ref: dict[str, Any]) -> str:
+    """SAME, ROUNDING or DIFFERENT (module docstring), with the percentages that moved."""
+    a, b = without_cost(new), without_cost(ref)
+    if a == b:
+        return "SAME"
+    exact, worst = rounding_only(a, b)
+    if exact and worst <= 1e-9:
+        return f"ROUNDING ({worst:.1e})"
+    moved = [
+        f"{key} {b[key]['percent']:.2f}% -> {a[key]['percent']:.2f}%"
+        for key in sorted(set(a) & set(b))
+        if a[key] != b[key] and isinstance(a[key], dict) and "percent" in a[key]
+    ]
+    return "DIFFERENT: " + ("; ".join(moved) or "no percentage moved")
 
 
 def mean_se(xs: list[float]) -> tuple[float, float]:
@@ -96,7 +115,7 @@ def main(argv: list[str] | None = None) -> None:
     rng = np.random.default_rng(args.seed)
     new: dict[str, list[float]] = {s: [] for s in STAGES}
     old: dict[str, list[float]] = {s: [] for s in STAGES}
-    same = total = 0
+    verdicts = {"SAME": 0, "ROUNDING": 0, "DIFFERENT": 0}
     with tempfile.TemporaryDirectory() as tmp:
         warm = Path(tmp) / "warm"  # load (or compile) the kernels before timing
         warm.mkdir()
@@ -114,12 +133,16 @@ def main(argv: list[str] | None = None) -> None:
                     )
                     cpu = time.process_time() - t0
                     block = row.get("measures") or row.get("screen") or row.get("refine")
+                    assert block is not None, f"{order} {stage}: the row has no measures"
                     ref = stored(rows[str(order)], stage)
                     new[stage].append(cpu)
                     old[stage].append(float(ref["cost"]["cpu_seconds"]))
-                    total += 1
-                    same += without_cost(block) == without_cost(ref)
-                    print(f"  {order} {stage:6s} {cpu:7.2f} CPU-s (archived {old[stage][-1]:.2f})")
+                    verdict = compare(block, ref)
+                    verdicts[verdict.split()[0].rstrip(":")] += 1
+                    print(
+                        f"  {order} {stage:6s} {cpu:7.2f} CPU-s (archived "
+                        f"{old[stage][-1]:.2f}) {verdict}"
+                    )
     head = f"{'stage':<7} {'designs':>7} {'CPU-s now':>14} {'archived':>9} {'ratio':>6}"
     print(f"{head} {'projected':>10}")
     projected = 0.0
@@ -133,8 +156,8 @@ def main(argv: list[str] | None = None) -> None:
         )
     print(
         f"projected: {projected:.0f} CPU-s, {projected / 7200:.2f} hours of 2 cores "
-        f"(archived {sum(archived.values()):.0f}); rows equal to the archive in every "
-        f"cell but the cost: {same} of {total}"
+        f"(archived {sum(archived.values()):.0f}); blocks against the archive: "
+        + ", ".join(f"{v} {c}" for v, c in verdicts.items())
     )
     print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 

@@ -36,38 +36,17 @@ ranked after the refinement.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import tempfile
 import time
-from typing import Any
 
 from ftrobot import PAPER_JACOBIAN
 from ftrobot.jacobian.files import load_jacobian
-from ftrobot.sweep.measures import platform_fingerprint, without_cost
+from ftrobot.sweep.measures import platform_fingerprint, rounding_only, without_cost
 from ftrobot.sweep.run import evaluate_design, jacobian_digest, params_from_json
 from ftrobot.sweep.store import SweepStore
 
 COLUMN = {"full": "measures", "screen": "screen", "refine": "refine"}
-
-
-def rounding_only(a: Any, b: Any) -> tuple[bool, float]:
-    """``(every integer and key equal, largest relative difference of the other numbers)``."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        if a.keys() != b.keys():
-            return False, math.inf
-        parts = [rounding_only(a[k], b[k]) for k in a]
-    elif isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
-            return False, math.inf
-        parts = [rounding_only(x, y) for x, y in zip(a, b, strict=True)]
-    elif isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
-        if (math.isnan(a) and math.isnan(b)) or a == b:
-            return True, 0.0
-        return True, abs(a - b) / max(abs(a), abs(b))
-    else:
-        return a == b, 0.0
-    return all(ok for ok, _ in parts), max((d for _, d in parts), default=0.0)
 
 
 def main() -> None:
@@ -95,6 +74,7 @@ def main() -> None:
             t0 = time.process_time()
             row = evaluate_design(jacobian, [int(c) for c in order], params, tmp, args.stage)
             new = row.get("measures") or row.get("screen") or row.get("refine")
+            assert new is not None, f"{order} {args.stage}: the row has no measures"
             same = without_cost(new) == without_cost(stored)
             here = stored["cost"].get("platform") == platform_fingerprint()
             verdict = "SAME"

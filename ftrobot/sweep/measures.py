@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
@@ -315,6 +316,32 @@ def _head(loops: DesignLoops | None, options: Any, arm: ArmModel) -> Any:
     if loops is None or not options.self_motion:
         return None
     return loops.head(options.samples, options.restarts + 1, arm.n)
+
+
+def rounding_only(a: Any, b: Any) -> tuple[bool, float]:
+    """``(every integer and key equal, largest relative difference of the other numbers)``.
+
+    Two blocks (rows without their cost, :func:`without_cost`) of one design
+    measured on two platforms can differ in the last bits of their floats;
+    their counts and sample totals must not. ``reproduce/remeasure_check.py``
+    and ``benchmarks/bench_ranking_cost.py`` call such a pair rounding when
+    the first item is true and the second at most ``1e-9``.
+    """
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return False, math.inf
+        parts = [rounding_only(a[k], b[k]) for k in a]
+    elif isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return False, math.inf
+        parts = [rounding_only(x, y) for x, y in zip(a, b, strict=True)]
+    elif isinstance(a, float) and isinstance(b, (int, float)) and not isinstance(b, bool):
+        if (math.isnan(a) and math.isnan(b)) or a == b:
+            return True, 0.0
+        return True, abs(a - b) / max(abs(a), abs(b))
+    else:
+        return a == b, 0.0
+    return all(ok for ok, _ in parts), max((d for _, d in parts), default=0.0)
 
 
 def without_cost(value: Any) -> Any:
