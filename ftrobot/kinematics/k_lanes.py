@@ -623,10 +623,9 @@ def k_lanes(jacs, lo, hi, row0, m, lb, out_k, out_worst, out_sig):
     n = jacs.shape[2]
     for first in range(lo, hi, LANES):
         count = min(LANES, hi - first)
-        if n == 7 and m == 6:  # the sizes of a 7-joint arm's pose task as constants
-            _k_block(jacs, first, count, row0, 6, 7, lb, out_k, out_worst, out_sig)
-        else:
-            _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig)
+        # one copy for every size: a second with the pose task's sizes as constants
+        # was 1.03 times faster and doubled the kernel's compile (42 against 20 s)
+        _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig)
 
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).
