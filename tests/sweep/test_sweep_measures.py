@@ -17,6 +17,7 @@ import pytest
 from ftrobot import PAPER_JACOBIAN, load_robot
 from ftrobot.cli import main
 from ftrobot.failure.grid import lock_angles
+from ftrobot.sweep.measures import rounding_only
 from ftrobot.sweep.run import SweepParams, evaluate_design, jacobian_digest
 
 SAMPLES, REACH, ANGLES = 300, 1000, 2
@@ -144,3 +145,20 @@ def test_least_retained_is_the_least_lock(measured) -> None:  # type: ignore[no-
     f = row["measures"]["failure"]
     fractions = [c / n for *_, c, n in f["retained"] if n]
     assert math.isclose(f["least_retained_6d"]["fraction"], min(fractions), rel_tol=0, abs_tol=0)
+
+
+def test_rounding_only_tells_last_bits_from_changed_counts() -> None:
+    """Floats off in their last bits are rounding; a count, a key or a length that moves is not."""
+    a: dict[str, Any] = {"V_6d": {"percent": 33.8312, "count": 6766, "stderr": 0.3345}}
+    a["loops"] = [1.0, 2.0]
+    b = {**a, "V_6d": {**a["V_6d"], "percent": 33.8312 * (1 + 3e-16)}}
+    exact, worst = rounding_only(a, b)
+    assert exact and 0.0 < worst < 1e-15
+    assert rounding_only(a, a) == (True, 0.0)
+    moved = {**b, "V_6d": {**b["V_6d"], "count": 6767}}
+    assert rounding_only(a, moved)[0] is False
+    assert rounding_only(a, {**a, "extra": 1}) == (False, math.inf)
+    assert rounding_only(a, {**a, "loops": [1.0]}) == (False, math.inf)
+    assert rounding_only({"x": math.nan}, {"x": math.nan}) == (True, 0.0)
+    assert rounding_only({"x": True}, {"x": 1})[0] is True  # equal as Python values
+    assert rounding_only({"x": 1.0}, {"x": False})[0] is False
