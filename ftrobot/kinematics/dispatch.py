@@ -132,28 +132,33 @@ def batch_fk_position(qs, chain, out_p):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _k_task(t, jacs, task, out):
-    lo, hi = task_bounds(t, jacs.shape[0])
+def _k_stride(first, stride, jacs, task, out):
+    """Tasks ``first, first + stride, ...`` of :func:`batch_k` (:data:`TASK` rows each)."""
     n = jacs.shape[2]
-    if n > task.m:  # on lanes of SIMD: k_measure's bits (ftrobot.kinematics.k_lanes)
-        k_lanes(jacs, lo, hi, task.first, task.m, new_k_lane_buffers(n), out.k, out.worst, out.sig)
-        return
-    kb = new_k_buffers(n)
-    for s in range(lo, hi):
-        out.k[s], out.worst[s] = k_measure(jacs[s], task, kb)
-        out.sig[s, :] = kb.sig
+    for t in range(first, task_count(jacs.shape[0]), stride):
+        lo, hi = task_bounds(t, jacs.shape[0])
+        if n > task.m:  # on lanes of SIMD: k_measure's bits (ftrobot.kinematics.k_lanes)
+            lb = new_k_lane_buffers(n)
+            k_lanes(jacs, lo, hi, task.first, task.m, lb, out.k, out.worst, out.sig)
+            continue
+        kb = new_k_buffers(n)
+        for s in range(lo, hi):
+            out.k[s], out.worst[s] = k_measure(jacs[s], task, kb)
+            out.sig[s, :] = kb.sig
 
 
-@nb.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
 def batch_k(jacs, task, out):
     """K of Eq. (3) of every ``k x 6 x n`` Jacobian for the ``task`` rows, into a :class:`KBatch`.
 
-    ``task`` is a :class:`~ftrobot.kinematics.k_kernel.TaskRows`. Each task of
-    :data:`TASK` rows runs on :func:`~ftrobot.kinematics.k_lanes.k_lanes`
-    (``k_measure``'s bits, faster), or on ``k_measure`` when ``n <= m``.
+    ``task`` is a :class:`~ftrobot.kinematics.k_kernel.TaskRows`. Tasks of
+    :data:`TASK` rows run on numba's thread count
+    (:func:`~ftrobot.kinematics.threads.run_strided`), each on
+    :func:`~ftrobot.kinematics.k_lanes.k_lanes` (``k_measure``'s bits, faster),
+    or on ``k_measure`` when ``n <= m``. Not a ``prange``: the lanes' kernel,
+    linked into a parallel loop and its task function, is optimized again in
+    each (52 s of compile against 33 s from one stride function).
     """
-    for t in nb.prange(task_count(jacs.shape[0])):
-        _k_task(t, jacs, task, out)
+    run_strided(_k_stride, task_count(jacs.shape[0]), jacs, task, out)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
