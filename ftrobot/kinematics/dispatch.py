@@ -135,13 +135,13 @@ def batch_fk_position(qs, chain, out_p):
 def _k_stride(first, stride, jacs, task, out):
     """Tasks ``first, first + stride, ...`` of :func:`batch_k` (:data:`TASK` rows each)."""
     n = jacs.shape[2]
+    lb = new_k_lane_buffers(n)  # one set of buffers for all of this thread's tasks
+    kb = new_k_buffers(n)
     for t in range(first, task_count(jacs.shape[0]), stride):
         lo, hi = task_bounds(t, jacs.shape[0])
         if n > task.m:  # on lanes of SIMD: k_measure's bits (ftrobot.kinematics.k_lanes)
-            lb = new_k_lane_buffers(n)
             k_lanes(jacs, lo, hi, task.first, task.m, lb, out.k, out.worst, out.sig)
             continue
-        kb = new_k_buffers(n)
         for s in range(lo, hi):
             out.k[s], out.worst[s] = k_measure(jacs[s], task, kb)
             out.sig[s, :] = kb.sig
