@@ -29,11 +29,13 @@ the largest K of a pose and the least K of one loop exceed (the volume
 measures V_FT_best and V_FT_loop), K is not computed at every accepted point.
 The path does not depend on K (only on the pose, the rank of J and the
 determinant signs), so it is the same in both modes; at each point the tracer
-certifies ``sigma_6 / sigma_1 > rank_tol`` with one Cholesky factorisation
-(:func:`~ftrobot.kinematics.k_kernel.rank_above`; the eigenvalues otherwise)
+certifies ``sigma_6 / sigma_1 > rank_tol`` from the corrector's Cholesky
+factor (:func:`_rank_certified`; the eigenvalues otherwise)
 and asks :func:`~ftrobot.kinematics.k_kernel.k_above` whether K exceeds the
 next threshold above the largest K so far (``P_K_KNOWN`` carries the pose's
-earlier loops) and, with ``P_WATCH_MIN``, whether it stays above the highest
+earlier loops; not asked where an upper bound of K from the corrector's
+factor, :func:`_k_upper`, is below that threshold, as it is at most points of
+most loops) and, with ``P_WATCH_MIN``, whether it stays above the highest
 threshold below the least K so far; only where the answer moves an extreme
 to another threshold band is K computed (:func:`k_measure`), and that exact
 value is what the extreme records. So the summary's ``S_K_MAX`` and
@@ -87,13 +89,13 @@ import numpy as np
 from ftrobot.kinematics.fk import fk_jac, log3_error
 from ftrobot.kinematics.ik_kernel import project_limits
 from ftrobot.kinematics.k_kernel import (
+    RANK_CERTIFY_MIN,
     TaskRows,
     cholesky6,
     det_sign,
     det_signs,
     k_above,
     k_measure,
-    rank_above,
 )
 from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 
@@ -202,7 +204,11 @@ class TraceBuffers(NamedTuple):
     ``fv`` (the first forward step's end, its sigmas, its K, predictor
     length, bound, whether it exists and arc length), ``jlast`` and
     ``jmid`` (the Jacobians at the window's newest and middle points) and
-    ``qbest`` (a search's best point).
+    ``qbest`` (a search's best point). The threshold mode's upper bound of K
+    (:func:`_k_upper`) keeps ``ku`` (the bound at the window's newest and
+    middle points and at the current point, ``inf`` where none was computed,
+    and ``tr(J J^T)``), ``rd`` (the reciprocal diagonal of the Cholesky factor
+    ``tb.a``) and ``uw`` (the solves' scratch).
     ``limit[f]`` says which limit of a joint that does not turn fully a
     direction that stopped with ``JOINT_LIMIT`` reached:
     :data:`AT_LOWER` and / or :data:`AT_UPPER` (bits), when that joint alone
@@ -253,6 +259,9 @@ class TraceBuffers(NamedTuple):
     jlast: np.ndarray
     qbest: np.ndarray
     jmid: np.ndarray
+    ku: np.ndarray
+    rd: np.ndarray
+    uw: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -300,6 +309,9 @@ def new_trace_buffers(n):
         np.empty((6, n)),
         np.empty(n),
         np.empty((6, n)),
+        np.full(4, np.inf),
+        np.empty(6),
+        np.empty((8, n)),
     )
 
 
@@ -546,6 +558,8 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     """
     n = tb.qa.shape[0]
     count = int(params[P_K_COUNT])
+    inv_len = 1.0 / params[P_LENGTH]
+    tb.ku[2] = np.inf  # no bound of K at this point yet
     for i in range(n):
         tb.qw[i] = tb.qa[i]
     project_limits(tb.qw, chain)
@@ -578,7 +592,7 @@ def _evaluate_bands(chain, tb, kb, summary, params):
             tb.sig_prev[f] = kb.k.sig[f]
         k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
         exact = True
-    elif not rank_above(tb.jac, POSE_ROWS, params[P_RANK_TOL], kb.k):
+    elif not _rank_certified(inv_len, params[P_RANK_TOL], tb.a, tb.rd, tb.uw[0], tb.ku):
         k, worst = k_measure(tb.jac, POSE_ROWS, kb.k)
         exact = True
     rank = 1.0
@@ -596,7 +610,13 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     _copy_jac(tb.jac, tb.jac_prev)
     if not exact:
         b = _band(max(summary[S_K_MAX], params[P_K_KNOWN]), params)
-        if b < count and k_above(tb.jac, POSE_ROWS, params[N_PARAMS + b], kb.k):
+        if b < count:  # an upper bound of K here: it skips k_above whose answer is False
+            tb.ku[2] = _k_upper(tb.jac, inv_len, tb.a, tb.rd, tb.ku[3], tb.uw)
+        if (
+            b < count
+            and not tb.ku[2] < params[N_PARAMS + b]
+            and k_above(tb.jac, POSE_ROWS, params[N_PARAMS + b], kb.k)
+        ):
             exact = True  # K rises into a higher band
         elif watch and summary[S_CROSSINGS] == 0:
             low = _band(summary[S_K_MIN_RECORDED], params) - 1
@@ -607,6 +627,129 @@ def _evaluate_bands(chain, tb, kb, summary, params):
     if exact:
         _update_extremes(k, tb, summary)
     return k, worst, rank
+
+
+#: :func:`_rank_certified` asks ``lambda_min`` above ``4 ratio^2 tr`` by this
+#: relative margin (the rounding of its bound is about ``1e-10`` relative there).
+RANK_MARGIN = 1e-3
+#: :func:`_k_upper`: margins that cover the rounding of its bound of ``K^2``:
+#: relative, absolute in ``zeta_f^2`` and absolute times ``tr(J J^T)`` (the
+#: factorisation's backward error).
+UPPER_REL = 1e-9
+UPPER_ZETA = 1e-14
+UPPER_TRACE = 1e-13
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _rank_certified(inv_len, ratio, a, rd, x, ku):
+    """Certify ``sigma_6 / sigma_1`` of ``J`` above ``ratio`` from the corrector's factor.
+
+    ``a`` holds ``L``, the Cholesky factor of ``Jw Jw^T = D J J^T D``
+    (:func:`_factor`, ``D`` the scaling of the position rows by ``inv_len``)
+    at the point. Then ``(J J^T)^{-1} = (X D)^T (X D)`` with ``X = L^{-1}``, so
+    ``lambda_min(J J^T) >= 1 / |X D|_F^2`` (tight near a singularity, where
+    one singular value of ``X D`` dominates) and ``tr(J J^T) = sum_i
+    |L_i|^2 / D_ii^2``; True when ``1 / |X D|_F^2 > 4 ratio^2 tr`` (times
+    ``1 + RANK_MARGIN``), the criterion of
+    :func:`~ftrobot.kinematics.k_kernel.rank_above` without its second
+    factorisation: ``sqrt(w[0] / w[m-1]) > 2 ratio``. False means "not
+    certified" (compute the eigenvalues); always False below
+    ``RANK_CERTIFY_MIN``. Writes ``rd = 1 / diag(L)`` and ``ku[3] = tr(J J^T)``
+    (for :func:`_k_upper`) and the scratch ``x``.
+    """
+    if ratio < RANK_CERTIFY_MIN:
+        return False
+    for i in range(6):
+        d = a[i, i]
+        if not d > 0.0:
+            return False
+        rd[i] = 1.0 / d
+    fro = 0.0
+    for j in range(6):
+        dj = inv_len if j < 3 else 1.0
+        x[j] = rd[j]
+        col = x[j] * x[j]
+        for i in range(j + 1, 6):
+            s = 0.0
+            for k in range(j, i):
+                s += a[i, k] * x[k]
+            x[i] = -s * rd[i]
+            col += x[i] * x[i]
+        fro += col * dj * dj
+    tr = 0.0
+    for i in range(6):
+        di = inv_len if i < 3 else 1.0
+        r = 0.0
+        for k in range(i + 1):
+            r += a[i, k] * a[i, k]
+        tr += r / (di * di)
+    ku[3] = tr
+    return fro * 4.0 * ratio * ratio * tr * (1.0 + RANK_MARGIN) < 1.0
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _k_upper(jac, inv_len, a, rd, tr, w):
+    """An upper bound of K at the point from the corrector's factor, without K.
+
+    For each failed joint ``f``, ``^f sigma_m^2`` is the root ``mu`` in ``[0,
+    lambda_min(J J^T))`` of ``g(mu) = j_f^T (J J^T - mu I)^{-1} j_f = 1``
+    (:mod:`~ftrobot.kinematics.k_kernel`). ``g`` is convex and increasing
+    there, so it lies above its tangent at 0 and the root is at most where the
+    tangent reaches 1:
+
+    .. math:: {}^f\\sigma_m^2 \\le \\zeta_f^2 / |(J J^T)^{-1} j_f|^2, \\qquad
+        \\zeta_f^2 = 1 - j_f^T (J J^T)^{-1} j_f,
+
+    a first-order estimate where ``^f sigma_m`` is small (within 0.4% of K
+    at the median point of Robot 1's loops, 13% at the 99th percentile).
+    ``(J J^T)^{-1} = D Lw^{-T} Lw^{-1} D`` from ``a`` (:func:`_factor`, ``rd =
+    1 / diag`` and ``tr = tr(J J^T)`` from :func:`_rank_certified`), one pair
+    of triangular solves per joint, the joints side by side. Returns the least
+    bound, with margins for rounding (``UPPER_*``): only the threshold mode's
+    tests read it, to skip a :func:`~ftrobot.kinematics.k_kernel.k_above`
+    whose answer it proves False. ``w`` is ``8 x n`` scratch.
+    """
+    if jac.shape[1] == 7:  # the size known to the compiler: 200 against 310 ns a call
+        return _k_upper_rows(jac, inv_len, a, rd, tr, w, 7)
+    return _k_upper_rows(jac, inv_len, a, rd, tr, w, jac.shape[1])
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _k_upper_rows(jac, inv_len, a, rd, tr, w, n):
+    """:func:`_k_upper` for ``n`` joints."""
+    for i in range(6):  # y = Lw^{-1} D j_f
+        di = inv_len if i < 3 else 1.0
+        for f in range(n):
+            w[i, f] = jac[i, f] * di
+        for k in range(i):
+            aik = a[i, k]
+            for f in range(n):
+                w[i, f] -= aik * w[k, f]
+        ri = rd[i]
+        for f in range(n):
+            w[i, f] *= ri
+    for f in range(n):
+        w[6, f] = 0.0
+        w[7, f] = 0.0
+    for i in range(6):
+        for f in range(n):
+            w[6, f] += w[i, f] * w[i, f]  # j_f^T (J J^T)^{-1} j_f
+    for i in range(5, -1, -1):  # z = Lw^{-T} y; (J J^T)^{-1} j_f = D z
+        for k in range(i + 1, 6):
+            aki = a[k, i]
+            for f in range(n):
+                w[i, f] -= aki * w[k, f]
+        di = inv_len if i < 3 else 1.0
+        ri = rd[i]
+        for f in range(n):
+            w[i, f] *= ri
+            v = w[i, f] * di
+            w[7, f] += v * v
+    best = np.inf
+    for f in range(n):
+        if w[7, f] > 0.0:
+            best = min(best, (max(1.0 - w[6, f], 0.0) + UPPER_ZETA) / w[7, f])
+    return math.sqrt(best * (1.0 + UPPER_REL) + UPPER_TRACE * tr)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
@@ -844,15 +987,16 @@ def _refine(j, sign, chain, params, tb, kb, summary):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
-def _band_target(side, params, summary, pk, sv, jmid, kbk):
+def _band_target(side, params, summary, pk, sv, jmid, kbk, kup):
     """The threshold mode's test at the window's middle point, before any search (:func:`_examine`).
 
     ``side`` 1: the next threshold ``c`` above the largest K, if K at the
     middle point exceeds ``c - D / 2``; ``side`` -1 (while the least K is
     followed): the threshold below the least K, if K there is not above
     ``c + D / 2``. Otherwise NaN. K is :func:`k_above` on the middle point's
-    kept Jacobian ``jmid`` when not known. Its arguments are the few arrays it
-    reads, as it runs at every step: a call passes named tuples by value.
+    kept Jacobian ``jmid`` when not known and its upper bound ``kup``
+    (:func:`_k_upper`) is not below the threshold. Its arguments are the few
+    arrays it reads, as it runs at every step: a call passes named tuples by value.
     """
     count = int(params[P_K_COUNT])
     half = 0.5 * max(sv[0, 1], sv[1, 1])
@@ -860,25 +1004,31 @@ def _band_target(side, params, summary, pk, sv, jmid, kbk):
         b = _band(max(summary[S_K_MAX], params[P_K_KNOWN]), params)
         if b < count:
             c = params[N_PARAMS + b]
-            if _k_above_mid(c - half, pk, jmid, kbk):
+            if _k_above_mid(c - half, pk, jmid, kbk, kup):
                 return c
         return np.nan
     if params[P_WATCH_MIN] > 0.0 and summary[S_CROSSINGS] == 0:
         low = _band(summary[S_K_MIN_RECORDED], params) - 1
         if low >= 0:
             c = params[N_PARAMS + low]
-            if not _k_above_mid(c + half, pk, jmid, kbk):
+            if not _k_above_mid(c + half, pk, jmid, kbk, kup):
                 return c
     return np.nan
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
-def _k_above_mid(c, pk, jmid, kbk):
-    """Whether K at the window's middle point exceeds ``c`` (True if ``c < 0``)."""
+def _k_above_mid(c, pk, jmid, kbk, kup):
+    """Whether K at the window's middle point exceeds ``c`` (True if ``c < 0``).
+
+    ``kup`` is an upper bound of K there (``inf`` if none): below ``c`` it
+    answers False without :func:`k_above`.
+    """
     if not math.isnan(pk[1]):
         return pk[1] > c
     if c < 0.0:
         return True
+    if kup < c:
+        return False
     return k_above(jmid, POSE_ROWS, c, kbk)
 
 
@@ -982,7 +1132,7 @@ def _examine(chain, params, tb, kb, summary):
             _refine_extremes(-1, summary[S_K_MIN_RECORDED], chain, params, tb, kb, summary)
         return
     for side in (1, -1):
-        c = _band_target(side, params, summary, tb.pk, tb.sv, tb.jmid, kb.k)
+        c = _band_target(side, params, summary, tb.pk, tb.sv, tb.jmid, kb.k, tb.ku[1])
         if not math.isnan(c):
             _refine_extremes(side, c, chain, params, tb, kb, summary)
 
@@ -1165,6 +1315,8 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
     refine = params[P_REFINE] > 0.0
     banded = params[P_K_COUNT] > 0
     _copy_jac(tb.jac0, tb.jlast)
+    tb.ku[0] = np.inf  # no bound of K (threshold mode) at the window's points yet
+    tb.ku[1] = np.inf
     window = 1  # points in the peak refinement's window
     if sign < 0.0 and tb.fv[3] > 0.0:  # the forward direction's first step ends at q0 too
         _push(tb.q0, tb.t0, tb.fv[1], tb.fv[2], tb.fv[4], 1.0, tb.fq, tb.t0, tb.fv[0], tb.fsig, tb)
@@ -1254,6 +1406,8 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
             bound = WEYL_MARGIN * _weyl(tb.jac, tb.jlast)
             _copy_jac(tb.jlast, tb.jmid)  # the newest point becomes the middle one
             _copy_jac(tb.jac, tb.jlast)
+            tb.ku[1] = tb.ku[0]
+            tb.ku[0] = tb.ku[2] if banded else np.inf
             _push(tb.pq[2], tb.pt[2], hs, bound, ds, 0.0, tb.qa, tb.ta, k, kb.k.sig, tb)
             if sign > 0.0 and tb.fv[3] == 0.0:  # the forward direction's first step
                 for i in range(n):
@@ -1267,7 +1421,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
             window = min(window + 1, 3)
             if window == 3 and banded:  # _examine's threshold mode, its tests first
                 for side in (1, -1):
-                    c = _band_target(side, params, summary, tb.pk, tb.sv, tb.jmid, kb.k)
+                    c = _band_target(side, params, summary, tb.pk, tb.sv, tb.jmid, kb.k, tb.ku[1])
                     if not math.isnan(c):
                         _refine_extremes(side, c, chain, params, tb, kb, summary)
             elif window == 3 and _extreme(tb.pk, summary[S_CROSSINGS] == 0):
@@ -1283,6 +1437,7 @@ def _trace_direction(sign, idx, chain, params, tb, kb, pts, summary):
                 # the closing point is the start: its next step is the first one
                 f = tb.fv
                 _copy_jac(tb.jlast, tb.jmid)
+                tb.ku[1] = tb.ku[0]
                 _push(tb.q0, tb.t0, f[1], f[2], f[4], 0.0, tb.fq, tb.t0, f[0], tb.fsig, tb)
                 _examine(chain, params, tb, kb, summary)
             return CLOSED, idx
