@@ -20,11 +20,20 @@ new block with the archived one, every cell but the cost, as
 ``reproduce/remeasure_check.py`` does: SAME (every cell), ROUNDING (every
 integer equal, the other numbers within 1e-9 relative: another platform's
 last bits) or DIFFERENT, with the percentages that moved.
+
+``--dump FILE`` writes the new blocks (JSON, every cell but the cost), and
+``--against FILE`` compares each new block with that of an earlier dump in
+the same way (a NaN cell equals a NaN, so two equal blocks with one print
+``ROUNDING (0.0e+00)``): run once on an older checkout (``PYTHONPATH=OLD_TREE python
+benchmarks/bench_ranking_cost.py --dump old.json``) and once on this one
+with ``--against old.json``, same seed, to see whether a change of the code
+moves any cell of real designs.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import tempfile
@@ -85,6 +94,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jacobian", default="docs/data/jacobian_optimized.csv")
     parser.add_argument("--designs", type=int, default=8, help="designs drawn per kind")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dump", type=Path, help="write the new blocks here (JSON)")
+    parser.add_argument("--against", type=Path, help="compare with the blocks of a --dump")
     args = parser.parse_args(argv)
     meta, rows = _read_all(parts(args.archive))
     if meta is None:
@@ -116,6 +127,9 @@ def main(argv: list[str] | None = None) -> None:
     new: dict[str, list[float]] = {s: [] for s in STAGES}
     old: dict[str, list[float]] = {s: [] for s in STAGES}
     verdicts = {"SAME": 0, "ROUNDING": 0, "DIFFERENT": 0}
+    earlier = json.loads(args.against.read_text()) if args.against else None
+    against = {"SAME": 0, "ROUNDING": 0, "DIFFERENT": 0, "absent": 0}
+    dump: dict[str, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         warm = Path(tmp) / "warm"  # load (or compile) the kernels before timing
         warm.mkdir()
@@ -139,10 +153,18 @@ def main(argv: list[str] | None = None) -> None:
                     old[stage].append(float(ref["cost"]["cpu_seconds"]))
                     verdict = compare(block, ref)
                     verdicts[verdict.split()[0].rstrip(":")] += 1
-                    print(
+                    cells = json.loads(json.dumps(without_cost(block)))  # as a dump reads back
+                    dump.setdefault(str(order), {})[stage] = cells
+                    line = (
                         f"  {order} {stage:6s} {cpu:7.2f} CPU-s (archived "
                         f"{old[stage][-1]:.2f}) {verdict}"
                     )
+                    if earlier is not None:
+                        before = earlier.get(str(order), {}).get(stage)
+                        v = "absent" if before is None else compare(cells, before)
+                        against[v.split()[0].rstrip(":")] += 1
+                        line += f"; against {args.against.name}: {v}"
+                    print(line)
     head = f"{'stage':<7} {'designs':>7} {'CPU-s now':>14} {'archived':>9} {'ratio':>6}"
     print(f"{head} {'projected':>10}")
     projected = 0.0
@@ -159,6 +181,13 @@ def main(argv: list[str] | None = None) -> None:
         f"(archived {sum(archived.values()):.0f}); blocks against the archive: "
         + ", ".join(f"{v} {c}" for v, c in verdicts.items())
     )
+    if earlier is not None:
+        print(
+            f"blocks against {args.against}: " + ", ".join(f"{v} {c}" for v, c in against.items())
+        )
+    if args.dump:
+        args.dump.write_text(json.dumps(dump, indent=1, sort_keys=True))
+        print(f"new blocks written to {args.dump}")
     print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 
