@@ -633,8 +633,10 @@ def _evaluate_bands(chain, tb, kb, summary, params):
 #: relative margin (the rounding of its bound is about ``1e-10`` relative there).
 RANK_MARGIN = 1e-3
 #: :func:`_k_upper`: margins that cover the rounding of its bound of ``K^2``:
-#: relative, absolute in ``zeta_f^2`` and absolute times ``tr(J J^T)`` (the
-#: factorisation's backward error).
+#: relative, absolute in ``zeta_f^2``, and absolute times ``tr(J J^T)`` and the
+#: scaling's ``max(L^2, 1 / L^2)`` (the factorisation's backward error ``E``,
+#: ``|E| <~ 6 eps tr(Jw Jw^T)``, moves the unscaled ``^f sigma^2`` by at most
+#: ``|E| / min(D)^2``, and ``tr(Jw Jw^T) <= max(D)^2 tr(J J^T)``).
 UPPER_REL = 1e-9
 UPPER_ZETA = 1e-14
 UPPER_TRACE = 1e-13
@@ -749,7 +751,8 @@ def _k_upper_rows(jac, inv_len, a, rd, tr, w, n):
     for f in range(n):
         if w[7, f] > 0.0:
             best = min(best, (max(1.0 - w[6, f], 0.0) + UPPER_ZETA) / w[7, f])
-    return math.sqrt(best * (1.0 + UPPER_REL) + UPPER_TRACE * tr)
+    scale = max(inv_len * inv_len, 1.0 / (inv_len * inv_len))
+    return math.sqrt(best * (1.0 + UPPER_REL) + UPPER_TRACE * tr * scale)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)

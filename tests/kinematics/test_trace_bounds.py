@@ -101,7 +101,7 @@ def test_rank_certificate_is_rank_aboves_criterion(length: float) -> None:
 
 @pytest.mark.parametrize("length", SCALES)
 def test_k_upper_bounds_k_and_is_tight_where_k_is_small(length: float) -> None:
-    """At least the SVD's K on every Jacobian; within 1e-6 of it where K ~ 1e-6 sigma_1."""
+    """At least the SVD's K on every Jacobian; where K ~ 1e-7, within its rounding margin."""
     rng = np.random.default_rng(32)
     ratios = []
     for i in range(200):
@@ -118,9 +118,13 @@ def test_k_upper_bounds_k_and_is_tight_where_k_is_small(length: float) -> None:
         d = rng.normal(size=6)
         jac[:, 5] = jac[:, 1] + 1e-6 * d / np.linalg.norm(d)
         ref = post_failure_sigmas(jac).min()
-        s1 = np.linalg.norm(jac, 2)
         up = k_upper(np.ascontiguousarray(jac), length)
-        assert ref <= up <= ref * (1 + 1e-6) + 1e-6 * s1
+        scale = max(length**2, 1.0 / length**2)
+        margin = tk.UPPER_TRACE * float(np.sum(jac * jac)) * scale  # of K^2
+        slopes = np.sum(np.linalg.solve(jac @ jac.T, jac) ** 2, axis=0)  # |(J J^T)^-1 j_f|^2
+        zeta = tk.UPPER_ZETA / slopes.min()  # the largest zeta margin of a joint, in K^2
+        assert ref <= up
+        assert up**2 <= (ref**2 + zeta) * (1 + 1e-6) + 1.01 * margin
 
 
 def test_k_upper_of_a_zero_column_is_near_zero() -> None:
