@@ -15,7 +15,10 @@ the figure is the best CPU time of ``--repeat`` passes over all of them:
 
 The third column is :func:`ftrobot.kinematics.k_lanes.k_lanes`, the same K on
 lanes of SIMD (many Jacobians side by side, what ``BatchEngine.fault_tolerance``
-runs), with whether its every ``^f sigma_m`` equals ``k_measure``'s bit for bit.
+runs), with whether its every ``^f sigma_m`` equals ``k_measure``'s bit for bit,
+and the fourth :func:`ftrobot.kinematics.k_lanes.k_lanes_least`, K alone (what
+``BatchEngine.k`` runs: only the joints that can be the worst iterate to the
+end), with whether its K equals ``k_measure``'s bit for bit.
 
 It also prints, per set, the largest error of each kernel against numpy's SVD
 of every ``^f J`` in units of ``eps sigma_1`` (the bound of the kernel's
@@ -40,7 +43,7 @@ from old_source import module_at
 from ftrobot import load_robot
 from ftrobot.kinematics import k_kernel
 from ftrobot.kinematics.k_kernel import TaskRows
-from ftrobot.kinematics.k_lanes import k_lanes, new_k_lane_buffers
+from ftrobot.kinematics.k_lanes import k_lanes, k_lanes_least, new_k_lane_buffers
 
 TASKS = {"pose": TaskRows(0, 6), "position": TaskRows(0, 3)}
 EPS = float(np.finfo(float).eps)
@@ -70,6 +73,13 @@ def lanes_run(jacs: np.ndarray, task: TaskRows, out: np.ndarray, sig: np.ndarray
     worst = np.empty(len(jacs), np.int64)
     buffers = new_k_lane_buffers(jacs.shape[2])
     k_lanes(jacs, 0, len(jacs), task.first, task.m, buffers, out, worst, sig)
+
+
+def least_run(jacs: np.ndarray, task: TaskRows, out: np.ndarray, sig: np.ndarray) -> None:
+    """:func:`k_lanes_least` over the stack: K alone (``sig`` is not written)."""
+    worst = np.empty(len(jacs), np.int64)
+    buffers = new_k_lane_buffers(jacs.shape[2])
+    k_lanes_least(jacs, 0, len(jacs), task.first, task.m, buffers, out, worst, 1.0)
 
 
 def random_jacobians(count: int, seed: int) -> np.ndarray:
@@ -121,10 +131,16 @@ def main() -> None:
     }
     with tempfile.TemporaryDirectory() as folder:
         old = old_kernel(args.old, Path(folder))
-        runs = {"old": timing_loop(old), "new": timing_loop(k_kernel), "lanes": lanes_run}
+        runs = {
+            "old": timing_loop(old),
+            "new": timing_loop(k_kernel),
+            "lanes": lanes_run,
+            "least": least_run,
+        }
         print(
             f"{'set':<8} {'task':<9} {'old us/K':>9} {'new us/K':>9} {'ratio':>6}"
             f" {'lanes us/K':>10} {'new/lanes':>9} {'same bits':>9}"
+            f" {'K alone us':>10} {'/lanes':>6} {'same K':>6}"
             f"   {'old err':>9} {'new err':>9}  (err: max |sigma - svd| / (eps sigma_1))"
         )
         for name, jacs in sets.items():
@@ -141,12 +157,14 @@ def main() -> None:
                         best[key] = min(best[key], time.process_time() - t0)
                 us = {key: 1e6 * best[key] / len(jacs) for key in runs}
                 check = slice(0, min(args.check, len(jacs)))
-                err = {key: svd_error(jacs[check], task, sig[key][check]) for key in runs}
+                err = {key: svd_error(jacs[check], task, sig[key][check]) for key in ("old", "new")}
                 same = np.array_equal(sig["lanes"].view(np.int64), sig["new"].view(np.int64))
+                same_k = np.array_equal(out["least"].view(np.int64), out["new"].view(np.int64))
                 print(
                     f"{name:<8} {task_name:<9} {us['old']:9.3f} {us['new']:9.3f} "
                     f"{us['old'] / us['new']:6.2f} {us['lanes']:10.3f} "
-                    f"{us['new'] / us['lanes']:9.2f} {same!s:>9}   "
+                    f"{us['new'] / us['lanes']:9.2f} {same!s:>9} "
+                    f"{us['least']:10.3f} {us['least'] / us['lanes']:6.2f} {same_k!s:>6}   "
                     f"{err['old']:9.3g} {err['new']:9.3g}"
                 )
     print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))

@@ -31,7 +31,7 @@ from ftrobot.kinematics.ik_kernel import (
 )
 from ftrobot.kinematics.ik_lanes import LANES, ik_lanes
 from ftrobot.kinematics.k_kernel import TaskRows, k_measure, new_k_buffers, new_track_buffers
-from ftrobot.kinematics.k_lanes import k_lanes, new_k_lane_buffers
+from ftrobot.kinematics.k_lanes import k_lanes, k_lanes_least, new_k_lane_buffers
 from ftrobot.kinematics.kernel_cache import BORROW, stamp_kernels
 from ftrobot.kinematics.threads import run_strided
 
@@ -62,7 +62,8 @@ class KBatch(NamedTuple):
     Attributes:
         k: K of each Jacobian.
         worst: The worst joint (0-based) of each.
-        sig: ``k x n``, ``^f sigma_m`` per failed joint ``f``.
+        sig: ``k x n``, ``^f sigma_m`` per failed joint ``f`` (not written by
+            ``batch_k(..., sigmas=False)``).
     """
 
     k: np.ndarray
@@ -132,33 +133,41 @@ def batch_fk_position(qs, chain, out_p):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
-def _k_stride(first, stride, jacs, task, out):
+def _k_stride(first, stride, jacs, task, out, sigmas):
     """Tasks ``first, first + stride, ...`` of :func:`batch_k` (:data:`TASK` rows each)."""
     n = jacs.shape[2]
     lb = new_k_lane_buffers(n)  # one set of buffers for all of this thread's tasks
     kb = new_k_buffers(n)
     for t in range(first, task_count(jacs.shape[0]), stride):
         lo, hi = task_bounds(t, jacs.shape[0])
+        if n > task.m and not sigmas:  # K and the worst joint only: the same bits, faster
+            k_lanes_least(jacs, lo, hi, task.first, task.m, lb, out.k, out.worst, 1.0)
+            continue
         if n > task.m:  # on lanes of SIMD: k_measure's bits (ftrobot.kinematics.k_lanes)
             k_lanes(jacs, lo, hi, task.first, task.m, lb, out.k, out.worst, out.sig)
             continue
         for s in range(lo, hi):
             out.k[s], out.worst[s] = k_measure(jacs[s], task, kb)
-            out.sig[s, :] = kb.sig
+            if sigmas:
+                out.sig[s, :] = kb.sig
 
 
-def batch_k(jacs, task, out):
+def batch_k(jacs, task, out, sigmas=True):
     """K of Eq. (3) of every ``k x 6 x n`` Jacobian for the ``task`` rows, into a :class:`KBatch`.
 
     ``task`` is a :class:`~ftrobot.kinematics.k_kernel.TaskRows`. Tasks of
     :data:`TASK` rows run on numba's thread count
     (:func:`~ftrobot.kinematics.threads.run_strided`), each on
     :func:`~ftrobot.kinematics.k_lanes.k_lanes` (``k_measure``'s bits, faster),
-    or on ``k_measure`` when ``n <= m``. Not a ``prange``: the lanes' kernel,
-    linked into a parallel loop and its task function, is optimized again in
-    each (52 s of compile against 33 s from one stride function).
+    or on ``k_measure`` when ``n <= m``. With ``sigmas=False`` only K and the
+    worst joint are written, by
+    :func:`~ftrobot.kinematics.k_lanes.k_lanes_least` (the same bits, and
+    faster for the pose task: it iterates only the joints that can be the
+    worst). Not a ``prange``: the lanes' kernel, linked into a parallel loop
+    and its task function, is optimized again in each (52 s of compile against
+    33 s from one stride function).
     """
-    run_strided(_k_stride, task_count(jacs.shape[0]), jacs, task, out)
+    run_strided(_k_stride, task_count(jacs.shape[0]), jacs, task, out, sigmas)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")

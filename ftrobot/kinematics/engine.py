@@ -158,6 +158,23 @@ class BatchEngine:
         batch_k(np.ascontiguousarray(jacobians), rows, out)
         return out.k, out.worst + 1, out.sig
 
+    def k(self, qs: ArrayLike, task: Task = "pose") -> tuple[FloatArray, np.ndarray]:
+        """K (Eq. (3)) and the worst joint (1-based) per configuration, without the sigmas.
+
+        The same bits as :meth:`fault_tolerance`'s first two, faster for the
+        pose task (:func:`~ftrobot.kinematics.k_lanes.k_lanes_least`).
+        """
+        _, _, jac = self.fk_jacobian(qs)
+        return self.k_of(jac, task)
+
+    def k_of(self, jacobians: FloatArray, task: Task = "pose") -> tuple[FloatArray, np.ndarray]:
+        """K and the worst joint (1-based) of given ``k x 6 x n`` Jacobians (see :meth:`k`)."""
+        rows = task_rows_of(task)
+        count = jacobians.shape[0]
+        out = KBatch(np.empty(count), np.empty(count, dtype=np.int64), np.empty((0, self.n)))
+        batch_k(np.ascontiguousarray(jacobians), rows, out, False)
+        return out.k, out.worst + 1
+
     def ik(
         self,
         targets_p: ArrayLike,

@@ -30,6 +30,20 @@ for a mean of 3.4 per lane). For the 6 rows of the pose task, one joint's
 secular iteration is straight-line code in registers
 (:func:`_secular6_lanes`).
 
+**K alone.** Where only K and the worst joint are asked for,
+:func:`k_lanes_least` iterates only the joints that can be the worst. After
+one step of every joint (:data:`PRUNE_AFTER`), each iterate is a lower bound
+of its root and the Newton step from it an upper bound (``mu S_f(mu)`` is
+convex and increasing below ``w_0``), so a joint whose lower bound is above
+another joint's upper bound is set aside: on Robot 1's pose task 1.04 joints
+a Jacobian are left, and they finish in pairs (lane, joint) gathered side by
+side, so no block waits on its slowest lane for every joint. Each set-aside
+joint's ``^f sigma_m`` is at least the square root of its iterate (the
+iterates never fall, in floating point too), which is checked against the K
+found; a joint that fails the check is iterated to its end as well. K and the
+worst joint are therefore :func:`k_lanes`'s bits, at about 0.6 of its time
+(``benchmarks/bench_k.py``).
+
 :func:`ftrobot.kinematics.dispatch.batch_k` (hence
 :meth:`~ftrobot.kinematics.engine.BatchEngine.fault_tolerance`) runs on it;
 ``benchmarks/bench_k.py`` times it against :func:`k_measure`.
@@ -90,6 +104,14 @@ class KLaneBuffers(NamedTuple):
         sig: n x L, ``^f sigma_m``.
         b2: n x L, ``|j_f|^2``.
         lag: 19 x L, Laguerre's state.
+        ub: n x L, :func:`k_lanes_least`'s upper bound of each joint's root.
+        cand: n x L, :func:`k_lanes_least`'s state of each joint: 0 finished,
+            1 to iterate on, 2 set aside (its root is above the least).
+        pa: 6 x 6 x L, the tridiagonal ``T`` of each pair (lane, joint) iterated together.
+        pq: 6 x 1 x L, its ``c_f``.
+        pmu, pres, pdone, pz2: 1 x L, its iterate, result, done and ``zeta_f^2``.
+        pw0: L, its ``w_0``.
+        pln, pf: L, its lane and joint.
     """
 
     v: np.ndarray
@@ -114,6 +136,17 @@ class KLaneBuffers(NamedTuple):
     sig: np.ndarray
     b2: np.ndarray
     lag: np.ndarray
+    ub: np.ndarray
+    cand: np.ndarray
+    pa: np.ndarray
+    pq: np.ndarray
+    pmu: np.ndarray
+    pres: np.ndarray
+    pdone: np.ndarray
+    pz2: np.ndarray
+    pw0: np.ndarray
+    pln: np.ndarray
+    pf: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy")
@@ -143,6 +176,17 @@ def new_k_lane_buffers(n):
         np.empty((n, lanes)),
         np.empty((n, lanes)),
         np.empty((_LAG_ROWS, lanes)),
+        np.empty((n, lanes)),
+        np.empty((n, lanes)),
+        np.zeros((6, 6, lanes)),
+        np.empty((6, 1, lanes)),
+        np.empty((1, lanes)),
+        np.empty((1, lanes)),
+        np.empty((1, lanes)),
+        np.empty((1, lanes)),
+        np.empty(lanes),
+        np.empty(lanes, np.int64),
+        np.empty(lanes, np.int64),
     )
 
 
@@ -416,11 +460,18 @@ def _secular_update(f, ln, x, s, ds, piv, lb):
     ``k_kernel._post_failure_minima``'s step, its branches as selects; returns
     1 if the lane goes on.
     """
-    live = lb.done[f, ln] == 0.0
+    return _secular_step(lb.mu, lb.res, lb.done, lb.z2, lb.w0, f, ln, x, s, ds, piv)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _secular_step(mu, res, done, z2, w0, f, ln, x, s, ds, piv):
+    """:func:`_secular_update` on the state arrays ``mu``, ``res``, ``done``, ``z2`` (row ``f``)
+    and ``w0`` (the lanes' or the pairs' of :func:`k_lanes_least`)."""
+    live = done[f, ln] == 0.0
     pd = piv > 0.0
-    zf = lb.z2[f, ln]
+    zf = z2[f, ln]
     phi = zf - x * s
-    w = lb.w0[ln]
+    w = w0[ln]
     d0 = w - x
     q = ds * d0 * d0
     p = s - ds * d0
@@ -430,9 +481,9 @@ def _secular_update(f, ln, x, s, ds, piv, lb):
     conv = phi <= 8.0 * EPS * zf or not nxt < w or nxt - x <= _QUADRATIC_STOP * nxt
     fin = (min(nxt, w) if nxt > x else x) if pd else x
     finish = live and (conv or not pd)
-    lb.res[f, ln] = fin if finish else lb.res[f, ln]
-    lb.mu[f, ln] = nxt if (live and not finish) else x
-    lb.done[f, ln] = 1.0 if finish else lb.done[f, ln]
+    res[f, ln] = fin if finish else res[f, ln]
+    mu[f, ln] = nxt if (live and not finish) else x
+    done[f, ln] = 1.0 if finish else done[f, ln]
     return 1 if (live and not finish) else 0
 
 
@@ -572,10 +623,153 @@ def _secular6_lanes(n, lb):
         _secular_finish(f, lb)
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
-def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig):
-    """K of Jacobians ``first .. first + count - 1`` (``count <= LANES``; the lanes after
-    them repeat the last, and are not written)."""
+#: Secular steps every joint of a lane takes in :func:`k_lanes_least` before the
+#: joints whose root is above another joint's are set aside.
+PRUNE_AFTER = 1
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _secular6_head(n, lb):
+    """The first :data:`PRUNE_AFTER` steps of :func:`_secular6_lanes`, with a bound of each root.
+
+    ``lb.ub[f, ln]`` gets the Newton step of ``mu S_f(mu) = zeta_f^2`` from the
+    last iterate: ``mu S_f(mu)`` is convex and increasing below ``w_0`` and the
+    iterate lies at or below the root, so the step ends at or above it (in
+    exact arithmetic; :func:`_least` does not rely on it).
+    """
+    a, qt, mu, z2 = lb.a, lb.qt, lb.mu, lb.z2
+    lanes = a.shape[2]
+    for f in range(n):
+        live = _secular_start(f, lb)
+        for _it in range(PRUNE_AFTER):
+            if live == 0:
+                break
+            live = 0
+            for ln in range(lanes):
+                x = mu[f, ln]
+                s, ds, piv = _solve6(a, qt, f, ln, x)
+                lb.ub[f, ln] = x + (z2[f, ln] - x * s) / (s + x * ds)
+                live += _secular_update(f, ln, x, s, ds, piv, lb)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _set_aside(n, count, lb, scale):
+    """``lb.cand``: 0 for a finished joint, 2 for one whose iterate is above ``scale`` times
+    the least bound, else 1."""
+    for ln in range(count):
+        u = np.inf
+        for f in range(n):
+            u = min(u, lb.res[f, ln] if lb.done[f, ln] != 0.0 else lb.ub[f, ln])
+        for f in range(n):
+            if lb.done[f, ln] != 0.0:
+                lb.cand[f, ln] = 0.0
+            elif lb.mu[f, ln] > scale * u:
+                lb.cand[f, ln] = 2.0
+            else:
+                lb.cand[f, ln] = 1.0
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _pair_block(count, lb):
+    """The rest of the secular iteration of ``count`` pairs ``(lb.pln, lb.pf)``, side by side.
+
+    Each pair's ``T``, ``c_f`` and state are gathered into lane ``p`` of the
+    pair buffers, iterated by :func:`_solve6` and :func:`_secular_step`
+    (the steps of :func:`_secular6_lanes`, in the same order), and scattered
+    back; the pair's ``cand`` becomes 0.
+    """
+    a, qt, mu, res, done, z2, w0 = lb.a, lb.qt, lb.mu, lb.res, lb.done, lb.z2, lb.w0
+    pa, pq, pmu, pres, pdone, pz2, pw0 = lb.pa, lb.pq, lb.pmu, lb.pres, lb.pdone, lb.pz2, lb.pw0
+    for p in range(count):
+        ln, f = lb.pln[p], lb.pf[p]
+        for i in range(6):
+            pa[i, i, p] = a[i, i, ln]
+            pq[i, 0, p] = qt[i, f, ln]
+        for i in range(1, 6):
+            pa[i, i - 1, p] = a[i, i - 1, ln]
+        pmu[0, p] = mu[f, ln]
+        pres[0, p] = res[f, ln]
+        pdone[0, p] = done[f, ln]
+        pz2[0, p] = z2[f, ln]
+        pw0[p] = w0[ln]
+    live = count
+    for _it in range(_SECULAR_ITERATIONS - PRUNE_AFTER):
+        if live == 0:
+            break
+        live = 0
+        for p in range(count):
+            x = pmu[0, p]
+            s, ds, piv = _solve6(pa, pq, 0, p, x)
+            live += _secular_step(pmu, pres, pdone, pz2, pw0, 0, p, x, s, ds, piv)
+    for p in range(count):
+        ln, f = lb.pln[p], lb.pf[p]
+        mu[f, ln] = pmu[0, p]
+        res[f, ln] = pres[0, p]
+        done[f, ln] = pdone[0, p]
+        lb.cand[f, ln] = 0.0
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _iterate_pairs(n, count, lb):
+    """Every ``(lane, joint)`` whose ``cand`` is 1 iterated to its end, :data:`LANES` at a time."""
+    block = lb.pln.shape[0]
+    pairs = 0
+    for ln in range(count):
+        for f in range(n):
+            if lb.cand[f, ln] == 1.0:
+                lb.pln[pairs] = ln
+                lb.pf[pairs] = f
+                pairs += 1
+                if pairs == block:
+                    _pair_block(pairs, lb)
+                    pairs = 0
+    if pairs > 0:
+        _pair_block(pairs, lb)
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _least(first, count, n, lb, out_k, out_worst):
+    """K and the worst joint of each lane from its finished joints, the set-aside ones checked.
+
+    A joint set aside (``cand`` 2) has iterate ``mu``; its iteration would only
+    have risen from there (each step ends at or above the last, and the result
+    is at or above the last iterate, in floating point too), so its
+    ``^f sigma_m`` is at least ``sqrt(mu)``. Where that exceeds the least of the
+    finished joints' ``^f sigma_m`` it cannot be, or tie, K: K and the first
+    worst joint are :func:`k_measure`'s. Where it does not, the joint is
+    iterated to its end too, and the lane is read again.
+    """
+    mu, res, done = lb.mu, lb.res, lb.done
+    for _round in range(n + 1):
+        _iterate_pairs(n, count, lb)
+        again = 0
+        for ln in range(count):
+            best = np.inf
+            worst = 0
+            for f in range(n):
+                if lb.cand[f, ln] != 0.0:
+                    continue
+                r = res[f, ln] if done[f, ln] != 0.0 else mu[f, ln]
+                sf = math.sqrt(r) if r > 0.0 else 0.0
+                if sf < best:
+                    best = sf
+                    worst = f
+            for f in range(n):
+                if lb.cand[f, ln] == 2.0:
+                    r = mu[f, ln]
+                    if not (math.sqrt(r) if r > 0.0 else 0.0) > best:
+                        lb.cand[f, ln] = 1.0
+                        again += 1
+            out_k[first + ln] = best
+            out_worst[first + ln] = worst
+        if again == 0:
+            return
+
+
+@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+def _block_setup(jacs, first, count, row0, m, n, lb):
+    """Load Jacobians ``first .. first + count - 1`` into the lanes (those after them
+    repeat the last) and reduce them up to the extreme eigenvalues."""
     v = lb.v
     lanes = v.shape[2]
     for ln in range(lanes):
@@ -593,6 +787,13 @@ def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig):
     _gram_of_l_lanes(m, lb)
     _tridiagonalize_lanes(m, n, lb)
     _extreme_eigenvalues_lanes(m, lb)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigmas):
+    """K of Jacobians ``first .. first + count - 1`` (``count <= LANES``; the lanes after
+    them repeat the last, and are not written), and if ``sigmas`` every ``^f sigma_m``."""
+    _block_setup(jacs, first, count, row0, m, n, lb)
     if m == 6:
         _secular6_lanes(n, lb)
     else:
@@ -602,12 +803,22 @@ def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig):
         worst = 0
         for f in range(n):
             sf = lb.sig[f, ln]
-            out_sig[first + ln, f] = sf
+            if sigmas:
+                out_sig[first + ln, f] = sf
             if sf < best:
                 best = sf
                 worst = f
         out_k[first + ln] = best
         out_worst[first + ln] = worst
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def _k_block_least(jacs, first, count, row0, n, lb, out_k, out_worst, scale):
+    """K and the worst joint of the pose task of a block (:func:`k_lanes_least`)."""
+    _block_setup(jacs, first, count, row0, 6, n, lb)
+    _secular6_head(n, lb)
+    _set_aside(n, count, lb, scale)
+    _least(first, count, n, lb, out_k, out_worst)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
@@ -625,7 +836,34 @@ def k_lanes(jacs, lo, hi, row0, m, lb, out_k, out_worst, out_sig):
         count = min(LANES, hi - first)
         # one copy for every size: a second with the pose task's sizes as constants
         # was 1.03 times faster and doubled the kernel's compile (42 against 20 s)
-        _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig)
+        _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, True)
+
+
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
+def k_lanes_least(jacs, lo, hi, row0, m, lb, out_k, out_worst, scale):
+    """:func:`k_lanes` without the sigmas: K and the worst joint only, the same bits.
+
+    For the pose task (m = 6) each joint takes :data:`PRUNE_AFTER` secular
+    steps; the joints whose iterate (a lower bound of the root) is then above
+    another joint's upper bound are set aside, and only the others iterate to
+    the end, in pairs (lane, joint) gathered :data:`LANES` at a time, so that a
+    block no longer waits for its slowest lane on every joint. A joint set
+    aside is then checked against the K found (:func:`_least`), so ``out_k``
+    and ``out_worst`` equal :func:`k_lanes`'s, hence :func:`k_measure`'s, to
+    the last bit. Other sizes run :func:`k_lanes`'s iteration.
+
+    ``scale`` (1 in :func:`~ftrobot.kinematics.dispatch.batch_k`) multiplies
+    the upper bound a joint's iterate is compared with: above 1 fewer joints
+    are set aside, and at ``-inf`` every joint that has not finished is (which
+    the check must then undo; a test does that).
+    """
+    n = jacs.shape[2]
+    for first in range(lo, hi, LANES):
+        count = min(LANES, hi - first)
+        if m == 6:
+            _k_block_least(jacs, first, count, row0, n, lb, out_k, out_worst, scale)
+        else:  # (lb.sig stands in for the sigmas: they are not read)
+            _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, lb.sig, False)
 
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).

@@ -234,7 +234,7 @@ def position_layer(
         raise _unreachable(path, k)
     keep = _farthest_points(sols, cap, arm.wraps)
     q = np.ascontiguousarray(sols[keep])
-    kk, _, _ = engine.fault_tolerance(q, "position")
+    kk, _ = engine.k(q, "position")
     return Layer(waypoint=k, q=q, k=kk, loop=np.full(q.shape[0], -1))
 
 

@@ -147,7 +147,7 @@ class Plan:
 def _k_of(engine: BatchEngine, q: FloatArray, task: str) -> FloatArray:
     if q.shape[0] == 0:
         return np.zeros(0)
-    k, _, _ = engine.fault_tolerance(q, "pose" if task == "pose" else "position")
+    k, _ = engine.k(q, "pose" if task == "pose" else "position")
     return np.asarray(k, dtype=float)
 
 

@@ -88,7 +88,7 @@ def best_k(
     arm = engine.arm
 
     def largest_k(r_scale: float) -> KMaximum:
-        k0 = engine.fault_tolerance_of(scale_jacobians(jacobians, r_scale), task)[0]
+        k0 = engine.k_of(scale_jacobians(jacobians, r_scale), task)[0]
         candidates = [np.asarray(arm.design_q, dtype=float)]
         candidates += [qs[i] for i in np.argsort(k0)[::-1][:starts]]
         weights = scale_free_weights(r_scale)

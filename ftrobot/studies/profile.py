@@ -267,7 +267,7 @@ def run_profile(
     for task in TASKS:
         if arm.n < min_joints(task):
             continue
-        k, worst, _ = engine.fault_tolerance_of(jac, task)
+        k, worst = engine.k_of(jac, task)
         critical[task] = CriticalJoint(
             task, tuple(int(c) for c in np.bincount(worst - 1, minlength=arm.n))
         )

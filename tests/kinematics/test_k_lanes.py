@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.stats import special_ortho_group
 
 from ftrobot import load_robot
 from ftrobot.jacobian.matrix import canonical_jacobian
 from ftrobot.kinematics.engine import BatchEngine
 from ftrobot.kinematics.k_kernel import TaskRows, k_measure, new_k_buffers
-from ftrobot.kinematics.k_lanes import LANES, k_lanes, new_k_lane_buffers
+from ftrobot.kinematics.k_lanes import LANES, k_lanes, k_lanes_least, new_k_lane_buffers
 
 from conftest import random_realizable_jacobian
 
@@ -132,3 +133,79 @@ def test_batch_engine_runs_on_the_lanes(task: str) -> None:
         jac = jacs[s, rows]
         svd = [np.linalg.svd(np.delete(jac, f, 1), compute_uv=False)[-1] for f in range(7)]
         np.testing.assert_allclose(sig[s], svd, rtol=1e-9, atol=1e-12)
+
+
+def least(
+    jacs: np.ndarray, task: TaskRows, lo: int = 0, hi: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`k_lanes_least` of rows ``lo .. hi - 1`` (the other rows stay NaN / -1)."""
+    count, n = jacs.shape[0], jacs.shape[2]
+    hi = count if hi is None else hi
+    k, worst = np.full(count, np.nan), np.full(count, -1)
+    k_lanes_least(jacs, lo, hi, task.first, task.m, new_k_lane_buffers(n), k, worst, 1.0)
+    return k, worst
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("task", sorted(ROWS))
+def test_least_equals_k_lanes_bit_for_bit(kind: str, task: str) -> None:
+    """K and the worst joint without the sigmas: k_lanes's (hence k_measure's) bits."""
+    rng = np.random.default_rng([32, KINDS.index(kind), sorted(ROWS).index(task)])
+    jacs = stack(rng, kind, 3 * LANES + 7)
+    assert_same_bits(least(jacs, ROWS[task]), lanes(jacs, ROWS[task])[:2])
+
+
+@pytest.mark.parametrize("n", [7, 8, 10])
+def test_least_of_equal_sigmas(n: int) -> None:
+    """The paper's optimal Jacobian turned about (every ^f sigma equal, every joint the worst
+    within rounding), and perturbed by 1e-14: the first worst joint and K, bit for bit."""
+    rng = np.random.default_rng(60 + n)
+    jacs = []
+    for s in range(2 * LANES + 3):
+        jac = special_ortho_group.rvs(6, random_state=rng) @ canonical_jacobian(6, n)
+        jacs.append(jac + (1e-14 * rng.normal(size=jac.shape) if s % 2 else 0.0))
+    stacked = np.ascontiguousarray(np.array(jacs))
+    for task in ROWS.values():
+        k, worst = least(stacked, task)
+        assert_same_bits((k, worst), lanes(stacked, task)[:2])
+        assert len(set(worst.tolist())) > 2  # the ties resolve to different joints
+
+
+@pytest.mark.parametrize(("m", "n"), [(6, 8), (6, 10), (3, 9)])
+def test_least_of_other_sizes(m: int, n: int) -> None:
+    """Other joint counts (the pose task's joints not as a constant) and another task size."""
+    rng = np.random.default_rng(70 + 10 * m + n)
+    jacs = stack(rng, "random", LANES + 9, n)
+    assert_same_bits(least(jacs, TaskRows(0, m)), lanes(jacs, TaskRows(0, m))[:2])
+
+
+def test_least_writes_only_its_rows() -> None:
+    rng = np.random.default_rng(45)
+    jacs = stack(rng, "near", 3 * LANES)
+    k, worst = least(jacs, ROWS["pose"], 5, 5 + LANES + 3)
+    ref = lanes(jacs, ROWS["pose"])
+    inside = slice(5, 5 + LANES + 3)
+    assert_same_bits((k[inside], worst[inside]), (ref[0][inside], ref[1][inside]))
+    assert np.isnan(k[:5]).all() and np.isnan(k[5 + LANES + 3 :]).all()
+    assert (worst[:5] == -1).all() and (worst[5 + LANES + 3 :] == -1).all()
+
+
+def test_least_checks_the_joints_it_set_aside() -> None:
+    """The check of the joints set aside: with every unfinished joint set aside after its
+    first step (``scale=-inf``) each lane has no K yet, so every such joint fails the
+    check and is iterated to the end: the same bits again."""
+    rng = np.random.default_rng(46)
+    jacs = np.concatenate([stack(rng, kind, 9) for kind in KINDS])
+    k, worst = np.full(len(jacs), np.nan), np.full(len(jacs), -1)
+    k_lanes_least(jacs, 0, len(jacs), 0, 6, new_k_lane_buffers(7), k, worst, -np.inf)
+    assert_same_bits((k, worst), lanes(jacs, ROWS["pose"])[:2])
+
+
+@pytest.mark.parametrize("task", ["pose", "position"])
+def test_batch_engine_k(task: str) -> None:
+    """``BatchEngine.k``: ``fault_tolerance``'s K and worst joint, bit for bit."""
+    arm = load_robot("robot1")
+    engine = BatchEngine(arm)
+    qs = arm.random_configurations(2 * LANES + 11, np.random.default_rng(47))
+    k, worst, _ = engine.fault_tolerance(qs, task)  # type: ignore[arg-type]
+    assert_same_bits(engine.k(qs, task), (k, worst))  # type: ignore[arg-type]
