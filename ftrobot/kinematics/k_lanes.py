@@ -353,8 +353,12 @@ def _tridiagonalize_lanes(m, n, lb):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _extreme_eigenvalues_lanes(m, lb):
-    """``k_kernel._extreme_eigenvalues`` on every lane: ``lb.w0`` and ``lb.wm``."""
+def _extreme_eigenvalues_lanes(m, lb, upper):
+    """``k_kernel._extreme_eigenvalues`` on every lane: ``lb.w0`` and, if ``upper``, ``lb.wm``.
+
+    Without ``upper`` (a constant where it is inlined) the iteration from above
+    is left out; the one from below does not depend on it, so ``w0`` is the same.
+    """
     a, g = lb.a, lb.lag
     lanes = a.shape[2]
     for ln in range(lanes):
@@ -377,7 +381,7 @@ def _extreme_eigenvalues_lanes(m, lb):
         g[_XH, ln] = 0.0 if dead else g[_TOP, ln]
         g[_FLOOR, ln] = EPS * EPS * tr
         g[_LO_DONE, ln] = 1.0 if dead else 0.0
-        g[_HI_DONE, ln] = 1.0 if dead else 0.0
+        g[_HI_DONE, ln] = 1.0 if (dead or not upper) else 0.0
         live += 0 if dead else 1
     for _it in range(_LAGUERRE_ITERATIONS):
         if live == 0:
@@ -389,6 +393,8 @@ def _extreme_eigenvalues_lanes(m, lb):
             g[_DL1, ln] = -1.0
             g[_EL0, ln] = 0.0
             g[_EL1, ln] = 0.0
+            if not upper:
+                continue
             g[_PH0, ln] = 1.0
             g[_PH1, ln] = a[0, 0, ln] - g[_XH, ln]
             g[_DH0, ln] = 0.0
@@ -403,11 +409,13 @@ def _extreme_eigenvalues_lanes(m, lb):
                 pl0, pl1 = g[_PL1, ln], gl * g[_PL1, ln] - b2 * g[_PL0, ln]
                 dl0, dl1 = g[_DL1, ln], gl * g[_DL1, ln] - pl0 - b2 * g[_DL0, ln]
                 el0, el1 = g[_EL1, ln], gl * g[_EL1, ln] - 2.0 * dl0 - b2 * g[_EL0, ln]
+                g[_PL0, ln], g[_PL1, ln], g[_DL0, ln] = pl0, pl1, dl0
+                g[_DL1, ln], g[_EL0, ln], g[_EL1, ln] = dl1, el0, el1
+                if not upper:
+                    continue
                 ph0, ph1 = g[_PH1, ln], gh * g[_PH1, ln] - b2 * g[_PH0, ln]
                 dh0, dh1 = g[_DH1, ln], gh * g[_DH1, ln] - ph0 - b2 * g[_DH0, ln]
                 eh0, eh1 = g[_EH1, ln], gh * g[_EH1, ln] - 2.0 * dh0 - b2 * g[_EH0, ln]
-                g[_PL0, ln], g[_PL1, ln], g[_DL0, ln] = pl0, pl1, dl0
-                g[_DL1, ln], g[_EL0, ln], g[_EL1, ln] = dl1, el0, el1
                 g[_PH0, ln], g[_PH1, ln], g[_DH0, ln] = ph0, ph1, dh0
                 g[_DH1, ln], g[_EH0, ln], g[_EH1, ln] = dh1, eh0, eh1
         live = 0
@@ -422,6 +430,9 @@ def _extreme_eigenvalues_lanes(m, lb):
             lo_done = not lo_live or not -step > 2.0 * EPS * abs(xl) + floor
             g[_XL, ln] = xl
             g[_LO_DONE, ln] = 1.0 if lo_done else 0.0
+            if not upper:
+                live += 0 if lo_done else 1
+                continue
             xh = g[_XH, ln]
             ph1 = g[_PH1, ln]
             step = _laguerre_step(m, xh, ph1 if ph1 != 0.0 else 1.0, g[_DH1, ln], g[_EH1, ln])
@@ -767,9 +778,10 @@ def _least(first, count, n, lb, out_k, out_worst):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _block_setup(jacs, first, count, row0, m, n, lb):
+def _block_setup(jacs, first, count, row0, m, n, lb, upper):
     """Load Jacobians ``first .. first + count - 1`` into the lanes (those after them
-    repeat the last) and reduce them up to the extreme eigenvalues."""
+    repeat the last) and reduce them up to the extreme eigenvalues (the largest only
+    if ``upper``)."""
     v = lb.v
     lanes = v.shape[2]
     for ln in range(lanes):
@@ -786,14 +798,14 @@ def _block_setup(jacs, first, count, row0, m, n, lb):
     _joint_coordinates_lanes(m, n, lb)
     _gram_of_l_lanes(m, lb)
     _tridiagonalize_lanes(m, n, lb)
-    _extreme_eigenvalues_lanes(m, lb)
+    _extreme_eigenvalues_lanes(m, lb, upper)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigmas):
     """K of Jacobians ``first .. first + count - 1`` (``count <= LANES``; the lanes after
     them repeat the last, and are not written), and if ``sigmas`` every ``^f sigma_m``."""
-    _block_setup(jacs, first, count, row0, m, n, lb)
+    _block_setup(jacs, first, count, row0, m, n, lb, True)
     if m == 6:
         _secular6_lanes(n, lb)
     else:
@@ -815,7 +827,7 @@ def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigm
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _k_block_least(jacs, first, count, row0, n, lb, out_k, out_worst, scale):
     """K and the worst joint of the pose task of a block (:func:`k_lanes_least`)."""
-    _block_setup(jacs, first, count, row0, 6, n, lb)
+    _block_setup(jacs, first, count, row0, 6, n, lb, False)
     _secular6_head(n, lb)
     _set_aside(n, count, lb, scale)
     _least(first, count, n, lb, out_k, out_worst)
