@@ -613,54 +613,41 @@ def _solve6(a, qt, f, ln, x):
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _secular6_lanes(n, lb):
+def _secular6_lanes(n, lb, steps, head):
     """:func:`_secular_lanes` for m = 6: each joint's step on a lane in registers.
+
+    At most ``steps`` steps per joint. With ``head`` (a constant where it is
+    inlined; :func:`k_lanes_least`'s first :data:`PRUNE_AFTER` steps) the sigmas
+    are not written, and ``lb.ub[f, ln]`` gets the Newton step of
+    ``mu S_f(mu) = zeta_f^2`` from the last iterate: ``mu S_f(mu)`` is convex and
+    increasing below ``w_0`` and the iterate lies at or below the root, so that
+    step ends at or above it (in exact arithmetic; :func:`_least` does not rely
+    on it).
 
     (Two joints in one loop over the lanes, for two independent chains of
     divisions, measured 1.5-2 times slower: the loop no longer vectorizes.)
-    """
-    a, qt, mu = lb.a, lb.qt, lb.mu
-    lanes = a.shape[2]
-    for f in range(n):
-        live = _secular_start(f, lb)
-        for _it in range(_SECULAR_ITERATIONS):
-            if live == 0:
-                break
-            live = 0
-            for ln in range(lanes):
-                x = mu[f, ln]
-                s, ds, piv = _solve6(a, qt, f, ln, x)
-                live += _secular_update(f, ln, x, s, ds, piv, lb)
-        _secular_finish(f, lb)
-
-
-#: Secular steps every joint of a lane takes in :func:`k_lanes_least` before the
-#: joints whose root is above another joint's are set aside.
-PRUNE_AFTER = 1
-
-
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
-def _secular6_head(n, lb):
-    """The first :data:`PRUNE_AFTER` steps of :func:`_secular6_lanes`, with a bound of each root.
-
-    ``lb.ub[f, ln]`` gets the Newton step of ``mu S_f(mu) = zeta_f^2`` from the
-    last iterate: ``mu S_f(mu)`` is convex and increasing below ``w_0`` and the
-    iterate lies at or below the root, so the step ends at or above it (in
-    exact arithmetic; :func:`_least` does not rely on it).
     """
     a, qt, mu, z2 = lb.a, lb.qt, lb.mu, lb.z2
     lanes = a.shape[2]
     for f in range(n):
         live = _secular_start(f, lb)
-        for _it in range(PRUNE_AFTER):
+        for _it in range(steps):
             if live == 0:
                 break
             live = 0
             for ln in range(lanes):
                 x = mu[f, ln]
                 s, ds, piv = _solve6(a, qt, f, ln, x)
-                lb.ub[f, ln] = x + (z2[f, ln] - x * s) / (s + x * ds)
+                if head:
+                    lb.ub[f, ln] = x + (z2[f, ln] - x * s) / (s + x * ds)
                 live += _secular_update(f, ln, x, s, ds, piv, lb)
+        if not head:
+            _secular_finish(f, lb)
+
+
+#: Secular steps every joint of a lane takes in :func:`k_lanes_least` before the
+#: joints whose root is above another joint's are set aside.
+PRUNE_AFTER = 1
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -807,7 +794,7 @@ def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigm
     them repeat the last, and are not written), and if ``sigmas`` every ``^f sigma_m``."""
     _block_setup(jacs, first, count, row0, m, n, lb, True)
     if m == 6:
-        _secular6_lanes(n, lb)
+        _secular6_lanes(n, lb, _SECULAR_ITERATIONS, False)
     else:
         _secular_lanes(m, n, lb)
     for ln in range(count):
@@ -828,7 +815,7 @@ def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigm
 def _k_block_least(jacs, first, count, row0, n, lb, out_k, out_worst, scale):
     """K and the worst joint of the pose task of a block (:func:`k_lanes_least`)."""
     _block_setup(jacs, first, count, row0, 6, n, lb, False)
-    _secular6_head(n, lb)
+    _secular6_lanes(n, lb, PRUNE_AFTER, True)
     _set_aside(n, count, lb, scale)
     _least(first, count, n, lb, out_k, out_worst)
 

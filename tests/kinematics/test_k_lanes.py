@@ -120,7 +120,8 @@ def test_lanes_write_only_their_rows() -> None:
 
 @pytest.mark.parametrize("task", ["pose", "position"])
 def test_batch_engine_runs_on_the_lanes(task: str) -> None:
-    """``BatchEngine.fault_tolerance`` (batch_k): k_measure's bits, and the SVD's values."""
+    """``BatchEngine.fault_tolerance`` (batch_k): k_measure's bits, and the SVD's values;
+    ``BatchEngine.k`` (K alone): the same K and worst joint, bit for bit."""
     arm = load_robot("robot1")
     engine = BatchEngine(arm)
     qs = arm.random_configurations(3 * LANES + 1, np.random.default_rng(44))
@@ -128,6 +129,7 @@ def test_batch_engine_runs_on_the_lanes(task: str) -> None:
     jacs = np.ascontiguousarray(engine.fk_jacobian(qs)[2])
     ref_k, ref_worst, ref_sig = scalar(jacs, ROWS[task])
     assert_same_bits((k, worst - 1, sig), (ref_k, ref_worst, ref_sig))
+    assert_same_bits(engine.k(qs, task), (k, worst))  # type: ignore[arg-type]
     rows = slice(0, 6) if task == "pose" else slice(0, 3)
     for s in range(0, qs.shape[0], 17):
         jac = jacs[s, rows]
@@ -180,6 +182,7 @@ def test_least_of_other_sizes(m: int, n: int) -> None:
 
 
 def test_least_writes_only_its_rows() -> None:
+    """``lo .. hi``: the rows before and after are not written."""
     rng = np.random.default_rng(45)
     jacs = stack(rng, "near", 3 * LANES)
     k, worst = least(jacs, ROWS["pose"], 5, 5 + LANES + 3)
@@ -199,13 +202,3 @@ def test_least_checks_the_joints_it_set_aside() -> None:
     k, worst = np.full(len(jacs), np.nan), np.full(len(jacs), -1)
     k_lanes_least(jacs, 0, len(jacs), 0, 6, new_k_lane_buffers(7), k, worst, -np.inf)
     assert_same_bits((k, worst), lanes(jacs, ROWS["pose"])[:2])
-
-
-@pytest.mark.parametrize("task", ["pose", "position"])
-def test_batch_engine_k(task: str) -> None:
-    """``BatchEngine.k``: ``fault_tolerance``'s K and worst joint, bit for bit."""
-    arm = load_robot("robot1")
-    engine = BatchEngine(arm)
-    qs = arm.random_configurations(2 * LANES + 11, np.random.default_rng(47))
-    k, worst, _ = engine.fault_tolerance(qs, task)  # type: ignore[arg-type]
-    assert_same_bits(engine.k(qs, task), (k, worst))  # type: ignore[arg-type]
