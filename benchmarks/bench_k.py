@@ -76,10 +76,14 @@ def lanes_run(jacs: np.ndarray, task: TaskRows, out: np.ndarray, sig: np.ndarray
 
 
 def least_run(jacs: np.ndarray, task: TaskRows, out: np.ndarray, sig: np.ndarray) -> None:
-    """:func:`k_lanes_least` over the stack: K alone (``sig`` is not written)."""
+    """K alone over the stack, as ``BatchEngine.k`` runs it: :func:`k_lanes_least` for the
+    pose task (``sig`` is not written), :func:`k_lanes` for the position task."""
     worst = np.empty(len(jacs), np.int64)
     buffers = new_k_lane_buffers(jacs.shape[2])
-    k_lanes_least(jacs, 0, len(jacs), task.first, task.m, buffers, out, worst, 1.0)
+    if task.m == 6:
+        k_lanes_least(jacs, 0, len(jacs), task.first, buffers, out, worst, 1.0)
+    else:
+        k_lanes(jacs, 0, len(jacs), task.first, task.m, buffers, out, worst, sig)
 
 
 def random_jacobians(count: int, seed: int) -> np.ndarray:

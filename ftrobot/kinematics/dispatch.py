@@ -63,7 +63,7 @@ class KBatch(NamedTuple):
         k: K of each Jacobian.
         worst: The worst joint (0-based) of each.
         sig: ``k x n``, ``^f sigma_m`` per failed joint ``f`` (not written by
-            ``batch_k(..., sigmas=False)``).
+            ``batch_k(..., sigmas=False)`` for the pose task).
     """
 
     k: np.ndarray
@@ -140,16 +140,15 @@ def _k_stride(first, stride, jacs, task, out, sigmas):
     kb = new_k_buffers(n)
     for t in range(first, task_count(jacs.shape[0]), stride):
         lo, hi = task_bounds(t, jacs.shape[0])
-        if n > task.m and not sigmas:  # K and the worst joint only: the same bits, faster
-            k_lanes_least(jacs, lo, hi, task.first, task.m, lb, out.k, out.worst, 1.0)
+        if n > task.m and task.m == 6 and not sigmas:  # K alone: the same bits, faster
+            k_lanes_least(jacs, lo, hi, task.first, lb, out.k, out.worst, 1.0)
             continue
         if n > task.m:  # on lanes of SIMD: k_measure's bits (ftrobot.kinematics.k_lanes)
             k_lanes(jacs, lo, hi, task.first, task.m, lb, out.k, out.worst, out.sig)
             continue
         for s in range(lo, hi):
             out.k[s], out.worst[s] = k_measure(jacs[s], task, kb)
-            if sigmas:
-                out.sig[s, :] = kb.sig
+            out.sig[s, :] = kb.sig
 
 
 def batch_k(jacs, task, out, sigmas=True):
@@ -159,11 +158,11 @@ def batch_k(jacs, task, out, sigmas=True):
     :data:`TASK` rows run on numba's thread count
     (:func:`~ftrobot.kinematics.threads.run_strided`), each on
     :func:`~ftrobot.kinematics.k_lanes.k_lanes` (``k_measure``'s bits, faster),
-    or on ``k_measure`` when ``n <= m``. With ``sigmas=False`` only K and the
-    worst joint are written, by
-    :func:`~ftrobot.kinematics.k_lanes.k_lanes_least` (the same bits, and
-    faster for the pose task: it iterates only the joints that can be the
-    worst). Not a ``prange``: the lanes' kernel, linked into a parallel loop
+    or on ``k_measure`` when ``n <= m``. With ``sigmas=False`` the pose task's
+    K and worst joint are computed alone, by
+    :func:`~ftrobot.kinematics.k_lanes.k_lanes_least` (the same bits, faster:
+    it iterates only the joints that can be the worst), and ``out.sig`` is
+    not written. Not a ``prange``: the lanes' kernel, linked into a parallel loop
     and its task function, is optimized again in each (52 s of compile against
     33 s from one stride function).
     """

@@ -171,7 +171,8 @@ class BatchEngine:
         """K and the worst joint (1-based) of given ``k x 6 x n`` Jacobians (see :meth:`k`)."""
         rows = task_rows_of(task)
         count = jacobians.shape[0]
-        out = KBatch(np.empty(count), np.empty(count, dtype=np.int64), np.empty((0, self.n)))
+        sig = np.empty((count, self.n))  # written for the tasks other than the pose
+        out = KBatch(np.empty(count), np.empty(count, dtype=np.int64), sig)
         batch_k(np.ascontiguousarray(jacobians), rows, out, False)
         return out.k, out.worst + 1
 

@@ -667,7 +667,7 @@ def _set_aside(n, count, lb, scale):
                 lb.cand[f, ln] = 1.0
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _pair_block(count, lb):
     """The rest of the secular iteration of ``count`` pairs ``(lb.pln, lb.pf)``, side by side.
 
@@ -712,17 +712,17 @@ def _iterate_pairs(n, count, lb):
     """Every ``(lane, joint)`` whose ``cand`` is 1 iterated to its end, :data:`LANES` at a time."""
     block = lb.pln.shape[0]
     pairs = 0
-    for ln in range(count):
-        for f in range(n):
+    total = count * n
+    for idx in range(total + 1):  # one call of the pair block (a smaller compile)
+        if idx < total:
+            ln, f = idx // n, idx % n
             if lb.cand[f, ln] == 1.0:
                 lb.pln[pairs] = ln
                 lb.pf[pairs] = f
                 pairs += 1
-                if pairs == block:
-                    _pair_block(pairs, lb)
-                    pairs = 0
-    if pairs > 0:
-        _pair_block(pairs, lb)
+        if pairs == block or (idx == total and pairs > 0):
+            _pair_block(pairs, lb)
+            pairs = 0
 
 
 @nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
@@ -764,11 +764,15 @@ def _least(first, count, n, lb, out_k, out_worst):
             return
 
 
-@nb.njit(inline="always", cache=True, nogil=True, error_model="numpy")
+@nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
 def _block_setup(jacs, first, count, row0, m, n, lb, upper):
     """Load Jacobians ``first .. first + count - 1`` into the lanes (those after them
     repeat the last) and reduce them up to the extreme eigenvalues (the largest only
-    if ``upper``)."""
+    if ``upper``).
+
+    A function of its own, not inlined: both block functions call it, and it
+    compiles once (the state it leaves is in ``lb``).
+    """
     v = lb.v
     lanes = v.shape[2]
     for ln in range(lanes):
@@ -789,9 +793,9 @@ def _block_setup(jacs, first, count, row0, m, n, lb, upper):
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
-def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigmas):
+def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig):
     """K of Jacobians ``first .. first + count - 1`` (``count <= LANES``; the lanes after
-    them repeat the last, and are not written), and if ``sigmas`` every ``^f sigma_m``."""
+    them repeat the last, and are not written), and every ``^f sigma_m``."""
     _block_setup(jacs, first, count, row0, m, n, lb, True)
     if m == 6:
         _secular6_lanes(n, lb, _SECULAR_ITERATIONS, False)
@@ -802,8 +806,7 @@ def _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, sigm
         worst = 0
         for f in range(n):
             sf = lb.sig[f, ln]
-            if sigmas:
-                out_sig[first + ln, f] = sf
+            out_sig[first + ln, f] = sf
             if sf < best:
                 best = sf
                 worst = f
@@ -835,21 +838,23 @@ def k_lanes(jacs, lo, hi, row0, m, lb, out_k, out_worst, out_sig):
         count = min(LANES, hi - first)
         # one copy for every size: a second with the pose task's sizes as constants
         # was 1.03 times faster and doubled the kernel's compile (42 against 20 s)
-        _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig, True)
+        _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, out_sig)
 
 
 @nb.njit(cache=True, nogil=True, error_model="numpy", **BORROW)
-def k_lanes_least(jacs, lo, hi, row0, m, lb, out_k, out_worst, scale):
-    """:func:`k_lanes` without the sigmas: K and the worst joint only, the same bits.
+def k_lanes_least(jacs, lo, hi, row0, lb, out_k, out_worst, scale):
+    """:func:`k_lanes` of the pose task (6 rows from ``row0``) without the sigmas: K and the
+    worst joint only, the same bits.
 
-    For the pose task (m = 6) each joint takes :data:`PRUNE_AFTER` secular
-    steps; the joints whose iterate (a lower bound of the root) is then above
-    another joint's upper bound are set aside, and only the others iterate to
-    the end, in pairs (lane, joint) gathered :data:`LANES` at a time, so that a
-    block no longer waits for its slowest lane on every joint. A joint set
-    aside is then checked against the K found (:func:`_least`), so ``out_k``
-    and ``out_worst`` equal :func:`k_lanes`'s, hence :func:`k_measure`'s, to
-    the last bit. Other sizes run :func:`k_lanes`'s iteration.
+    Each joint takes :data:`PRUNE_AFTER` secular steps; the joints whose
+    iterate (a lower bound of the root) is then above another joint's upper
+    bound are set aside, and only the others iterate to the end, in pairs
+    (lane, joint) gathered :data:`LANES` at a time, so that a block no longer
+    waits for its slowest lane on every joint. A joint set aside is then
+    checked against the K found (:func:`_least`), so ``out_k`` and
+    ``out_worst`` equal :func:`k_lanes`'s, hence :func:`k_measure`'s, to the
+    last bit. (The position task's three-row step has no gathered form: it
+    runs :func:`k_lanes`, already below 1 µs.)
 
     ``scale`` (1 in :func:`~ftrobot.kinematics.dispatch.batch_k`) multiplies
     the upper bound a joint's iterate is compared with: above 1 fewer joints
@@ -859,10 +864,7 @@ def k_lanes_least(jacs, lo, hi, row0, m, lb, out_k, out_worst, scale):
     n = jacs.shape[2]
     for first in range(lo, hi, LANES):
         count = min(LANES, hi - first)
-        if m == 6:
-            _k_block_least(jacs, first, count, row0, n, lb, out_k, out_worst, scale)
-        else:  # (lb.sig stands in for the sigmas: they are not read)
-            _k_block(jacs, first, count, row0, m, n, lb, out_k, out_worst, lb.sig, False)
+        _k_block_least(jacs, first, count, row0, n, lb, out_k, out_worst, scale)
 
 
 # Tie the on-disk caches to every kernel source (ftrobot.kinematics.kernel_cache).

@@ -137,24 +137,21 @@ def test_batch_engine_runs_on_the_lanes(task: str) -> None:
         np.testing.assert_allclose(sig[s], svd, rtol=1e-9, atol=1e-12)
 
 
-def least(
-    jacs: np.ndarray, task: TaskRows, lo: int = 0, hi: int | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`k_lanes_least` of rows ``lo .. hi - 1`` (the other rows stay NaN / -1)."""
+def least(jacs: np.ndarray, lo: int = 0, hi: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`k_lanes_least` (the pose task) of rows ``lo .. hi - 1`` (the others stay NaN / -1)."""
     count, n = jacs.shape[0], jacs.shape[2]
     hi = count if hi is None else hi
     k, worst = np.full(count, np.nan), np.full(count, -1)
-    k_lanes_least(jacs, lo, hi, task.first, task.m, new_k_lane_buffers(n), k, worst, 1.0)
+    k_lanes_least(jacs, lo, hi, 0, new_k_lane_buffers(n), k, worst, 1.0)
     return k, worst
 
 
 @pytest.mark.parametrize("kind", KINDS)
-@pytest.mark.parametrize("task", sorted(ROWS))
-def test_least_equals_k_lanes_bit_for_bit(kind: str, task: str) -> None:
+def test_least_equals_k_lanes_bit_for_bit(kind: str) -> None:
     """K and the worst joint without the sigmas: k_lanes's (hence k_measure's) bits."""
-    rng = np.random.default_rng([32, KINDS.index(kind), sorted(ROWS).index(task)])
+    rng = np.random.default_rng([32, KINDS.index(kind)])
     jacs = stack(rng, kind, 3 * LANES + 7)
-    assert_same_bits(least(jacs, ROWS[task]), lanes(jacs, ROWS[task])[:2])
+    assert_same_bits(least(jacs), lanes(jacs, ROWS["pose"])[:2])
 
 
 @pytest.mark.parametrize("n", [7, 8, 10])
@@ -167,25 +164,23 @@ def test_least_of_equal_sigmas(n: int) -> None:
         jac = special_ortho_group.rvs(6, random_state=rng) @ canonical_jacobian(6, n)
         jacs.append(jac + (1e-14 * rng.normal(size=jac.shape) if s % 2 else 0.0))
     stacked = np.ascontiguousarray(np.array(jacs))
-    for task in ROWS.values():
-        k, worst = least(stacked, task)
-        assert_same_bits((k, worst), lanes(stacked, task)[:2])
-        assert len(set(worst.tolist())) > 2  # the ties resolve to different joints
+    k, worst = least(stacked)
+    assert_same_bits((k, worst), lanes(stacked, ROWS["pose"])[:2])
+    assert len(set(worst.tolist())) > 2  # the ties resolve to different joints
 
 
-@pytest.mark.parametrize(("m", "n"), [(6, 8), (6, 10), (3, 9)])
-def test_least_of_other_sizes(m: int, n: int) -> None:
-    """Other joint counts (the pose task's joints not as a constant) and another task size."""
-    rng = np.random.default_rng(70 + 10 * m + n)
+@pytest.mark.parametrize("n", [8, 10])
+def test_least_of_other_joint_counts(n: int) -> None:
+    rng = np.random.default_rng(70 + n)
     jacs = stack(rng, "random", LANES + 9, n)
-    assert_same_bits(least(jacs, TaskRows(0, m)), lanes(jacs, TaskRows(0, m))[:2])
+    assert_same_bits(least(jacs), lanes(jacs, ROWS["pose"])[:2])
 
 
 def test_least_writes_only_its_rows() -> None:
     """``lo .. hi``: the rows before and after are not written."""
     rng = np.random.default_rng(45)
     jacs = stack(rng, "near", 3 * LANES)
-    k, worst = least(jacs, ROWS["pose"], 5, 5 + LANES + 3)
+    k, worst = least(jacs, 5, 5 + LANES + 3)
     ref = lanes(jacs, ROWS["pose"])
     inside = slice(5, 5 + LANES + 3)
     assert_same_bits((k[inside], worst[inside]), (ref[0][inside], ref[1][inside]))
@@ -200,5 +195,5 @@ def test_least_checks_the_joints_it_set_aside() -> None:
     rng = np.random.default_rng(46)
     jacs = np.concatenate([stack(rng, kind, 9) for kind in KINDS])
     k, worst = np.full(len(jacs), np.nan), np.full(len(jacs), -1)
-    k_lanes_least(jacs, 0, len(jacs), 0, 6, new_k_lane_buffers(7), k, worst, -np.inf)
+    k_lanes_least(jacs, 0, len(jacs), 0, new_k_lane_buffers(7), k, worst, -np.inf)
     assert_same_bits((k, worst), lanes(jacs, ROWS["pose"])[:2])
