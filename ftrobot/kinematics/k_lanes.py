@@ -30,7 +30,7 @@ for a mean of 3.4 per lane). For the 6 rows of the pose task, one joint's
 secular iteration is straight-line code in registers
 (:func:`_secular6_lanes`).
 
-**K alone.** Where only K and the worst joint are asked for,
+**K alone.** Where only K and the worst joint of the pose task are asked for,
 :func:`k_lanes_least` iterates only the joints that can be the worst. After
 one step of every joint (:data:`PRUNE_AFTER`), each iterate is a lower bound
 of its root and the Newton step from it an upper bound (``mu S_f(mu)`` is
