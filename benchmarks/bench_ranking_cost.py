@@ -88,6 +88,18 @@ def mean_se(xs: list[float]) -> tuple[float, float]:
     return float(a.mean()), se
 
 
+def load_ranking(archive: str, jacobian_file: str) -> tuple[Any, dict[str, Any], np.ndarray]:
+    """``(params, rows, jacobian)`` of an archived ranking, its Jacobian checked against it."""
+    meta, rows = _read_all(parts(archive))
+    if meta is None:
+        raise SystemExit(f"{archive} holds no archive parts")
+    params = params_from_json(meta["params"])
+    jacobian = load_jacobian(jacobian_file)
+    if params.jacobian_sha256 != jacobian_digest(jacobian):
+        raise SystemExit(f"{archive} is a ranking of another Jacobian than {jacobian_file}")
+    return params, rows, jacobian
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--archive", default="docs/data/stores/ranking_optimized")
@@ -97,13 +109,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--dump", type=Path, help="write the new blocks here (JSON)")
     parser.add_argument("--against", type=Path, help="compare with the blocks of a --dump")
     args = parser.parse_args(argv)
-    meta, rows = _read_all(parts(args.archive))
-    if meta is None:
-        raise SystemExit(f"{args.archive} holds no archive parts")
-    params = params_from_json(meta["params"])
-    jacobian = load_jacobian(args.jacobian)
-    if params.jacobian_sha256 != jacobian_digest(jacobian):
-        raise SystemExit(f"{args.archive} is a ranking of another Jacobian than {args.jacobian}")
+    params, rows, jacobian = load_ranking(args.archive, args.jacobian)
     by_kind: dict[tuple[Stage, ...], list[str]] = {}
     for order, row in sorted(rows.items()):
         by_kind.setdefault(kind(row), []).append(order)

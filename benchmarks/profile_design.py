@@ -29,9 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from ftrobot.jacobian.files import load_jacobian
-from ftrobot.sweep.archive import _read_all, parts
-from ftrobot.sweep.run import Stage, evaluate_design, params_from_json
+from bench_ranking_cost import load_ranking
+
+from ftrobot.sweep.run import Stage, evaluate_design
 
 STAGES: tuple[Stage, ...] = ("screen", "refine", "full")
 #: The functions whose inclusive time is reported, by the name the profiler gives them.
@@ -57,11 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jacobian", default="docs/data/jacobian_optimized.csv")
     parser.add_argument("--orders", default="1234567,3417625")
     args = parser.parse_args(argv)
-    meta, _rows = _read_all(parts(args.archive))
-    if meta is None:
-        raise SystemExit(f"{args.archive} holds no archive parts")
-    params = params_from_json(meta["params"])
-    jacobian = load_jacobian(args.jacobian)
+    params, _rows, jacobian = load_ranking(args.archive, args.jacobian)
     print(
         f"machine: {os.cpu_count()} cores, NUMBA_NUM_THREADS="
         f"{os.environ.get('NUMBA_NUM_THREADS', 'unset')}, load average "
