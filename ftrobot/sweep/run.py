@@ -587,12 +587,7 @@ def run_full_stage(
             return computed, []
         todo = state.pending[:round_size]
         done = {d["order"]: refine_level(d) for d in designs}
-        last = params.levels - 1  # refining stages 0 .. last - 1, then the full measures
-        jobs: list[Job] = [
-            ([o for o in todo if min(done[o], last) == k], "refine" if k < last else "full", k)
-            for k in range(params.levels)
-        ]
-        jobs = [job for job in jobs if job[0]]
+        jobs = round_jobs(todo, done, params.levels)
         measured, errors = _compute_jobs(
             jacobian, jobs, params, store, client, batch_size, progress, loop_cache
         )
@@ -639,6 +634,34 @@ def same_dh(stored: Sequence[Mapping[str, float]], here: Sequence[Mapping[str, f
 Job = tuple[list[str], Stage, int]
 
 
+def round_jobs(todo: Sequence[str], done: Mapping[str, int], levels: int) -> list[Job]:
+    """The jobs of one round: each design's next stage, the longest stages first.
+
+    A design with ``done[o]`` refining stages gets refining stage ``done[o]``,
+    or its full measures once it has had all ``levels - 1``. The jobs come out
+    in the order they are submitted: the full measures first (about five times
+    a refining stage's time in the ranking), then the refining stages from the
+    last (the most new samples) to the first, each with its orders in
+    ``todo``'s order. Dask runs tasks in the order they were submitted, so the
+    round's last tasks are its shortest, and a worker that finishes early
+    waits for a short refining batch at the end of the round rather than a long
+    full one (the longest-first rule of scheduling). The order changes when
+    each row arrives, not the rows, nor which designs the next round takes:
+    the rule runs on the store between rounds.
+
+    Args:
+        todo: The round's orders, most promising first.
+        done: Order -> refining stages it has had.
+        levels: Screen-like stages of the sweep (``SweepParams.levels``).
+    """
+    last = levels - 1  # refining stages 0 .. last - 1, then the full measures
+    jobs: list[Job] = [
+        ([o for o in todo if min(done[o], last) == k], "refine" if k < last else "full", k)
+        for k in reversed(range(levels))
+    ]
+    return [job for job in jobs if job[0]]
+
+
 def _compute_jobs(
     jacobian: FloatArray,
     jobs: Sequence[Job],
@@ -661,10 +684,11 @@ def _compute_jobs(
     cache = None if loop_cache is None else str(loop_cache)
     if batch_size < 1:
         raise InvalidOptionError(f"batch size must be >= 1, got {batch_size}")
+    # the jobs' order is their priority: the first job's batches run first (round_jobs)
     futures = {
         client.submit(evaluate_batch, jac, orders[i : i + batch_size], pj, stage, level, cache,
-                      pure=False): stage
-        for orders, stage, level in jobs
+                      pure=False, priority=len(jobs) - j): stage
+        for j, (orders, stage, level) in enumerate(jobs)
         for i in range(0, len(orders), batch_size)
     }  # fmt: skip
     later = any(stage in ("full", "refine") for _o, stage, _l in jobs)

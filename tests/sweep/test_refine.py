@@ -20,7 +20,7 @@ from sweep_shared import shared_scheduler
 from ftrobot.cli import main
 from ftrobot.exceptions import InvalidOptionError, StoreError
 from ftrobot.sweep.certificate import certificate_error, certify
-from ftrobot.sweep.run import SweepParams, params_from_json, refining
+from ftrobot.sweep.run import SweepParams, params_from_json, refining, round_jobs
 from ftrobot.sweep.screen import (
     interval_error,
     latest_screen,
@@ -123,6 +123,22 @@ def _row(order: str) -> dict[str, Any]:
     dh = [{"alpha_deg": 0.0, "a_m": 0.1, "d_m": 0.0, "theta_deg": 0.0}]
     return {"order": order, "seed": 1, "k_design": 0.5, "r_max_m": 9.0, "r_best_sample_m": 8.9,
             "dh": dh, "measures": None, "screen": {"s": 0}}  # fmt: skip
+
+
+def test_a_round_gives_each_design_its_next_stage_the_longest_first() -> None:
+    # three screen-like stages: refining stages 0 and 1, then the full measures
+    todo = ["7654321", "1234567", "2143657", "3412765", "5671234"]
+    done = {"7654321": 2, "1234567": 0, "2143657": 1, "3412765": 0, "5671234": 2}
+    jobs = round_jobs(todo, done, levels=3)
+    assert jobs == [
+        (["7654321", "5671234"], "full", 2),
+        (["2143657"], "refine", 1),
+        (["1234567", "3412765"], "refine", 0),
+    ]
+    # every design once, in the round's order within its stage; no empty job
+    assert sorted(o for orders, _s, _l in jobs for o in orders) == sorted(todo)
+    assert round_jobs(["1234567"], {"1234567": 0}, levels=1) == [(["1234567"], "full", 0)]
+    assert round_jobs(["1234567"], {"1234567": 0}, levels=2) == [(["1234567"], "refine", 0)]
 
 
 def test_store_commits_each_stage_once_in_order(tmp_path: Path) -> None:
