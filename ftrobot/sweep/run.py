@@ -572,8 +572,18 @@ def run_full_stage(
         from ftrobot.sweep.loop_cache import LoopCache
 
         cache = LoopCache.of_sweep(loop_cache, params)
+    # the designs as the store holds them, read once and then only the rows a round
+    # wrote (JSON decoding every row took 4-6 s a round at 5040 designs, with the
+    # workers idle); read again in full if the store gained or lost a row
+    known = {d["order"]: d for d in store.designs()}
+    todo: list[str] = []
     while True:
-        designs = store.designs()
+        if todo and store.count() == len(known):
+            for d in store.designs(todo):
+                known[d["order"]] = d
+        elif todo:
+            known = {d["order"]: d for d in store.designs()}
+        designs = list(known.values())
         if not designs:
             return computed, []
         state = screen_state(designs, params.alpha, n, params.levels)

@@ -281,7 +281,8 @@ def bounds_matrix(
     sizes = np.array([len(r) for r in rows])
     if np.any(sizes == 0):
         raise InvalidOptionError("a design's measures have no lock")
-    flat = np.array([[r[4], r[5]] for rs in rows for r in rs], dtype=float)
+    # columns [count_6d, of_6d] of every lock row, block after block
+    flat = np.concatenate([np.asarray(rs, dtype=float)[:, _COUNT_6D : _OF_6D + 1] for rs in rows])
     # the least over the locks: the upper bound at a / S per lock (a union bound)
     each = np.repeat(a / sizes if upper else np.full(len(blocks), a), sizes)
     lock = bound(flat[:, 0], flat[:, 1], each)

@@ -39,7 +39,7 @@ import os
 import sqlite3
 import stat
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -362,9 +362,9 @@ class SweepStore:
         """The stored sweep parameters."""
         return dict(self.meta.get("params") or {})
 
-    def _query(self, sql: str) -> list[Any]:
+    def _query(self, sql: str, args: Sequence[Any] = ()) -> list[Any]:
         try:
-            return self._conn.execute(sql).fetchall()
+            return self._conn.execute(sql, args).fetchall()
         except sqlite3.DatabaseError as e:
             raise StoreError(f"sweep store {self.path} cannot be read ({e})") from e
 
@@ -487,12 +487,28 @@ class SweepStore:
                 "column); open it with SweepStore.open to upgrade it"
             )
 
-    def rows(self) -> list[dict[str, Any]]:
-        """Every row with every column (JSON columns decoded, NULL as ``None``), by order."""
+    def rows(self, orders: Iterable[str] | None = None) -> list[dict[str, Any]]:
+        """Every row with every column (JSON columns decoded, NULL as ``None``), by order.
+
+        Args:
+            orders: Only the rows of these orders (those in the store), if given.
+        """
         names = self._columns()
         cols = ", ".join(f'"{c}"' for c in names)
         out = []
-        for r in self._query(f'SELECT {cols} FROM designs ORDER BY "order"'):
+        if orders is None:
+            found = self._query(f'SELECT {cols} FROM designs ORDER BY "order"')
+        else:
+            wanted = sorted({str(o) for o in orders})
+            found = []
+            for i in range(0, len(wanted), 500):  # SQLite's limit on bound parameters
+                chunk = wanted[i : i + 500]
+                marks = ", ".join("?" * len(chunk))
+                found += self._query(
+                    f'SELECT {cols} FROM designs WHERE "order" IN ({marks}) ORDER BY "order"',
+                    chunk,
+                )
+        for r in found:
             item = dict(zip(names, r, strict=True))
             for key in _JSON_COLUMNS:
                 if item.get(key) is not None:
@@ -506,13 +522,16 @@ class SweepStore:
             out.append(item)
         return out
 
-    def designs(self) -> list[dict[str, Any]]:
+    def designs(self, orders: Iterable[str] | None = None) -> list[dict[str, Any]]:
         """Every design in lexicographic order, in the stable JSON form.
 
         ``measures``, ``screen`` and ``refine`` are present only where the row has them.
+
+        Args:
+            orders: Only the designs of these orders (those in the store), if given.
         """
         out = []
-        for row in self.rows():
+        for row in self.rows(orders):
             item = {c: row[c] for c in _COLUMNS if c in row}
             for key in ("measures", "screen", "refine"):
                 if item.get(key) is None:

@@ -219,6 +219,37 @@ def test_refined_sweep_end_to_end(scheduler: str, tmp_path: Path, capsys) -> Non
         assert s.designs() == designs
 
 
+@pytest.mark.slow
+def test_each_round_sees_what_a_fresh_read_of_the_store_gives(
+    scheduler: str, tmp_path: Path
+) -> None:
+    """``run_full_stage`` reads the store once, then only each round's rows: before every
+    round its state is the rule applied to a fresh read of the whole store."""
+    from distributed import Client
+
+    from ftrobot import PAPER_JACOBIAN
+    from ftrobot.sweep.run import parse_orders, run_full_stage, run_sweep
+
+    p = params(refine_samples=(200,))
+    orders = parse_orders("1234567,7642315,2654137,6127543,5127463,3157264", 7)
+    seen: list[dict[str, int]] = []
+    with SweepStore.open(tmp_path / "s.sqlite", p.to_json()) as store, Client(scheduler) as client:
+        assert run_sweep(PAPER_JACOBIAN, orders, p, store, client, batch_size=1)[1] == []
+
+        def on_round(state: Any) -> None:
+            assert p.alpha is not None
+            assert state == screen_state(store.designs(), p.alpha, 7, p.levels)
+            seen.append(state.counts())
+            # each of the 6 designs has at most two stages after its screen, two a round
+            assert len(seen) <= 7, "a round measured a stage again"
+
+        _, errors = run_full_stage(
+            PAPER_JACOBIAN, p, store, client, batch_size=1, round_size=2, on_round=on_round
+        )
+    assert errors == []
+    assert len(seen) >= 3 and seen[-1]["pending"] == 0 and seen[0]["pending"] > 0
+
+
 def test_a_later_stage_with_another_r_max_is_refused(
     scheduler: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -56,6 +56,20 @@ def test_one_row_per_design(tmp_path: Path) -> None:
     conn.close()
 
 
+def test_designs_of_some_orders_are_those_rows_of_all(tmp_path: Path) -> None:
+    with SweepStore.open(tmp_path / "s.sqlite", PARAMS) as store:
+        orders = [f"{i:07d}" for i in range(1200)]  # more than one chunk of bound parameters
+        for i, o in enumerate(orders):
+            store.add(row(o, 1.0 + i))
+        every = {d["order"]: d for d in store.designs()}
+        wanted = [orders[1100], orders[3], orders[600], "9999999", orders[3]]  # not there, twice
+        some = store.designs(wanted)
+        assert [d["order"] for d in some] == sorted({orders[3], orders[600], orders[1100]})
+        assert some == [every[d["order"]] for d in some]
+        assert store.designs(orders) == list(every.values())
+        assert store.designs([]) == []
+
+
 def test_measures_are_stored_as_json(tmp_path: Path) -> None:
     measures = {"V_r": {"value": 1.5, "count": 3}, "V_FT(K>0)": {"value": 0.0, "count": 0}}
     with SweepStore.open(tmp_path / "s.sqlite", {**PARAMS, "measures": "full"}) as store:
