@@ -43,10 +43,9 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from rerun_check import front_summary
 
 from ftrobot.sweep.archive import _read_all, parts
-from ftrobot.sweep.certificate import store_certificate
-from ftrobot.sweep.pareto import front_picks, pareto_front
 from ftrobot.sweep.screen import (
     Objectives,
     bounds_matrix,
@@ -91,18 +90,6 @@ def scaled_block(design: Mapping[str, Any], objectives: Objectives, n: int) -> d
     return block
 
 
-def picks(
-    designs: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]
-) -> tuple[set[str], set[str], str]:
-    """``(front, certified, recommended)`` of a finished ranking's designs."""
-    _obj, done, values, mask = pareto_front(list(designs))
-    orders = [str(d["order"]) for d in done]
-    cert = store_certificate(list(designs), meta)
-    front = {o for o, k in zip(orders, mask, strict=True) if k}
-    chosen = front_picks(values, mask, orders, cert).recommended
-    return front, {o for o in front if cert.certified(o)}, orders[chosen]
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--archive", default="docs/data/stores/ranking_optimized")
@@ -132,7 +119,7 @@ def main(argv: list[str] | None = None) -> None:
         f"{'in full':>7} {'saved CPU-s':>11} {'front':>6} {'certified':>9} {'recommended':>11} "
         "as archived"
     )
-    archived = picks(designs, meta)
+    archived = front_summary(designs, meta)
     for text in args.schedules:
         schedule = [int(x) for x in text.split(",")]
         if schedule[0] != first:
@@ -156,13 +143,14 @@ def main(argv: list[str] | None = None) -> None:
                 d = what_if[full[i]["order"]]
                 d.pop("measures")
                 d["refine"] = [*d["refine"], scaled_block(full[i], objectives, n)]
-        front, certified, chosen = picks(
+        picked = front_summary(
             list(what_if.values()), {**meta, "params": {**params, "refine_samples": schedule}}
         )
+        front, certified, chosen = picked["front"], picked["certified"], picked["recommended"]
         print(
             f"{text:<24} {a:9.2e} {', '.join(dropped) or '-':<30} "
             f"{int(alive.sum()):7d} {saved:11.0f} {len(front):6d} {len(certified):9d} {chosen:>11} "
-            + ("yes" if (front, certified, chosen) == archived else "no")
+            + ("yes" if picked == archived else "no")
         )
 
 
