@@ -16,13 +16,22 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Iterable
+from typing import Any, Literal
 
 import numpy as np
 
 from ftrobot import load_robot
 from ftrobot.exceptions import FtrobotError
 from ftrobot.planning.continuation import FollowOptions
-from ftrobot.planning.path import circle_path, line_path, quaternion_of, resample, rotation_of
+from ftrobot.planning.path import (
+    TaskPath,
+    circle_path,
+    line_path,
+    quaternion_of,
+    resample,
+    rotation_of,
+)
 from ftrobot.planning.plan import PlanOptions, plan_path
 
 #: The two configurations besides the design point [rad].
@@ -33,11 +42,11 @@ CONFIGURATIONS = {
 DIRECTION = np.array([-0.2, -0.81, -0.55]) / np.linalg.norm([-0.2, -0.81, -0.55])
 
 
-def _fmt(values: object) -> str:
-    return ",".join(f"{float(v):.6f}" for v in values)  # type: ignore[attr-defined]
+def _fmt(values: Iterable[float]) -> str:
+    return ",".join(f"{float(v):.6f}" for v in values)
 
 
-def paths_of(arm, task: str) -> list[tuple[str, object, str]]:  # type: ignore[no-untyped-def]
+def paths_of(arm: Any, task: Literal["pose", "position"]) -> list[tuple[str, TaskPath, str]]:
     """``(name, path before resampling, CLI path options)`` of the documented set."""
     out = []
     starts = {"design": arm.design_q, **{k: np.array(v) for k, v in CONFIGURATIONS.items()}}
@@ -79,7 +88,7 @@ def main() -> None:
         arm = load_robot(robot)
         for task in args.tasks.split(","):
             for name, raw, cli in paths_of(arm, task):
-                path = resample(raw, metres, degrees)  # type: ignore[arg-type]
+                path = resample(raw, metres, degrees)
                 t0 = time.perf_counter()
                 try:
                     plan = plan_path(arm, path, options)

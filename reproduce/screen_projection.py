@@ -83,6 +83,11 @@ def scaled(block: Mapping[str, Any], ft: str, samples: int, of: int) -> dict[str
     }
 
 
+def beaten(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """For each row of ``upper``: whether some row of ``lower`` is above it in every objective."""
+    return np.any(np.all(lower[None, :, :] > upper[:, None, :], axis=2), axis=1)
+
+
 def replay(
     order: list[int], upper: np.ndarray, lower: np.ndarray, measured: set[int], size: int
 ) -> int:
@@ -94,7 +99,7 @@ def replay(
     while True:
         if full:
             pend = np.flatnonzero(status == 0)
-            beats = (lower[full][None, :, :] > upper[pend][:, None, :]).all(axis=2).any(axis=1)
+            beats = beaten(lower[full], upper[pend])
             status[pend[beats]] = 2
         todo = [i for i in order if status[i] == 0][:size]
         if not todo:
@@ -138,7 +143,7 @@ def replay_stages(
         pend = np.flatnonzero(status == 0)
         if full and pend.size:
             up = np.array([uppers[level[i]][i] for i in pend]).reshape(len(pend), -1)
-            beats = (lower[full][None, :, :] > up[:, None, :]).all(axis=2).any(axis=1)
+            beats = beaten(lower[full], up)
             status[pend[beats]] = 2
         todo = [i for i in order if status[i] == 0][:size]
         if not todo:
